@@ -14,15 +14,15 @@ import argparse
 import statistics
 import time
 from collections.abc import Callable
-from pathlib import Path
 
 import networkx as nx
 import numpy as np
 
 from colmas_app.graphs import load_graph
+from colmas_app.graphs.maps import MAPS_DIR
 from colmas_app.policies.tsp import solve_tour, tour_length
 
-MAPS = Path(__file__).resolve().parents[1].parent / "shared" / "benchmarks" / "simpatrol"
+MAPS = MAPS_DIR / "simpatrol"
 BEST_KNOWN = {"map_a": 304.27, "map_b": 435.30, "map_circle": 151.78, "map_corridor": 392.0}
 
 

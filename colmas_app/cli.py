@@ -13,27 +13,23 @@ from colmas_app.errors import ColmasError, ScenarioError
 
 __all__ = ["main"]
 
-GRAPH_SUFFIXES = (".xml", ".graph")
-
-
-def _is_graph(path: str) -> bool:
-    return Path(path).suffix.lower() in GRAPH_SUFFIXES
-
-
 def open_space(path: str | None, *, uavs: int | None, seed: int | None, sim_time_s: float | None) -> Any:
-    """A Space for a scenario file or a benchmark graph (``--uavs`` sets the team size of a graph)."""
-    if path is not None and _is_graph(path):
-        from colmas_app.graphs import load_graph
+    """A Space for a scenario file, a benchmark graph file or a classic map name (``--uavs``: a graph's team size)."""
+    from colmas_app.graphs.maps import is_graph_ref
+
+    if is_graph_ref(path):
+        from colmas_app.graphs.maps import load_map
         from colmas_app.graphs.space import graph_scenario
 
         if uavs is None:
             uavs = 1
         if uavs < 1:
             raise ColmasError(f"--uavs must be at least 1, got {uavs}")
-        return graph_scenario(load_graph(path), uavs, seed=seed or 0,
+        return graph_scenario(load_map(str(path)), uavs, seed=seed or 0,
                               horizon_s=sim_time_s if sim_time_s is not None else None)
     if uavs is not None:
-        raise ColmasError("--uavs applies to benchmark graphs (.xml, .graph); a scenario file lists its UAVs")
+        raise ColmasError("--uavs applies to benchmark graphs (.xml, .graph, classic map names); "
+                         "a scenario file lists its UAVs")
     from colmas_app.world.load import open_scenario
 
     _scenario, world = open_scenario(path, seed=seed)  # the seed drives moving targets too
@@ -160,7 +156,7 @@ def build_parser() -> argparse.ArgumentParser:
     v.set_defaults(func=cmd_validate)
 
     r = sub.add_parser("run", help="learn headless and write the solution GeoJSON")
-    r.add_argument("scenario", help="scenario GeoJSON, SimPatrol .xml or patrolling_sim .graph")
+    r.add_argument("scenario", help="scenario GeoJSON, SimPatrol .xml, patrolling_sim .graph or a classic map name")
     r.add_argument("-o", "--output", required=True, help="solution GeoJSON to write")
     r.add_argument("--seed", type=int)
     g = r.add_mutually_exclusive_group()
@@ -172,7 +168,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.set_defaults(func=cmd_run)
 
     c = sub.add_parser("compare", help="compare strategies on a scenario or benchmark map")
-    c.add_argument("scenario")
+    c.add_argument("scenario", help="scenario GeoJSON, benchmark graph file or classic map name (map_a, ...)")
     c.add_argument("--strategies", help="comma-separated names (default: all)")
     c.add_argument("--uavs", type=int)
     c.add_argument("--seeds", type=int, default=1)

@@ -17,7 +17,6 @@ settings.register_profile("colmas", derandomize=True, print_blob=True)
 settings.load_profile("colmas")
 
 ROOT = Path(__file__).resolve().parents[1]
-SHARED_BENCHMARKS = ROOT.parent / "shared" / "benchmarks"
 
 
 def lonlat(dx_m: float, dy_m: float) -> list[float]:

@@ -84,3 +84,17 @@ def test_bad_input_gets_a_clear_error(tmp_path, capsys, case):
     assert main(args) == 2
     err = capsys.readouterr().err
     assert expect in err and "Traceback" not in err
+
+
+def test_compare_a_classic_map_by_name(capsys):
+    assert main(["compare", "map_circle", "--uavs", "2", "--strategies", "cyclic", "--sim-time", "800", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["space"] == "circle"  # the label inside the XML
+    worst = out["strategies"]["cyclic"]["steady_worst_idleness_s"]["mean"]
+    assert worst == pytest.approx(151.78 / 2, rel=0.03)  # optimal tour over two evenly spread UAVs
+
+
+def test_unknown_map_name_lists_the_known_ones(capsys):
+    assert main(["compare", "map_zz", "--uavs", "2"]) == 2
+    err = capsys.readouterr().err
+    assert "map_zz" in err and "map_a" in err and "DIAG_labs" in err

@@ -1,4 +1,4 @@
-"""Benchmark-graph importers: small hand-made maps in both formats, their errors, and the shared maps."""
+"""Benchmark-graph importers: hand-made maps in both formats, their errors, and the maps shipped in the package."""
 
 from __future__ import annotations
 
@@ -10,8 +10,7 @@ import pytest
 
 from colmas_app.errors import ScenarioError
 from colmas_app.graphs import build_graph, load_graph
-
-SHARED = Path(__file__).resolve().parents[2] / ".." / "shared" / "benchmarks"
+from colmas_app.graphs.maps import MAPS_DIR, classic_maps, load_map, resolve_map
 
 
 def simpatrol_xml(nodes: list[str], edges: list[tuple[str, str, str]], *, extra: str = "") -> str:
@@ -183,12 +182,8 @@ def test_build_graph_refuses_duplicates() -> None:
         build_graph("g", ["a", "a"], [("a", "a", 1.0)])
 
 
-needs_shared = pytest.mark.skipif(not SHARED.is_dir(), reason="shared/benchmarks not beside the repo")
-
-
-@needs_shared
 def test_map_a_loads_with_a_connected_metric_closure() -> None:
-    g = load_graph(SHARED / "simpatrol" / "map_a.xml")
+    g = load_map("map_a")
     assert g.name == "map_a"
     assert len(g.node_ids) == 50 and len(g.edges) == 106
     d = g.distance_matrix()
@@ -198,11 +193,30 @@ def test_map_a_loads_with_a_connected_metric_closure() -> None:
     assert np.all(d[:, None, :] <= d[:, :, None] + d[None, :, :] + 1e-9)
 
 
-@needs_shared
-def test_every_shared_map_loads() -> None:
-    files = sorted(p for p in SHARED.glob("*/*") if p.suffix in (".xml", ".graph"))
-    assert files
+def test_every_shipped_map_loads() -> None:
+    files = sorted(p for p in MAPS_DIR.glob("*/*") if p.suffix in (".xml", ".graph"))
+    assert len(files) == 13 and sorted(p.stem for p in files) == sorted(classic_maps())
     for path in files:
         g = load_graph(path)
         assert np.all(np.isfinite(g.distance_matrix())), path
         assert (g.positions is not None) == (path.suffix == ".graph")
+
+
+def test_classic_maps_by_name_and_unknown_names() -> None:
+    names = classic_maps()
+    assert {"map_a", "map_b", "map_circle", "map_corridor", "map_grid", "map_islands", "1r5", "DIAG_floor1",
+            "DIAG_labs", "broughton", "cumberland", "example", "grid"} == set(names)
+    assert resolve_map("map_a") == names["map_a"] and resolve_map("MAP_B") == names["map_b"]
+    assert load_map("grid").positions is not None  # patrolling_sim, with coordinates
+    with pytest.raises(ScenarioError, match="no classic map of that name.*map_a, map_b") as info:
+        resolve_map("map_zz")
+    assert "map_zz" in str(info.value) and "broughton" in str(info.value)
+    with pytest.raises(ScenarioError, match="no such file; give a path"):
+        resolve_map("missing/dir/map_a.xml")
+
+
+def test_an_existing_file_wins_over_a_map_name(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    (tmp_path / "map_a").write_text(simpatrol_xml(["a", "b"], [("a", "b", "2")]))
+    monkeypatch.chdir(tmp_path)
+    assert resolve_map("map_a") == Path("map_a")
+    assert len(load_map("map_a").node_ids) == 2

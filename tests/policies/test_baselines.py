@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import itertools
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -12,7 +11,8 @@ import pytest
 from colmas_app.engine.engine import Engine, Visit
 from colmas_app.errors import ColmasError
 from colmas_app.evaluation.idleness import IdlenessSummary
-from colmas_app.graphs import PatrolGraph, build_graph, load_graph
+from colmas_app.graphs import PatrolGraph, build_graph
+from colmas_app.graphs.maps import load_map
 from colmas_app.graphs.space import GraphSpace, graph_scenario
 from colmas_app.policies.base import PatrolContext, UavConstraints
 from colmas_app.policies.baselines import (
@@ -27,7 +27,6 @@ from colmas_app.policies.tours import Tour, TourFollower, split_tour
 from colmas_app.scenario.model import Constraint, Scenario, Settings, SimulationSettings
 from colmas_app.world.world import UavSpec
 
-MAP_A = Path(__file__).resolve().parents[3] / "shared" / "benchmarks" / "simpatrol" / "map_a.xml"
 SPEED = 10.0
 
 
@@ -147,10 +146,9 @@ def test_cyclic_on_ring_is_exactly_l_over_n(n: int) -> None:
         assert s.average_idleness_s == pytest.approx(total / n / 2, rel=1e-6)
 
 
-@pytest.mark.skipif(not MAP_A.exists(), reason="SimPatrol Map A not present in ../shared/benchmarks")
 @pytest.mark.parametrize("n", [1, 5, 10])
 def test_cyclic_on_simpatrol_map_a(n: int) -> None:
-    space = graph_scenario(load_graph(MAP_A), n, seed=0, horizon_s=3000.0)
+    space = graph_scenario(load_map("map_a"), n, seed=0, horizon_s=3000.0)
     s = steady(run(space, "cyclic", 3000.0))
     assert s.worst_idleness_s == pytest.approx(304.3 / n, rel=0.02)
 

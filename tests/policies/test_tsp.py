@@ -147,14 +147,9 @@ def test_bad_inputs() -> None:
 
 @pytest.fixture(scope="module")
 def map_a_closure() -> np.ndarray:
-    from pathlib import Path
+    from colmas_app.graphs.maps import load_map
 
-    from colmas_app.graphs import load_graph
-
-    path = Path(__file__).resolve().parents[2] / ".." / "shared" / "benchmarks" / "simpatrol" / "map_a.xml"
-    if not path.is_file():
-        pytest.skip("shared/benchmarks not beside the repo")
-    return load_graph(path).distance_matrix()
+    return load_map("map_a").distance_matrix()
 
 
 @pytest.mark.parametrize("method", ["fast_tsp", "local"])
