@@ -1,4 +1,4 @@
-"""The ``colmas`` command: serve, run, validate, compare. Argument handling only; the logic lives elsewhere."""
+"""The ``colmas`` command: serve, run, validate, compare, sweep. Argument handling only; the logic lives elsewhere."""
 
 from __future__ import annotations
 
@@ -134,6 +134,33 @@ def cmd_compare(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_sweep(args: argparse.Namespace) -> int:
+    if args.study == "report":
+        from colmas_app.experiments.sweep_report import write_report
+
+        if args.results is None:
+            raise ColmasError("colmas sweep report RESULTS: name the results folder of a study")
+        report, plots = write_report(args.results, out=args.out)
+        print(f"report written to {report} with {len(plots)} plot(s)")
+        return 0
+    if args.results is not None:
+        raise ColmasError(f"unexpected {args.results!r}: run `colmas sweep STUDY.toml [--out RESULTS]` "
+                          "or `colmas sweep report RESULTS`")
+    from colmas_app.experiments.study import read_study
+    from colmas_app.experiments.sweep import run_study, scheduler_address
+
+    study = read_study(args.study)
+    out = Path(args.out) if args.out else Path(args.study).with_name(f"{Path(args.study).stem}_results")
+    where = scheduler_address(args.scheduler) or (
+        "serially in this process" if args.workers == 0 else f"a local cluster of {args.workers or 'all'} workers")
+    print(f"study {study.name!r}: {len(study.cells)} cells on {where}; results in {out}", file=sys.stderr)
+    summary = run_study(study, out, scheduler=args.scheduler, workers=args.workers,
+                        progress=not args.quiet and sys.stderr.isatty())
+    print(f"{summary.cells} cells: {summary.skipped} already done, {summary.ok} ran ok, {summary.failed} failed "
+          f"in {summary.wall_s:.1f} s; results in {summary.results}/results.csv and {summary.results}/parquet")
+    return 0
+
+
 def cmd_serve(args: argparse.Namespace) -> int:
     from colmas_app.viewer.app import serve_forever
 
@@ -177,6 +204,18 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--csv", action="store_true")
     c.add_argument("--plot", help="PNG of average idleness over time per strategy")
     c.set_defaults(func=cmd_compare)
+
+    w = sub.add_parser("sweep", help="run a study (scenarios x strategies x team sizes x parameters x seeds) "
+                                     "on dask; `colmas sweep report RESULTS` tabulates and plots it")
+    w.add_argument("study", help="study TOML (see docs/sweep.md), or `report`")
+    w.add_argument("results", nargs="?", help="with `report`: the results folder")
+    w.add_argument("--out", help="results folder (default STUDY_results beside the study); with report: "
+                                 "where report.md and plots/ go (default the results folder)")
+    w.add_argument("--scheduler", help="an existing dask cluster, tcp://HOST:PORT (default: "
+                                       "$DASK_SCHEDULER_ADDRESS, else a local cluster)")
+    w.add_argument("--workers", type=int, help="local cluster size (default: all cores); 0 = serial, no dask")
+    w.add_argument("--quiet", action="store_true", help="no progress bar")
+    w.set_defaults(func=cmd_sweep)
     return p
 
 
