@@ -26,6 +26,7 @@ result row; it never raises: a failing cell comes back with ``status = "failed"`
 from __future__ import annotations
 
 import dataclasses
+import functools
 import glob
 import hashlib
 import itertools
@@ -267,16 +268,24 @@ def _with_settings(settings: Settings, params: dict[str, Any]) -> Settings:
     return settings
 
 
+@functools.lru_cache(maxsize=32)
+def _graph(path: str, digest: str) -> Any:
+    """A worker process reads each map once (its drawing layout costs a second on 50 nodes); the
+    digest keys the cache, so an edited file is read again. Graphs are frozen: sharing one is safe."""
+    from colmas_app.graphs.readers import load_graph
+
+    return load_graph(path)
+
+
 def build_space(cell: Cell) -> Any:
     """The engine space of one cell, with its team size and parameters applied."""
     params = dict(cell.params)
     speed = params.pop(SPEED, None)
     if cell.is_graph:
-        from colmas_app.graphs.readers import load_graph
         from colmas_app.graphs.space import graph_scenario
 
         assert cell.uavs is not None  # read_study requires team sizes with graphs
-        space = graph_scenario(load_graph(cell.path), cell.uavs, seed=0, horizon_s=cell.horizon_s)
+        space = graph_scenario(_graph(cell.path, cell.digest), cell.uavs, seed=0, horizon_s=cell.horizon_s)
         space.scenario = dataclasses.replace(space.scenario, settings=_with_settings(space.scenario.settings, params))
         if speed is not None:  # the graph space reads speeds when it prices a leg
             space.uavs = {u: dataclasses.replace(spec, speed_mps=float(speed)) for u, spec in space.uavs.items()}
