@@ -11,16 +11,17 @@ from __future__ import annotations
 import heapq
 import math
 from collections.abc import Callable
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
 from colmas_app.engine.space import Space
+from colmas_app.engine.watchdog import Watchdog
 from colmas_app.evaluation.idleness import IdlenessLedger
 from colmas_app.evaluation.patterns import PatternTracker
 from colmas_app.policies.base import PatrolContext, Policy, UavConstraints
-from colmas_app.scenario.model import Event, Scenario, Target, Uav, Zone
+from colmas_app.scenario.model import Event, Scenario
 from colmas_app.world.geometry import Path
 
 if TYPE_CHECKING:
@@ -113,6 +114,7 @@ class Engine:
         self.visits: list[Visit] = []
         self.events: list[Event] = list(space.scenario.settings.events)
         self._decisions_at_change: dict[str, int] = {}
+        self.watchdog = Watchdog()
         self.ctx = self._make_context()
         # every UAV's start costs before reset, so a policy can plan the whole team (partition's assignment)
         starts = [(u, np.array(spec.start_xy, dtype=float)) for u, spec in space.uavs.items()]
@@ -167,6 +169,7 @@ class Engine:
             if target not in self.ctx.index or not allowed[self.ctx.index[target]]:
                 raise RuntimeError(f"policy {self.policy.name!r} chose {target!r} for {uav}, which is not allowed")
         self.decisions += 1
+        self.watchdog.tick(self.time_s, f"last: {uav} at {at} chose {target}")
         self._fly(uav, target, xy, at, hold_s=max(0.0, float(self.ctx.hold_s.pop(uav, 0.0))))
 
     def _fly(self, uav: str, target: str, xy: np.ndarray, at: str | None = None, *, hold_s: float = 0.0) -> None:
@@ -289,14 +292,7 @@ class Engine:
 
     # ------------------------------------------------------------------ edits
     def apply_event(self, ev: Event) -> None:
-        s = self.space.scenario
-        if ev.add is not None:
-            s = s.with_feature(ev.add)
-        elif ev.remove is not None:
-            s = s.without(ev.remove)
-        elif ev.move is not None:
-            s = _moved(s, *ev.move)
-        self.apply_scenario(s)
+        self.apply_scenario(self.space.scenario.with_event(ev))
 
     def apply_scenario(self, scenario: Scenario) -> None:
         """A live edit: the world re-plans, legs re-route from where the UAVs are, the policy adapts."""
@@ -345,15 +341,6 @@ class Engine:
             return False
         need = self.space.scenario.settings.learning.stable_decisions
         return all(self.tracker.decisions(u) - self._decisions_at_change.get(u, 0) >= need for u in self.space.uavs)
-
-
-def _moved(s: Scenario, fid: str, lonlat: tuple[float, float]) -> Scenario:
-    f = s.get(fid)
-    if isinstance(f, (Target, Uav)):
-        return s.with_feature(replace(f, position=lonlat))
-    if isinstance(f, Zone) and f.centre is not None:
-        return s.with_feature(replace(f, centre=lonlat))
-    return s
 
 
 def _truncate(path: Path, length_m: float) -> Path:

@@ -165,6 +165,7 @@ class FastForward:
             done = self._chunk(arrays, t_end)
             total += done
             self.decisions += done
+            self.engine.watchdog.tick(self.engine.time_s, "compiled path", decisions=done)
             if done < CHUNK:
                 return total
 

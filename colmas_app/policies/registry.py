@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import difflib
 from collections.abc import Callable
+from typing import get_args
 
 from colmas_app.errors import ColmasError
 from colmas_app.policies.base import Policy
@@ -20,7 +21,7 @@ from colmas_app.policies.baselines import (
     RandomPolicy,
     ReactivePolicy,
 )
-from colmas_app.scenario.model import LearningSettings
+from colmas_app.scenario.model import LearningSettings, Strategy
 
 __all__ = ["BASELINES", "STRATEGIES", "check_strategy", "make_policy"]
 
@@ -41,8 +42,9 @@ _MAKERS: dict[str, Callable[[LearningSettings], Policy]] = {
     "random": lambda s: RandomPolicy(),
 }
 
-STRATEGIES: tuple[str, ...] = tuple(_MAKERS)
-"""Every strategy name, the learner first."""
+STRATEGIES: tuple[str, ...] = get_args(Strategy)
+"""Every strategy name, the learner first (the ``Strategy`` type of the scenario model)."""
+assert set(STRATEGIES) == set(_MAKERS), "add a new strategy to scenario.model.Strategy too"
 BASELINES: tuple[str, ...] = tuple(n for n in STRATEGIES if n != "qlearning")
 """The strategies the learner is compared with."""
 

@@ -9,14 +9,14 @@ Unknown feature properties are kept in ``extra`` and written back, so read → w
 from __future__ import annotations
 
 import json
-import math
 import os
-import tempfile
-from collections.abc import Set as AbstractSet
 from pathlib import Path
 from typing import Any
 
-from colmas_app.errors import Problem, ScenarioError
+from colmas_app import limits
+from colmas_app.errors import ColmasError, Problem, ScenarioError
+from colmas_app.scenario import validation
+from colmas_app.scenario.atomic import write_text_atomic
 from colmas_app.scenario.model import (
     PALETTE,
     SCHEMA_VERSION,
@@ -34,7 +34,8 @@ from colmas_app.scenario.model import (
     Uav,
     Zone,
 )
-from colmas_app.scenario.settings_io import from_mapping, suggest, to_mapping
+from colmas_app.scenario.settings_io import from_mapping, to_mapping
+from colmas_app.scenario.validation import KINDS, MOTION_MODELS, suggest
 
 __all__ = [
     "KINDS",
@@ -48,8 +49,6 @@ __all__ = [
     "write_json_atomic",
     "dumps_scenario",
 ]
-
-KINDS = ("target", "uav", "no_flight_zone", "danger_zone", "desired_path", "no_flight_path", "no_flight_target")
 
 _KNOWN_PROPS = {
     "target": {"kind", "id", "name", "motion"},
@@ -72,18 +71,14 @@ class _Reader:
         self.problems.append(Problem(place, field, message))
 
     def number(self, props: dict[str, Any], key: str, place: str, *, default: float | None,
-               positive: bool = False, nonneg: bool = False) -> float | None:
+               prefix: str = "properties.") -> float | None:
+        """A finite number (its range is checked by :mod:`~colmas_app.scenario.validation` once read)."""
         value = props.get(key, default)
         if value is None:
             return None
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-            self.add(place, f"properties.{key}", f"expected a number, got {value!r}")
-            return default
-        if positive and value <= 0:
-            self.add(place, f"properties.{key}", f"must be > 0, got {value}")
-            return default
-        if nonneg and value < 0:
-            self.add(place, f"properties.{key}", f"must be >= 0, got {value}")
+        bad = validation.number_problem(value, place, f"{prefix}{key}")
+        if bad is not None:
+            self.problems.append(bad)
             return default
         return float(value)
 
@@ -92,7 +87,7 @@ class _Reader:
             self.add(place, field, f"expected a position [lon, lat], got {value!r}")
             return None
         lon, lat = value[0], value[1]
-        if any(isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) for v in (lon, lat)):
+        if any(validation.number_problem(v, place, field) is not None for v in (lon, lat)):
             self.add(place, field, f"coordinates must be finite numbers [lon, lat], got {list(value)!r}")
             return None
         if not (-180 <= lon <= 180 and -90 <= lat <= 90):
@@ -104,6 +99,10 @@ class _Reader:
     def ring(self, value: Any, place: str, field: str, *, closed: bool) -> tuple[LonLat, ...] | None:
         if not isinstance(value, list) or len(value) < 2:
             self.add(place, field, "expected a list of [lon, lat] positions")
+            return None
+        if len(value) > limits.MAX_RING_POINTS:
+            self.add(place, field, f"{len(value)} positions, more than the limit of {limits.MAX_RING_POINTS}: "
+                     "simplify the line")
             return None
         pts = [self.lonlat(v, place, f"{field}[{i}]") for i, v in enumerate(value)]
         if any(p is None for p in pts):
@@ -141,10 +140,9 @@ def _motion(r: _Reader, value: Any, place: str) -> Motion:
         r.add(place, "properties.motion", f"expected an object like {{\"model\": \"static\"}}, got {value!r}")
         return Motion()
     model = value.get("model", "static")
-    known = ("static", "random_waypoint", "loop")
-    if model not in known:
-        r.add(place, "properties.motion.model", f"unknown motion model {model!r}{suggest(str(model), known)}; "
-              f"use one of {', '.join(known)}")
+    bad = validation.option_problem(model, MOTION_MODELS, place, "properties.motion.model", what="motion model")
+    if bad is not None:
+        r.problems.append(bad)
         return Motion()
     for key in value:
         if key not in ("model", "speed_mps", "area", "area_radius_m", "path"):
@@ -152,9 +150,10 @@ def _motion(r: _Reader, value: Any, place: str) -> Motion:
                   "area_radius_m, path")
     if model == "static":
         return Motion()
-    speed = r.number(value, "speed_mps", place, default=None, positive=True)
+    speed = r.number(value, "speed_mps", place, default=None, prefix="properties.motion.")
     if speed is None:
-        r.add(place, "properties.motion.speed_mps", f"a {model} target needs a positive speed_mps")
+        if "speed_mps" not in value:
+            r.add(place, "properties.motion.speed_mps", f"a {model} target needs a positive speed_mps")
         speed = 1.0
     if model == "loop":
         path = r.ring(value.get("path"), place, "properties.motion.path", closed=False)
@@ -166,7 +165,7 @@ def _motion(r: _Reader, value: Any, place: str) -> Motion:
     area = None
     if value.get("area") is not None:
         area = r.ring(value.get("area"), place, "properties.motion.area", closed=True)
-    radius = r.number(value, "area_radius_m", place, default=None, positive=True)
+    radius = r.number(value, "area_radius_m", place, default=None, prefix="properties.motion.")
     if area is None and radius is None and value.get("area") is None:
         r.add(place, "properties.motion", "a random_waypoint target needs an 'area' ring or an 'area_radius_m'")
     return Motion(model="random_waypoint", speed_mps=speed, area=area, area_radius_m=radius)
@@ -190,9 +189,10 @@ def feature_from_dict(feat: Any, index: int, r: _Reader, uav_index: int = 0) -> 
         r.add(f"features[{index}]", "id", "every feature needs a unique string id (e.g. \"t-1\")")
         fid = None
     place = _place(fid, index)
-    kind = props.get("kind")
-    if kind not in KINDS:
-        r.add(place, "properties.kind", f"unknown kind {kind!r}{suggest(str(kind), KINDS)}; use one of {', '.join(KINDS)}")
+    kind: Any = props.get("kind")
+    bad = validation.option_problem(kind, KINDS, place, "properties.kind", what="kind")
+    if bad is not None:
+        r.problems.append(bad)
         return None
     geom = feat.get("geometry")
     gtype = geom.get("type") if isinstance(geom, dict) else None
@@ -212,21 +212,20 @@ def feature_from_dict(feat: Any, index: int, r: _Reader, uav_index: int = 0) -> 
         if kind == "target":
             return Target(id=fid, position=pos, motion=_motion(r, props.get("motion"), place), name=name,
                           extra=_extra(props, kind))
-        speed = r.number(props, "speed_mps", place, default=25.0, positive=True)
+        speed = r.number(props, "speed_mps", place, default=25.0)
         colour = props.get("colour", PALETTE[uav_index % len(PALETTE)])
         if not (isinstance(colour, str) and len(colour) == 7 and colour.startswith("#")
                 and all(c in "0123456789abcdefABCDEF" for c in colour[1:])):
             r.add(place, "properties.colour", f"expected a colour like \"#e6194b\", got {colour!r}")
             colour = PALETTE[uav_index % len(PALETTE)]
-        return Uav(id=fid, position=pos, speed_mps=speed or 25.0,
+        return Uav(id=fid, position=pos, speed_mps=25.0 if speed is None else speed,
                    altitude_m=r.number(props, "altitude_m", place, default=None),
-                   perception_radius_m=r.number(props, "perception_radius_m", place, default=1000.0, nonneg=True)
-                   or 0.0,
+                   perception_radius_m=r.number(props, "perception_radius_m", place, default=1000.0) or 0.0,
                    colour=colour.lower(), name=name, extra=_extra(props, kind))
     if kind in ("no_flight_zone", "danger_zone"):
         if gtype == "Point":
             centre = r.lonlat(coords, place, "geometry.coordinates")
-            radius = r.number(props, "radius_m", place, default=None, positive=True)
+            radius = r.number(props, "radius_m", place, default=None)
             if "radius_m" not in props:
                 r.add(place, "properties.radius_m", "a circular zone (Point geometry) needs radius_m > 0 [m]")
             if centre is None or radius is None:
@@ -274,8 +273,9 @@ def _events(r: _Reader, value: Any, uav_count: int) -> tuple[Event, ...]:
             r.add(place, "", "expected an object")
             continue
         at = ev.get("at_s")
-        if isinstance(at, bool) or not isinstance(at, (int, float)) or not math.isfinite(at) or at < 0:
-            r.add(place, "at_s", f"expected a time >= 0 [s], got {at!r}")
+        bad = validation.range_problem(at, validation.PROPERTY_RANGES["event.at_s"], place, "at_s")
+        if bad is not None or not isinstance(at, int | float):
+            r.problems += [bad] if bad is not None else []
             continue
         actions = [k for k in ("add", "remove", "move") if k in ev]
         for k in ev:
@@ -306,7 +306,7 @@ def _events(r: _Reader, value: Any, uav_count: int) -> tuple[Event, ...]:
     return tuple(sorted(out, key=lambda e: e.at_s))
 
 
-def _settings(r: _Reader, value: Any, uav_count: int) -> Settings:
+def _settings(r: _Reader, value: Any, uav_count: int, source: str | None) -> Settings:
     if value is None:
         return Settings()
     if not isinstance(value, dict):
@@ -316,7 +316,7 @@ def _settings(r: _Reader, value: Any, uav_count: int) -> Settings:
     if schema != SCHEMA_VERSION:
         r.add("colmas", "schema", f"unknown schema version {schema!r}: this COLMAS reads version {SCHEMA_VERSION}; "
               "upgrade COLMAS or re-save the scenario with this version")
-        raise ScenarioError(r.problems)
+        raise ScenarioError(r.problems, source=source)
     settings = from_mapping(Settings, value, "colmas", r.problems, skip=("events", "terrain", "simulation", "learning"))
     sections = {"terrain": TerrainSettings, "simulation": SimulationSettings, "learning": LearningSettings}
     parts: dict[str, Any] = {}
@@ -328,22 +328,6 @@ def _settings(r: _Reader, value: Any, uav_count: int) -> Settings:
             r.add("colmas", key, "expected an object")
             continue
         parts[key] = from_mapping(cls, sub, f"colmas.{key}", r.problems)
-    sim = parts.get("simulation", SimulationSettings())
-    if sim.horizon_s <= 0:
-        r.add("colmas.simulation", "horizon_s", "must be > 0 [s]")
-    if sim.visit_radius_m <= 0:
-        r.add("colmas.simulation", "visit_radius_m", "must be > 0 [m]")
-    if sim.dt_s <= 0:
-        r.add("colmas.simulation", "dt_s", "must be > 0 [s]")
-    if not 0 <= sim.warmup_fraction < 1:
-        r.add("colmas.simulation", "warmup_fraction", "must be in [0, 1)")
-    learn = parts.get("learning", LearningSettings())
-    if learn.actions < 1:
-        r.add("colmas.learning", "actions", "must be >= 1")
-    if not 0 < learn.alpha <= 1:
-        r.add("colmas.learning", "alpha", "must be in (0, 1]")
-    if not 0 <= learn.gamma < 1:
-        r.add("colmas.learning", "gamma", "must be in [0, 1)")
     return Settings(schema=settings.schema, name=settings.name, description=settings.description,
                     events=_events(r, value.get("events"), uav_count), **parts)
 
@@ -359,9 +343,18 @@ def scenario_from_dict(data: Any, *, base_dir: str | None = None, source: str | 
     if not isinstance(feats, list):
         r.add("top level", "features", "expected a list of features")
         raise ScenarioError(r.problems, source=source)
+    if validation.json_depth(data) > limits.MAX_JSON_DEPTH:
+        r.add("top level", "", f"the JSON is nested more than {limits.MAX_JSON_DEPTH} levels deep; a scenario "
+              "needs 6: remove the deeply nested values")
+        raise ScenarioError(r.problems, source=source)
+    n_events = len(data["colmas"].get("events") or []) if isinstance(data.get("colmas"), dict) else 0
+    if len(feats) + (n_events if isinstance(n_events, int) else 0) > limits.MAX_FEATURES:
+        r.add("top level", "features", f"{len(feats)} features, more than the limit of {limits.MAX_FEATURES}: "
+              "split the scenario")
+        raise ScenarioError(r.problems, source=source)
     n_uav = sum(1 for f in feats if isinstance(f, dict) and isinstance(f.get("properties"), dict)
                 and f["properties"].get("kind") == "uav")
-    settings = _settings(r, data.get("colmas"), n_uav)
+    settings = _settings(r, data.get("colmas"), n_uav, source)
     groups: dict[type, list[Any]] = {Target: [], Uav: [], Zone: [], Constraint: []}
     seen: dict[str, int] = {}
     for i, feat in enumerate(feats):
@@ -376,52 +369,45 @@ def scenario_from_dict(data: Any, *, base_dir: str | None = None, source: str | 
     scenario = Scenario(settings=settings, targets=tuple(groups[Target]), uavs=tuple(groups[Uav]),
                         zones=tuple(groups[Zone]), constraints=tuple(groups[Constraint]), base_dir=base_dir)
     # Features that failed to read still have their ids: naming them is not a second mistake.
-    raw_ids = {str(f.get("id", (f.get("properties") or {}).get("id"))) for f in feats if isinstance(f, dict)}
-    r.problems += reference_problems(scenario, also_known=raw_ids)
+    raw_ids = {str(f["id"]) for f in feats if isinstance(f, dict) and "id" in f}
+    raw_ids |= {str(f["properties"]["id"]) for f in feats if isinstance(f, dict)
+                and isinstance(f.get("properties"), dict) and "id" in f["properties"]}
+    r.problems += validation.reference_problems(scenario, unread=raw_ids - scenario.ids())
+    r.problems += validation.settings_problems(settings)
+    r.problems += validation.event_problems(settings.events)
+    for f in scenario.features:
+        r.problems += validation.feature_problems(f, _place(f.id, seen[f.id]))
     if r.problems:
         raise ScenarioError(r.problems, source=source)
     return scenario
 
 
-def reference_problems(scenario: Scenario, *, also_known: AbstractSet[str] = frozenset()) -> list[Problem]:
-    """Constraints and events that name UAVs or targets the scenario does not have.
-
-    ``also_known`` holds ids of features that failed to read: naming them is not a second mistake.
-    """
-    problems = []
-    targets = {t.id for t in scenario.targets}
-    uavs = {u.id for u in scenario.uavs}
-    for c in scenario.constraints:
-        place = f"feature '{c.id}'"
-        if c.uav not in uavs and c.uav not in also_known:
-            problems.append(Problem(place, "properties.uav", f"no UAV has id {c.uav!r}{suggest(c.uav, uavs)}"))
-        for key, ref in (("from", c.from_target), ("to", c.to_target), ("target", c.target)):
-            if ref is not None and ref not in targets and ref not in also_known:
-                problems.append(Problem(place, f"properties.{key}", f"no target has id {ref!r}{suggest(ref, targets)}"))
-    known = scenario.ids()
-    for i, ev in enumerate(scenario.settings.events):
-        known |= {ev.add.id} if ev.add is not None else set()
-        ref = ev.remove or (ev.move[0] if ev.move else None)
-        if ref is not None and ref not in known and ref not in also_known:
-            problems.append(Problem(f"colmas.events[{i}]", "remove" if ev.remove else "move.id",
-                                    f"no feature has id {ref!r}{suggest(ref, known)}"))
-    return problems
-
-
 def parse_scenario(text: str | bytes, *, base_dir: str | None = None, source: str = "scenario") -> Scenario:
     """Parse GeoJSON text (e.g. an upload)."""
+    if len(text) > limits.MAX_SCENARIO_BYTES:
+        raise ScenarioError(Problem("file", "", f"{len(text):,} bytes, more than the limit of "
+                                    f"{limits.MAX_SCENARIO_BYTES:,} for a scenario"), source=source)
     try:
         data = json.loads(text)
+    except RecursionError:
+        raise ScenarioError(Problem("file", "", f"the JSON is nested too deeply to read (a scenario needs 6 levels, "
+                                    f"at most {limits.MAX_JSON_DEPTH} are accepted)"), source=source) from None
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
         where = f"line {exc.lineno}, column {exc.colno}" if isinstance(exc, json.JSONDecodeError) else "encoding"
         raise ScenarioError(Problem("file", where, f"not valid JSON: {exc.msg if isinstance(exc, json.JSONDecodeError) else exc}"),
                             source=source) from None
+    except ValueError as exc:  # e.g. an integer of more than 4300 digits
+        raise ScenarioError(Problem("file", "", f"not usable JSON: {exc}"), source=source) from None
     return scenario_from_dict(data, base_dir=base_dir, source=source)
 
 
 def read_scenario(path: str | os.PathLike[str]) -> Scenario:
     p = Path(path)
     try:
+        size = p.stat().st_size
+        if size > limits.MAX_SCENARIO_BYTES:
+            raise ScenarioError(Problem(str(p), "", f"{size:,} bytes, more than the limit of "
+                                        f"{limits.MAX_SCENARIO_BYTES:,} for a scenario"), source=str(p))
         text = p.read_bytes()
     except OSError as exc:
         raise ScenarioError(Problem(str(p), "", f"cannot read the file: {exc.strerror or exc}"), source=str(p)) from None
@@ -500,18 +486,13 @@ def dumps_scenario(s: Scenario) -> str:
 
 
 def write_json_atomic(path: str | os.PathLike[str], data: Any) -> None:
-    """Write JSON next to ``path`` and rename over it, so a failure never leaves a half-written file."""
-    p = Path(path)
-    text = json.dumps(data, indent=1, allow_nan=False)
-    fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".tmp", dir=p.parent if str(p.parent) else ".")
+    """Write JSON atomically (see :func:`~colmas_app.scenario.atomic.write_text_atomic`); non-finite
+    numbers are refused before anything is written."""
     try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-            fh.write("\n")
-        os.replace(tmp, p)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+        text = json.dumps(data, indent=1, allow_nan=False)
+    except ValueError as exc:
+        raise ColmasError(f"cannot write {path}: {exc} (a value is NaN or infinite; nothing was written)") from None
+    write_text_atomic(path, text + "\n")
 
 
 def write_scenario(s: Scenario, path: str | os.PathLike[str]) -> None:

@@ -31,6 +31,10 @@ __all__ = [
     "ZoneKind",
     "ConstraintKind",
     "MotionModel",
+    "ExplorationRule",
+    "LearnerDesign",
+    "Navigation",
+    "Strategy",
 ]
 
 SCHEMA_VERSION = 1
@@ -46,6 +50,11 @@ LonLat = tuple[float, float]
 MotionModel = Literal["static", "random_waypoint", "loop"]
 ZoneKind = Literal["no_flight_zone", "danger_zone"]
 ConstraintKind = Literal["desired_path", "no_flight_path", "no_flight_target"]
+ExplorationRule = Literal["greedy", "epsilon_greedy", "softmax"]
+LearnerDesign = Literal["colmas", "paper"]
+Navigation = Literal["planner", "reactive"]
+Strategy = Literal["qlearning", "cyclic", "partition", "nearest", "reactive", "hpcc", "random"]
+"""Every strategy name (``colmas_app.policies.registry`` builds one policy per name, the learner first)."""
 
 
 @dataclass(frozen=True)
@@ -169,7 +178,7 @@ class SimulationSettings:
     """A target counts as visited when a UAV comes this close [m]."""
     dt_s: float = 1.0
     """Step [s] used while targets move (otherwise the engine jumps from decision to decision)."""
-    navigation: Literal["planner", "reactive"] = "planner"
+    navigation: Navigation = "planner"
     """``planner``: exact shortest paths (A* on the tangent graph); ``reactive``: the paper's simple
     obstacle avoidance, falling back to the planner when it gets stuck."""
     warmup_fraction: float = 0.5
@@ -178,7 +187,7 @@ class SimulationSettings:
 
 @dataclass(frozen=True)
 class ExplorationSettings:
-    rule: Literal["greedy", "epsilon_greedy", "softmax"] = "softmax"
+    rule: ExplorationRule = "softmax"
     temperature: float = 1.0
     """Softmax start temperature (rewards are normalised, so 1 means the same on every scenario)."""
     min_temperature: float = 0.02
@@ -192,8 +201,9 @@ class ExplorationSettings:
 @dataclass(frozen=True)
 class LearningSettings:
     strategy: str = "qlearning"
-    """Which policy runs: ``qlearning`` or a baseline name (``cyclic``, ``partition``, ...)."""
-    learner: Literal["colmas", "paper"] = "colmas"
+    """Which policy runs: ``qlearning`` or a baseline name (``cyclic``, ``partition``, ...): one of
+    :data:`Strategy` (checked by :mod:`colmas_app.scenario.validation`)."""
+    learner: LearnerDesign = "colmas"
     """``paper``: the paper's state (last target) and team reward taken literally; ``colmas``: the
     measured default (richer state, reward = idleness of the target reached)."""
     actions: int = 3
@@ -275,6 +285,22 @@ class Scenario:
             zones=tuple(z for z in self.zones if z.id != feature_id),
             constraints=tuple(c for c in self.constraints if keep_constraint(c)),
         )
+
+    def with_event(self, event: Event) -> Scenario:
+        """The scenario after a timed event: a feature added, removed, or moved (a target, a UAV's start, a
+        circular zone; moving anything else changes nothing)."""
+        if event.add is not None:
+            return self.with_feature(event.add)
+        if event.remove is not None:
+            return self.without(event.remove)
+        if event.move is not None:
+            fid, lonlat = event.move
+            f = self.get(fid)
+            if isinstance(f, Target | Uav):
+                return self.with_feature(replace(f, position=lonlat))
+            if isinstance(f, Zone) and f.centre is not None:
+                return self.with_feature(replace(f, centre=lonlat))
+        return self
 
     def with_settings(self, settings: Settings) -> Scenario:
         return replace(self, settings=settings)

@@ -7,21 +7,14 @@ Every problem is collected (wrong type, value out of its options, unknown key wi
 from __future__ import annotations
 
 import dataclasses
-import difflib
-import math
 import types
 import typing
 from typing import Any, Literal, get_args, get_origin, get_type_hints
 
 from colmas_app.errors import Problem
+from colmas_app.scenario.validation import number_problem, option_problem, suggest
 
 __all__ = ["from_mapping", "to_mapping", "suggest"]
-
-
-def suggest(word: str, options: typing.Iterable[str]) -> str:
-    """`` (did you mean 'x'?)`` when a close option exists, else ``""``."""
-    close = difflib.get_close_matches(word, list(options), n=1, cutoff=0.6)
-    return f" (did you mean '{close[0]}'?)" if close else ""
 
 
 def _describe(tp: Any) -> str:
@@ -49,14 +42,18 @@ def _convert(value: Any, tp: Any, place: str, fieldname: str, problems: list[Pro
     if tp is type(None):
         return (value is None), None
     if origin is Literal:
-        if value in get_args(tp):
+        bad = option_problem(value, get_args(tp), place, fieldname)
+        if bad is None:
             return True, value
-        extra = suggest(value, get_args(tp)) if isinstance(value, str) else ""
-        problems.append(Problem(place, fieldname, f"expected {_describe(tp)}, got {value!r}{extra}"))
+        problems.append(bad)
         return False, None
     if tp is float:
-        if isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value):
+        bad = number_problem(value, place, fieldname)
+        if bad is None:
             return True, float(value)
+        if isinstance(value, int | float) and not isinstance(value, bool):
+            problems.append(bad)
+            return False, None
     elif tp is int:
         if isinstance(value, int) and not isinstance(value, bool):
             return True, value

@@ -13,7 +13,9 @@ from pathlib import Path
 from colmas_app.errors import Problem, ScenarioError
 from colmas_app.scenario.geojson_io import read_scenario
 from colmas_app.scenario.model import Scenario
+from colmas_app.scenario.validation import team_problems
 from colmas_app.terrain import Terrain, default_terrain, load_dem
+from colmas_app.terrain.dem import DEFAULT_DEM
 from colmas_app.world.world import World
 
 __all__ = ["load_terrain", "open_scenario", "build_world", "DEFAULT_SCENARIO"]
@@ -24,9 +26,9 @@ DEFAULT_SCENARIO = Path(__file__).resolve().parents[1] / "data" / "default_scena
 
 def load_terrain(scenario: Scenario) -> Terrain:
     """The scenario's DEM (relative to its file), or the embedded default terrain."""
-    dem = scenario.settings.terrain.dem
+    dem, cell_m = scenario.settings.terrain.dem, scenario.settings.terrain.cell_m
     if dem is None:
-        return default_terrain()
+        return default_terrain() if cell_m is None else load_dem(DEFAULT_DEM, cell_m=cell_m)
     path = Path(dem)
     if not path.is_absolute() and scenario.base_dir:
         path = Path(scenario.base_dir) / path
@@ -38,8 +40,13 @@ def load_terrain(scenario: Scenario) -> Terrain:
 
 def build_world(scenario: Scenario, terrain: Terrain | None = None, *, check: bool = True,
                 seed: int | None = None) -> World:
-    """A World for the scenario (``seed`` overrides the scenario's); with ``check``, raise every geometric
-    problem at once."""
+    """A World for the scenario (``seed`` overrides the scenario's); with ``check``, raise every problem that
+    makes it impossible to run (no UAV, no target, a UAV forbidden every target) or, when there is none,
+    every geometric problem at once."""
+    if check:
+        team = team_problems(scenario)
+        if team:
+            raise ScenarioError(team)
     world = World(scenario, terrain if terrain is not None else load_terrain(scenario), seed=seed)
     if check:
         problems = world.geometry_problems()

@@ -10,11 +10,13 @@ from collections.abc import Callable
 
 import numpy as np
 import shapely
-from shapely.geometry import Point, Polygon
 
 __all__ = ["TargetMotion", "StaticMotion", "RandomWaypointMotion", "LoopMotion"]
 
 XY = np.ndarray
+
+DRAWS = 200
+"""Uniform points drawn per waypoint choice (those outside the area or with a forbidden drive are skipped)."""
 
 
 class TargetMotion:
@@ -39,7 +41,7 @@ class RandomWaypointMotion(TargetMotion):
 
     moving = True
 
-    def __init__(self, area: Polygon, speed_mps: float, rng: np.random.Generator,
+    def __init__(self, area: shapely.Geometry, speed_mps: float, rng: np.random.Generator,
                  forbidden: Callable[[XY, XY], bool] | None = None) -> None:
         self.area = area
         shapely.prepare(area)
@@ -49,14 +51,15 @@ class RandomWaypointMotion(TargetMotion):
         self.waypoint: XY | None = None
 
     def _draw(self, start: XY) -> XY:
+        """A uniform point of the area the drive to which is allowed; ``start`` when 200 draws find none
+        (the target then waits a step and tries again, so a sliver of an area cannot stall the run)."""
+        if self.area.is_empty:
+            return start.copy()
         minx, miny, maxx, maxy = self.area.bounds
-        for _ in range(200):
-            p = np.array([self.rng.uniform(minx, maxx), self.rng.uniform(miny, maxy)])
-            if not self.area.contains(Point(p)):
-                continue
-            if self.forbidden is not None and self.forbidden(start, p):
-                continue
-            return p
+        pts = np.column_stack([self.rng.uniform(minx, maxx, DRAWS), self.rng.uniform(miny, maxy, DRAWS)])
+        for p in pts[shapely.contains_xy(self.area, pts[:, 0], pts[:, 1])]:
+            if self.forbidden is None or not self.forbidden(start, p):
+                return np.asarray(p, dtype=float)
         return start.copy()
 
     def advance(self, xy: XY, dt_s: float) -> XY:
@@ -67,6 +70,9 @@ class RandomWaypointMotion(TargetMotion):
                 self.waypoint = self._draw(pos)
             d = self.waypoint - pos
             dist = float(np.hypot(*d))
+            if dist == 0.0:  # no waypoint found this time: wait
+                self.waypoint = None
+                return pos
             if dist > remaining:
                 return pos + d * (remaining / dist)
             pos = self.waypoint

@@ -14,12 +14,14 @@ from dataclasses import dataclass
 import numpy as np
 import shapely
 import shapely.ops
-from shapely.geometry import Point, Polygon
+from scipy.spatial import cKDTree
+from shapely.geometry import Point, Polygon, box
 
 from colmas_app.errors import Problem
-from colmas_app.scenario.model import Scenario, Target, Uav, Zone
+from colmas_app.scenario.model import Feature, LonLat, Scenario, Target, Uav, Zone
+from colmas_app.scenario.validation import team_problems
 from colmas_app.terrain import Terrain
-from colmas_app.world.geometry import Circle, NoPathError, Obstacle, Path, crossings, inside_any
+from colmas_app.world.geometry import Circle, Obstacle, Path, ZoneSet, crossings, inside_any
 from colmas_app.world.motion import LoopMotion, RandomWaypointMotion, StaticMotion, TargetMotion
 from colmas_app.world.planner import Planner
 from colmas_app.world.reactive import navigate
@@ -30,6 +32,10 @@ CLEARANCE_M = 150.0
 """Default flight altitude above the highest terrain cell [m] when the scenario gives none."""
 PERCEPTION_EYE_M = 2.0
 """Height [m] above ground of the point a UAV must see for a target to count as visible."""
+PLANNER_CLEARANCE_M = 1.0
+"""Clearance [m] the planner keeps from every zone (its default): gaps narrower than twice this are walls."""
+MIN_WAYPOINT_AREA_M2 = 100.0
+"""Smallest usable random-waypoint area [m²] (within the terrain, outside no-flight zones)."""
 ESCAPE_MARGIN_M = 5.0
 """How far [m] beyond a zone's edge a UAV caught inside a new zone flies before re-planning."""
 
@@ -57,7 +63,9 @@ def zone_geometry(zone: Zone, terrain: Terrain) -> Obstacle:
     xs, ys = terrain.to_xy(lon, lat)
     poly = Polygon(np.column_stack([xs, ys]))
     if not poly.is_valid:
-        poly = shapely.make_valid(poly).buffer(0)
+        # a spike or repeated corner, repaired (the reader refuses rings that split into several pieces)
+        parts = [g for g in shapely.get_parts(shapely.make_valid(poly)) if g.geom_type == "Polygon"]
+        poly = max(parts, key=lambda g: g.area) if parts else poly.convex_hull
     return poly
 
 
@@ -118,15 +126,24 @@ class World:
         self._from_cache: dict[tuple[float, float, float], np.ndarray] = {}
         self.version += 1
 
+    def waypoint_area(self, t: Target) -> shapely.Geometry:
+        """Where a random-waypoint target may drive: its area within the terrain, outside no-flight zones."""
+        m = t.motion
+        if m.area is not None:
+            area = obstacle_polygon(zone_geometry(Zone(id=t.id, kind="danger_zone", polygon=m.area), self.terrain))
+        else:
+            xy = np.array(self.terrain.to_xy(t.position[0], t.position[1]), dtype=float)
+            area = Point(xy).buffer(m.area_radius_m or 1000.0, quad_segs=16)
+        area = area.intersection(box(0.0, 0.0, self.terrain.width_m, self.terrain.height_m))
+        if self.no_flight:
+            area = area.difference(shapely.unary_union([obstacle_polygon(z) for z in self.no_flight]))
+        return area
+
     def _motion_for(self, t: Target, xy: np.ndarray) -> TargetMotion:
         m = t.motion
         rng = np.random.default_rng(self._motion_seed.spawn(1)[0])
         if m.model == "random_waypoint":
-            if m.area is not None:
-                area = obstacle_polygon(zone_geometry(Zone(id=t.id, kind="danger_zone", polygon=m.area), self.terrain))
-            else:
-                area = Point(xy).buffer(m.area_radius_m or 1000.0, quad_segs=16)
-            return RandomWaypointMotion(area, m.speed_mps, rng, forbidden=self._drive_forbidden)
+            return RandomWaypointMotion(self.waypoint_area(t), m.speed_mps, rng, forbidden=self._drive_forbidden)
         if m.model == "loop" and m.path:
             lon = np.array([p[0] for p in m.path])
             lat = np.array([p[1] for p in m.path])
@@ -323,6 +340,10 @@ class World:
                                         f"({alt:.0f} m AMSL): move it or raise altitude_m"))
                 blocked.add(fid)
         problems += self._reachability_problems([p for p in placed if p[0] not in blocked])
+        problems += self._colocated_problems()
+        problems += self._motion_problems()
+        if not problems:  # events are judged on a sound starting state
+            problems += self._event_problems()
         return problems
 
     def _xy_of(self, f: Target | Uav) -> np.ndarray:
@@ -330,37 +351,152 @@ class World:
             return self.target_xy[f.id]
         return np.array(self.uavs[f.id].start_xy)
 
+    def _faces(self, altitude_m: float, xy: np.ndarray) -> np.ndarray:
+        """(N,) which face of the free space each point lies in: -1 for the unbounded outside, else the index
+        of the smallest hole of the obstacles' union around it. Two points outside every obstacle are
+        connected by a flight path exactly when they share a face; linear in the number of points."""
+        obstacles = self.obstacles(altitude_m)
+        faces = np.full(len(xy), -1, dtype=np.intp)
+        if not obstacles or len(xy) == 0:
+            return faces
+        union = shapely.unary_union([obstacle_polygon(ob).buffer(PLANNER_CLEARANCE_M) for ob in obstacles])
+        holes = [Polygon(ring) for part in shapely.get_parts(union) if part.geom_type == "Polygon"
+                 for ring in part.interiors]
+        if not holes:
+            return faces
+        area = np.array([h.area for h in holes])
+        pts, inside = shapely.STRtree(holes).query(shapely.points(xy), predicate="within")
+        order = np.argsort(-area[inside], kind="stable")  # the smallest hole around a point is written last
+        faces[pts[order]] = inside[order]
+        return faces
+
     def _reachability_problems(self, placed: list[tuple[str, str, np.ndarray]]) -> list[Problem]:
+        """Targets no UAV can reach, and UAVs that can reach none of the targets they may visit."""
         problems: list[Problem] = []
         targets = [(fid, xy) for fid, what, xy in placed if what == "target"]
         uavs = [(fid, xy) for fid, what, xy in placed if what == "UAV"]
         if not targets or not uavs:
             return problems
+        forbidden: dict[str, set[str]] = {}
+        for c in self.scenario.constraints:
+            if c.kind == "no_flight_target" and c.target is not None:
+                forbidden.setdefault(c.uav, set()).add(c.target)
         by_alt: dict[float, list[tuple[str, np.ndarray]]] = {}
         for fid, xy in uavs:
             by_alt.setdefault(round(self.uavs[fid].altitude_m, 1), []).append((fid, xy))
-        reach = {fid: False for fid, _ in targets}
+        txy = np.array([xy for _, xy in targets])
+        reach = np.zeros(len(targets), dtype=bool)
         for alt, group in by_alt.items():
-            obstacles = self.obstacles(alt)
-            # a UAV starting inside an obstacle is reported on its own; judge reachability from the others
-            group = [(fid, xy) for fid, xy in group if not bool(inside_any(obstacles, xy)[()])]
-            if not group:
-                continue
-            pts = np.array([xy for _, xy in targets] + [xy for _, xy in group])
-            try:
-                cost = self.planner(alt).cost_matrix(pts)
-            except NoPathError:
-                continue
-            nt = len(targets)
-            for j, (fid, _) in enumerate(targets):
-                if np.any(np.isfinite(cost[nt:, j])):
-                    reach[fid] = True
-        for fid, ok in reach.items():
-            if not ok:
-                problems.append(Problem(f"feature '{fid}'", "geometry.coordinates",
-                                        "no UAV can reach this target: no-flight zones (or high ground) wall it in; "
-                                        "open a gap, move the target, or raise the flight altitude"))
+            t_face = self._faces(alt, txy)
+            u_face = self._faces(alt, np.array([xy for _, xy in group]))
+            t_inside = inside_any(self.obstacles(alt), txy) if self.obstacles(alt) else np.zeros(len(txy), bool)
+            for (fid, _), face in zip(group, u_face, strict=True):
+                mine = (t_face == face) & ~t_inside
+                reach |= mine
+                banned = forbidden.get(fid, set())
+                if mine.any() and all(targets[j][0] in banned for j in np.flatnonzero(mine)):
+                    problems.append(Problem(f"feature '{fid}'", "", "this UAV can reach only targets its "
+                                            "no_flight_target constraints forbid: remove one of them or move it"))
+                elif not mine.any():
+                    problems.append(Problem(f"feature '{fid}'", "geometry.coordinates",
+                                            "this UAV can reach no target: no-flight zones (or high ground) wall it "
+                                            "in; open a gap, move it, or raise its altitude"))
+        for j in np.flatnonzero(~reach):
+            problems.append(Problem(f"feature '{targets[j][0]}'", "geometry.coordinates",
+                                    "no UAV can reach this target: no-flight zones (or high ground) wall it in; "
+                                    "open a gap, move the target, or raise the flight altitude"))
         return problems
+
+    def _colocated_problems(self) -> list[Problem]:
+        """Targets closer together than the visit radius: refused (a UAV at one visits both, and flying
+        between them takes no time), with the nearest neighbour named."""
+        ids = self.target_ids
+        if len(ids) < 2:
+            return []
+        xy = self.targets_array()
+        dist, nn = cKDTree(xy).query(xy, k=2)
+        problems: list[Problem] = []
+        for i in np.flatnonzero(dist[:, 1] < self.visit_radius_m):
+            j = int(nn[i, 1])
+            if j > i or dist[j, 1] >= self.visit_radius_m or int(nn[j, 1]) != i:
+                problems.append(Problem(f"feature '{ids[i]}'", "geometry.coordinates",
+                                        f"{dist[i, 1]:.1f} m from target '{ids[j]}', closer than visit_radius_m "
+                                        f"({self.visit_radius_m:g} m): a UAV at one visits both; merge them into "
+                                        "one target or move one away"))
+        return problems
+
+    def _motion_problems(self) -> list[Problem]:
+        """Loop paths off the terrain or through a no-flight zone; random-waypoint areas with no room."""
+        problems: list[Problem] = []
+        zones = ZoneSet(self.no_flight) if self.no_flight else None
+        names = [z.id for z in self.scenario.zones if z.kind == "no_flight_zone"]
+        for t in self.scenario.targets:
+            m, place = t.motion, f"feature '{t.id}'"
+            if m.model == "loop" and m.path:
+                xy = np.column_stack(self.terrain.to_xy(np.array([p[0] for p in m.path]),
+                                                        np.array([p[1] for p in m.path])))
+                off = np.flatnonzero(~np.asarray(self.terrain.contains_xy(xy[:, 0], xy[:, 1]), dtype=bool))
+                if off.size:
+                    problems.append(Problem(place, f"properties.motion.path[{int(off[0])}]",
+                                            f"{off.size} position(s) of the loop lie outside the terrain: "
+                                            "move them inside or load a DEM that covers them"))
+                    continue
+                if zones is not None:
+                    route = np.vstack([self.target_xy[t.id][None, :], xy, xy[:1]])
+                    hit = zones.blocking(route[:-1], route[1:]).any(axis=0)
+                    for k in np.flatnonzero(hit):
+                        problems.append(Problem(place, "properties.motion.path",
+                                                f"the loop drives through no-flight zone '{names[k]}', where no UAV "
+                                                "can reach the target: route it around the zone"))
+            elif m.model == "random_waypoint" and self.waypoint_area(t).area < MIN_WAYPOINT_AREA_M2:
+                problems.append(Problem(place, "properties.motion.area" if m.area else "properties.motion.area_radius_m",
+                                        f"the random-waypoint area has less than {MIN_WAYPOINT_AREA_M2:g} m² within "
+                                        "the terrain and outside no-flight zones: enlarge it or move it"))
+        return problems
+
+    def _event_problems(self) -> list[Problem]:
+        """Each timed event applied in turn: what it adds or moves must lie on the terrain, and after it
+        every UAV must still have a target it may visit outside the no-flight zones."""
+        problems: list[Problem] = []
+        state = self.scenario
+        for i, ev in enumerate(self.scenario.settings.events):
+            place = f"colmas.events[{i}]"
+            state = state.with_event(ev)
+            where = ev.move[1] if ev.move is not None else _anchor(ev.add) if ev.add is not None else None
+            if where is not None and not bool(self.terrain.contains_xy(*self.terrain.to_xy(*where))):
+                problems.append(Problem(place, "move.coordinates" if ev.move else "add.geometry",
+                                        f"[{where[0]:.5f}, {where[1]:.5f}] lies outside the terrain: "
+                                        "move it inside or load a DEM that covers it"))
+                continue
+            after = World(state, self.terrain, seed=self.seed)
+            for p in after._colocated_problems():
+                problems.append(Problem(place, "", f"after this event at {ev.at_s:g} s, {p.place}: {p.message}"))
+            live = {alt: ~inside_any(after.obstacles(alt), after.targets_array())
+                    if after.obstacles(alt) and after.target_xy else np.ones(len(after.target_xy), bool)
+                    for alt in {round(u.altitude_m, 1) for u in after.uavs.values()}}
+            for p in team_problems(state):
+                problems.append(Problem(place, "", f"after this event at {ev.at_s:g} s, {p.place}: {p.message}"))
+            banned: dict[str, set[str]] = {}
+            for c in state.constraints:
+                if c.kind == "no_flight_target" and c.target is not None:
+                    banned.setdefault(c.uav, set()).add(c.target)
+            for u, spec in after.uavs.items():
+                ok = [tid for tid, free in zip(after.target_ids, live[round(spec.altitude_m, 1)], strict=True)
+                      if free and tid not in banned.get(u, set())]
+                if after.target_xy and not ok:
+                    problems.append(Problem(place, "", f"after this event at {ev.at_s:g} s, UAV '{u}' has no target "
+                                                       "it may visit outside the no-flight zones: shrink or move "
+                                                       "the zone, or keep a target free"))
+        return problems
+
+
+def _anchor(f: Feature) -> LonLat | None:
+    """A feature's reference position (point, circle centre, first corner), or None."""
+    if isinstance(f, Target | Uav):
+        return f.position
+    if isinstance(f, Zone):
+        return f.centre if f.centre is not None else (f.polygon[0] if f.polygon else None)
+    return None
 
 
 def terrain_bounds_lonlat(t: Terrain) -> tuple[float, float, float, float]:
