@@ -4,8 +4,11 @@ from __future__ import annotations
 
 import argparse
 import json
+import signal
 import sys
-from collections.abc import Sequence
+import threading
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -65,17 +68,38 @@ def _progress_bar(quiet: bool) -> Any:
     return show
 
 
+def _check_run_options(args: argparse.Namespace) -> None:
+    """``--seed`` and ``--sim-time`` in the ranges of the settings they override."""
+    from colmas_app.scenario.validation import SETTING_RANGES, range_problem
+
+    for value, option, key in ((args.seed, "--seed", "simulation.seed"), (args.sim_time, "--sim-time", "simulation.horizon_s")):
+        bad = None if value is None else range_problem(value, SETTING_RANGES[key], option, "")
+        if bad is not None:
+            raise ColmasError(f"{option}: {bad.message}")
+
+
+def _inputs(space: Any, scenario_path: str) -> list[str]:
+    """The files a run reads: the scenario and its DEM."""
+    files = [scenario_path]
+    dem = space.scenario.settings.terrain.dem
+    base = space.scenario.base_dir
+    if dem is not None:
+        files.append(str(Path(base) / dem) if base and not Path(dem).is_absolute() else dem)
+    return files
+
+
 def cmd_run(args: argparse.Namespace) -> int:
     from colmas_app.engine.headless import run_headless
     from colmas_app.export.solution import solution_geojson, summary_dict, write_solution
-    from colmas_app.policies.registry import make_policy
+    from colmas_app.policies.registry import check_strategy, make_policy
+    from colmas_app.scenario.atomic import check_output_path
 
-    out = Path(args.output)
-    if out.parent and not out.parent.exists():
-        raise ColmasError(f"-o {out}: the folder {out.parent} does not exist; create it or choose another path")
+    _check_run_options(args)
+    check_output_path(args.output, inputs=[args.scenario])  # before any work: a bad path costs nothing
     space = open_space(args.scenario, uavs=args.uavs, seed=args.seed, sim_time_s=args.sim_time)
+    out = check_output_path(args.output, inputs=_inputs(space, args.scenario))
     settings = space.scenario.settings
-    strategy = args.strategy or settings.learning.strategy
+    strategy = check_strategy(args.strategy or settings.learning.strategy)
     policy = make_policy(strategy, settings.learning)
     result = run_headless(space, policy, strategy=strategy, sim_time_s=args.sim_time,
                           until_converged=args.until_converged, seed=args.seed,
@@ -84,9 +108,9 @@ def cmd_run(args: argparse.Namespace) -> int:
         sys.stderr.write("\n")
     terrain = getattr(space, "terrain", None)
     sol = solution_geojson(result.engine, terrain, strategy=strategy, plan=result.plan, run_time_s=result.wall_s)
-    write_solution(str(out), sol)
+    write_solution(args.output, sol)
     if args.json:
-        print(json.dumps({"output": str(out), "strategy": strategy, "converged": result.converged,
+        print(json.dumps({"output": str(args.output), "strategy": strategy, "converged": result.converged,
                           "sim_time_s": result.engine.time_s, "decisions": result.engine.decisions,
                           "wall_s": round(result.wall_s, 3), "patterns": result.cycles,
                           "online": summary_dict(result.online),
@@ -106,7 +130,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         print(f"patterns as fixed plans: average idleness {p.average_idleness_s:,.1f} s per target, "
               f"worst {p.worst_idleness_s:,.0f} s")
     print(f"danger-zone crossings {sum(result.engine.danger_crossings.values())}, "
-          f"distance flown {sum(result.engine.flown_m().values()) / 1000:,.1f} km; solution written to {out}")
+          f"distance flown {sum(result.engine.flown_m().values()) / 1000:,.1f} km; solution written to {args.output}"
+          + (f" (through the link to {out})" if Path(args.output).is_symlink() else ""))
     return 0
 
 
@@ -184,10 +209,28 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+@contextmanager
+def _sigterm_exits() -> Iterator[None]:
+    """SIGTERM raises SystemExit(143) while a command runs, so every ``finally`` (temporary files) runs."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def stop(signum: int, frame: Any) -> None:
+        raise SystemExit(128 + signum)
+
+    previous = signal.signal(signal.SIGTERM, stop)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
-        return int(args.func(args))
+        with _sigterm_exits():
+            return int(args.func(args))
     except ScenarioError as exc:
         print(exc.report(), file=sys.stderr)
         return 2
@@ -195,6 +238,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"colmas: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
+        print("colmas: interrupted; nothing was written", file=sys.stderr)
         return 130
 
 

@@ -13,10 +13,11 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from typing import get_args
 
 import numpy as np
 
-from colmas_app.scenario.model import ExplorationSettings
+from colmas_app.scenario.model import ExplorationRule, ExplorationSettings
 
 __all__ = ["BLOCK", "Explorer", "softmax_probabilities"]
 
@@ -39,16 +40,11 @@ class Explorer:
 
     def __init__(self, settings: ExplorationSettings, rng: np.random.Generator, *,
                  value_scale: float = 1.0) -> None:
-        if settings.rule not in ("greedy", "epsilon_greedy", "softmax"):
-            raise ValueError(f"unknown exploration rule {settings.rule!r}: "
-                             "expected 'greedy', 'epsilon_greedy' or 'softmax'")
-        if not 0.0 < settings.decay <= 1.0:
-            raise ValueError(f"exploration decay must lie in (0, 1], got {settings.decay}")
+        # ranges and options are checked when a scenario is read (colmas_app.scenario.validation)
+        assert settings.rule in get_args(ExplorationRule) and 0.0 < settings.decay <= 1.0, settings
         self.rule = settings.rule
         if settings.rule == "softmax":
-            if not settings.temperature > 0 or not settings.min_temperature > 0:
-                raise ValueError("softmax temperatures must be > 0, got "
-                                 f"{settings.temperature} and min {settings.min_temperature}")
+            assert settings.temperature > 0 and settings.min_temperature > 0, settings
             self.start, self.floor = float(settings.temperature), float(settings.min_temperature)
         elif settings.rule == "epsilon_greedy":
             self.start, self.floor = float(settings.epsilon), float(settings.min_epsilon)

@@ -44,13 +44,14 @@ patterns clean cycles (extracted plan ≈ online figure). The learned Q̃ adds l
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import get_args
 
 import numpy as np
 
 from colmas_app.policies.base import PatrolContext
 from colmas_app.policies.candidates import CandidateMode, CandidateSets, build_candidates
 from colmas_app.policies.exploration import Explorer
-from colmas_app.scenario.model import LearningSettings
+from colmas_app.scenario.model import LearnerDesign, LearningSettings
 
 __all__ = [
     "BUSY_PENALTY",
@@ -314,10 +315,8 @@ class QLearningPolicy(_CandidatePolicy):
         super().__init__(settings, candidates=candidates or ("nearest" if learner == "paper" else "nearest+tour"),
                          reheat=reheat)
         s = self.settings
-        if s.learner not in ("paper", "colmas"):
-            raise ValueError(f"unknown learner {s.learner!r}: expected 'colmas' or 'paper'")
-        if not 0.0 < s.alpha <= 1.0 or not 0.0 <= s.gamma < 1.0:
-            raise ValueError(f"need 0 < alpha <= 1 and 0 <= gamma < 1, got alpha={s.alpha}, gamma={s.gamma}")
+        # ranges and options are checked when a scenario is read (colmas_app.scenario.validation)
+        assert s.learner in get_args(LearnerDesign) and 0.0 < s.alpha <= 1.0 and 0.0 <= s.gamma < 1.0, s
         self.learner = s.learner
         self.name = f"qlearning-{s.learner}"
         self.q0 = s.initial_q / (1.0 - s.gamma) if s.learner == "paper" else 0.0

@@ -59,11 +59,14 @@ def check_output_path(path: str | os.PathLike[str], *, inputs: Iterable[str | os
         raise ColmasError(f"{where}: the folder {folder} does not exist; create it or choose another path")
     if not folder.is_dir():
         raise ColmasError(f"{where}: {folder} is not a folder")
-    if not os.access(folder, os.W_OK | os.X_OK):
-        raise ColmasError(f"{where}: the folder {folder} is not writable (read-only or not yours); "
-                          "choose another path")
     if dest.exists() and not os.access(dest, os.W_OK):
         raise ColmasError(f"{where}: the file exists and is read-only; choose another path or make it writable")
+    try:  # the only sure test (read-only mounts, ACLs, root): create the writer's temporary file, then remove it
+        fd, probe = tempfile.mkstemp(prefix=f".{dest.name}.", suffix=".tmp", dir=folder)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        raise ColmasError(f"{where}: cannot write in {folder}: {_reason(exc)}") from None
     return dest
 
 

@@ -164,6 +164,13 @@ PROPERTY_RANGES: dict[str, Range] = {
 """Range of every numeric feature property and event field."""
 
 
+MIN_AREA_M2 = 100.0
+"""Smallest area [m²] of a polygon zone or random-waypoint ring, measured in lon/lat scaled to metres (pieces
+below it count as no area; the scaling is exact to a few m² per km of ring, hence 10 m × 10 m)."""
+_M_PER_DEG = 111_320.0
+"""Metres per degree of latitude (and of longitude at the equator), for that area test."""
+
+
 def suggest(word: str, options: Iterable[str]) -> str:
     """`` (did you mean 'x'?)`` when a close option exists, else ``""``."""
     close = difflib.get_close_matches(word, list(options), n=1, cutoff=0.6)
@@ -244,13 +251,15 @@ def ring_problem(ring: Sequence[LonLat], place: str, field: str) -> tuple[Proble
         return Problem(place, field, f"{len(ring)} positions, more than the limit of {limits.MAX_RING_POINTS}: "
                                      "simplify the ring"), False
     poly = Polygon(ring)
-    if poly.is_valid and poly.area > 0:
+    lat = math.radians(max(-89.0, min(89.0, poly.centroid.y))) if not poly.is_empty else 0.0
+    min_area = MIN_AREA_M2 / (_M_PER_DEG**2 * math.cos(lat))  # in square degrees there
+    if poly.is_valid and poly.area >= min_area:
         return None, False
     fixed = shapely.make_valid(poly)
-    parts = [g for g in shapely.get_parts(fixed) if g.geom_type == "Polygon" and g.area > 0]
+    parts = [g for g in shapely.get_parts(fixed) if g.geom_type == "Polygon" and g.area >= min_area]
     if not parts:
-        return Problem(place, field, "the ring encloses no area (its positions are repeated or on one line): "
-                                     "draw at least 3 corners that are not aligned"), False
+        return Problem(place, field, f"the ring encloses no area (less than {MIN_AREA_M2:g} m²: its positions are "
+                                     "repeated or on one line): draw at least 3 corners that are not aligned"), False
     if len(parts) > 1:
         return Problem(place, field, f"the ring crosses itself ({shapely.is_valid_reason(poly)}) and splits into "
                                      f"{len(parts)} pieces: redraw it without crossing edges, or draw one zone "

@@ -28,15 +28,15 @@ from rasterio.warp import Resampling, calculate_default_transform, reproject
 from scipy.ndimage import distance_transform_edt
 
 from colmas_app.errors import Problem, ScenarioError
+from colmas_app.limits import MAX_CELLS_PER_SIDE, MAX_DEM_CELLS, MAX_DEM_LON_SPAN_DEG
 from colmas_app.terrain.surface import Terrain
 
 __all__ = ["DEFAULT_DEM", "MAX_CELLS_PER_SIDE", "Terrain", "default_terrain", "load_dem", "utm_crs_for"]
 
 DEFAULT_DEM: Path = Path(__file__).resolve().parent.parent / "data" / "jacksboro_fault_dem.tif"
 """The shipped DEM: Jacksboro fault area, Tennessee (see colmas_app/data/ATTRIBUTION.md)."""
-MAX_CELLS_PER_SIDE = 4000
-"""Largest reprojected grid accepted, per side."""
-_MAX_SOURCE_CELLS = 16 * MAX_CELLS_PER_SIDE**2
+MIN_CELL_M = 0.5
+"""Smallest simulation cell [m] (``terrain.cell_m``'s lower bound in :mod:`colmas_app.scenario.validation`)."""
 _COARSEN_AVERAGE_FACTOR = 2.0
 
 
@@ -92,11 +92,14 @@ def _load_open(src: DatasetReader, place: str, cell_m: float | None) -> Terrain:
     if src.transform.is_identity:
         raise ScenarioError(Problem(place, "transform", "the DEM has no georeferencing (geotransform): "
                                                         f"assign one, e.g. gdal_edit.py -a_ullr ULX ULY LRX LRY {place}"))
-    if src.width * src.height > _MAX_SOURCE_CELLS:
-        raise ScenarioError(Problem(place, "size", f"the DEM is {src.width} x {src.height} cells, too large to "
-                                                   f"read: downsample it first, e.g. gdalwarp -tr DX DY "
-                                                   f"-r average {place} smaller.tif"))
+    # from the header, before a single pixel is decompressed (a 634 KB deflated file can hold 16000² cells)
+    if src.width * src.height > MAX_DEM_CELLS:
+        raise ScenarioError(Problem(place, "size", f"the DEM is {src.width} x {src.height} = "
+                                                   f"{src.width * src.height:,} cells once decompressed, more than "
+                                                   f"the limit of {MAX_DEM_CELLS:,}: downsample it first, e.g. "
+                                                   f"gdalwarp -ts {src.width // 4} 0 -r average {place} smaller.tif"))
     source_crs = CRS.from_user_input(src.crs)
+    _check_extent(src, source_crs, place)
     data = src.read(1, masked=True).astype(np.float64).filled(np.nan)
     if not np.isfinite(data).any():
         raise ScenarioError(Problem(place, "values", f"every cell is nodata (nodata = {src.nodata}): check the "
@@ -110,6 +113,11 @@ def _load_open(src: DatasetReader, place: str, cell_m: float | None) -> Terrain:
     utm = utm_crs_for(lon, lat, place=place)
     native_transform, _, _ = calculate_default_transform(source_crs, utm, src.width, src.height, *src.bounds)
     native_m = abs(float(native_transform.a))
+    if cell_m is None and not native_m >= MIN_CELL_M:
+        raise ScenarioError(Problem(place, "cell_m", f"the DEM's cells are {native_m:.3g} m, finer than the "
+                                                     f"{MIN_CELL_M:g} m the simulation accepts: set "
+                                                     "colmas.terrain.cell_m (e.g. 1), or resample the file, e.g. "
+                                                     f"gdalwarp -tr 1 1 -t_srs EPSG:{utm.to_epsg()} {place} coarser.tif"))
     cell = _round_cell(native_m) if cell_m is None else float(cell_m)
     dst_transform, width, height = calculate_default_transform(
         source_crs, utm, src.width, src.height, *src.bounds, resolution=cell)
@@ -145,6 +153,25 @@ def _load_open(src: DatasetReader, place: str, cell_m: float | None) -> Terrain:
         source=place,
         attribution=attribution,
     )
+
+
+def _check_extent(src: DatasetReader, source_crs: CRS, place: str) -> None:
+    """Refuse a DEM wider than one UTM zone or reaching beyond UTM's latitudes (from its bounds only)."""
+    left, bottom, right, top = src.bounds
+    xs = np.array([left, right, right, left, (left + right) / 2, (left + right) / 2])
+    ys = np.array([bottom, bottom, top, top, bottom, top])
+    lon, lat = Transformer.from_crs(source_crs, CRS.from_epsg(4326), always_xy=True).transform(xs, ys)
+    lon, lat = np.asarray(lon, dtype=float), np.asarray(lat, dtype=float)
+    if not (np.all(np.isfinite(lon)) and np.all(np.isfinite(lat))):
+        raise ScenarioError(Problem(place, "crs", f"the DEM's corners cannot be located on Earth in {source_crs.name}: "
+                                                  "check the CRS and the geotransform (gdalinfo)"))
+    span = float(np.max(lon) - np.min(lon))
+    if span > MAX_DEM_LON_SPAN_DEG or float(np.min(lat)) < -80.0 or float(np.max(lat)) > 84.0:
+        raise ScenarioError(Problem(place, "extent", f"the DEM spans lon {np.min(lon):.2f}..{np.max(lon):.2f}, "
+                                                     f"lat {np.min(lat):.2f}..{np.max(lat):.2f}: the simulation runs "
+                                                     f"in one UTM zone (at most {MAX_DEM_LON_SPAN_DEG:g}° of longitude, "
+                                                     "latitudes 80 S to 84 N); crop it to the area you patrol, e.g. "
+                                                     f"gdal_translate -projwin ULX ULY LRX LRY {place} area.tif"))
 
 
 def _crop_and_fill(

@@ -96,8 +96,3 @@ def test_same_seed_same_choices(seed: int, rule: str, values: list[float]) -> No
     assert all(0 <= p < len(values) for p in picks_a)
 
 
-@pytest.mark.parametrize("kw", [{"rule": "boltzmann"}, {"decay": 0.0}, {"decay": 1.5},
-                                {"temperature": 0.0}, {"min_temperature": -1.0}])
-def test_bad_settings_are_refused(kw: dict[str, Any]) -> None:
-    with pytest.raises(ValueError):
-        explorer(**kw)

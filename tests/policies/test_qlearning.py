@@ -210,11 +210,8 @@ def test_world_change_keeps_what_still_exists_and_explores_again() -> None:
     assert all(b != "t3" for _, _, b in log)
 
 
-def test_bad_learning_settings_are_refused() -> None:
-    with pytest.raises(ValueError, match="unknown learner"):
-        QLearningPolicy(LearningSettings(learner="deep"))  # type: ignore[arg-type]
-    with pytest.raises(ValueError, match="alpha"):
-        QLearningPolicy(LearningSettings(alpha=0.0))
+def test_make_policy_builds_the_learner() -> None:
+    # bad learner settings are refused when the scenario is read: tests/scenario/test_hostile_numbers.py
     assert isinstance(make_policy("qlearning"), QLearningPolicy)
 
 
