@@ -1,16 +1,20 @@
-"""Benchmark the live viewer: scene updates per second with 50 UAVs and 500 targets (goal >= 20 /s).
+"""Benchmark the live viewer: browser frame rate and GUI latency, idle and during a full-speed run.
 
-Builds a scenario on the default terrain (targets and UAV starts from a seeded RNG in a 16 km square
-around its centre, three no-flight zones), serves it with :class:`colmas_app.viewer.app.ViewerApp`,
-and prints:
+Serves the embedded default scenario (``--uavs 0``) or one built on the default terrain (targets and
+UAV starts from a seeded RNG in a 16 km square around its centre, three no-flight zones) with
+:class:`colmas_app.viewer.app.ViewerApp`, connects a headless Debian Chromium, and prints:
+  - the page's frame rate idle, and the latency from a click on a GUI button in the page to the
+    server's handler (median of several clicks), idle;
   - the server-side cost of pushing one snapshot into the scene (``SnapshotPump.push``: UAV poses,
     target idleness colours, trails, patterns, status and plot, inside ``server.atomic()``), as
     milliseconds per push and the update rate that cost alone would allow;
   - the update rate reached while the simulation runs as fast as possible, with a headless Debian
     Chromium connected (``--no-browser`` to skip it), and the simulated seconds per wall second;
-  - the browser's frame rate meanwhile (software WebGL here: a GPU does far better).
+  - the browser's frame rate and the GUI click latency meanwhile (software WebGL here: a GPU does far
+    better). Goals: >= 20 fps and <= 300 ms at the default scenario while running; >= 10 fps at 50/500.
 
-    python benchmarks/bench_viewer.py [--uavs 50] [--targets 500] [--seconds 6] [--no-browser]
+    python benchmarks/bench_viewer.py [--uavs 50] [--targets 500] [--seconds 8] [--no-browser]
+    python benchmarks/bench_viewer.py --uavs 0        # the default scenario
 """
 
 from __future__ import annotations
@@ -24,7 +28,7 @@ import numpy as np
 
 from colmas_app.scenario.model import PALETTE, Scenario, Settings, SimulationSettings, Target, Uav, Zone
 from colmas_app.terrain import default_terrain
-from colmas_app.viewer.app import ViewerApp
+from colmas_app.viewer.app import ViewerApp, open_scenario_for_viewer
 
 CHROMIUM = Path("/usr/bin/chromium")
 CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--no-first-run", "--disable-background-networking",
@@ -61,6 +65,35 @@ def build_scenario(n_uavs: int, n_targets: int, seed: int = 5) -> Scenario:
     return Scenario(settings=settings, targets=targets, uavs=uavs, zones=zones)
 
 
+def click_latency_ms(app: ViewerApp, page: object, clicks: int = 5) -> list[float]:
+    """Milliseconds from a click on a GUI button in the page to the server running its handler."""
+    import threading
+
+    fired = threading.Event()
+    stamp: list[float] = []
+    button = app.server.gui.add_button("bench ping")
+
+    @button.on_click
+    def _(_: object) -> None:
+        stamp.append(time.perf_counter())
+        fired.set()
+
+    locator = page.get_by_role("button", name="bench ping")  # type: ignore[attr-defined]
+    locator.wait_for(timeout=30_000)
+    out = []
+    for _ in range(clicks):
+        fired.clear()
+        t0 = time.perf_counter()
+        locator.click(timeout=30_000)
+        if not fired.wait(30.0):
+            out.append(float("inf"))
+            continue
+        out.append(1000.0 * (stamp[-1] - t0))
+        time.sleep(0.2)
+    button.remove()
+    return out
+
+
 def push_cost_ms(app: ViewerApp, frames: int) -> list[float]:
     """Wall milliseconds of SnapshotPump.push for snapshots taken while the run advances."""
     out = []
@@ -75,17 +108,20 @@ def push_cost_ms(app: ViewerApp, frames: int) -> list[float]:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--uavs", type=int, default=50)
+    ap.add_argument("--uavs", type=int, default=50, help="0: the embedded default scenario")
     ap.add_argument("--targets", type=int, default=500)
-    ap.add_argument("--seconds", type=float, default=6.0, help="wall seconds of the full-speed run")
+    ap.add_argument("--seconds", type=float, default=8.0, help="wall seconds of the full-speed run")
     ap.add_argument("--no-browser", action="store_true")
     ap.add_argument("--hz", type=float, default=20.0, help="the viewer's scene update cap [1/s] (the app's default is 20)")
     args = ap.parse_args()
 
     t0 = time.perf_counter()
-    scenario = build_scenario(args.uavs, args.targets)
-    app = ViewerApp(scenario, default_terrain(), port=0, update_hz=args.hz)
-    print(f"viewer up in {time.perf_counter() - t0:.1f} s: {args.uavs} UAVs, {args.targets} targets, "
+    if args.uavs > 0:
+        scenario, terrain = build_scenario(args.uavs, args.targets), default_terrain()
+    else:
+        scenario, terrain = open_scenario_for_viewer(None)
+    app = ViewerApp(scenario, terrain, port=0, update_hz=args.hz)
+    print(f"viewer up in {time.perf_counter() - t0:.1f} s: {len(scenario.uavs)} UAVs, {len(scenario.targets)} targets, "
           f"{len(app.session.problems)} validation problems")
     browser = page = pw = None
     try:
@@ -100,6 +136,9 @@ def main() -> None:
             while not app.server.get_clients():
                 time.sleep(0.05)
             print("headless Chromium connected")
+            time.sleep(2.0)
+            print(f"idle: {page.evaluate(FPS_JS):.1f} fps, GUI click -> handler median "
+                  f"{statistics.median(click_latency_ms(app, page)):.0f} ms")
         else:
             print("no browser connected (server-side cost only)")
 
@@ -113,7 +152,9 @@ def main() -> None:
         frames0, busy0, offers0 = app.pump.frames, app.pump.busy_s, app.pump.offers
         sim0, w0 = app.runner.snapshot().time_s, time.perf_counter()
         app.runner.start()
+        time.sleep(1.0)
         fps = page.evaluate(FPS_JS) if page is not None else None
+        latency = statistics.median(click_latency_ms(app, page)) if page is not None else None
         time.sleep(max(0.0, args.seconds - (time.perf_counter() - w0)))
         app.runner.pause()
         wall = time.perf_counter() - w0
@@ -124,7 +165,8 @@ def main() -> None:
               f"{(snap.time_s - sim0) / wall:,.0f} simulated s per wall s, {snap.decisions} decisions; "
               f"the runner offered {(app.pump.offers - offers0) / wall:.1f} snapshots/s")
         if fps is not None:
-            print(f"browser frame rate meanwhile: {fps:.1f} fps (software WebGL)")
+            print(f"browser frame rate meanwhile: {fps:.1f} fps (software WebGL), "
+                  f"GUI click -> handler median {latency:.0f} ms")
     finally:
         if browser is not None:
             browser.close()

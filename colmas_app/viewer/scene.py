@@ -262,9 +262,9 @@ class MapScene:
             handles: list[Any] = [self.scene.add_mesh_simple(name, v * (2.0 * m), faces, color=(0, 0, 0),
                                                              position=p, side="double", cast_shadow=False,
                                                              receive_shadow=False)]
-            if self.labels:
-                handles.append(self.scene.add_label(f"{name}/label", f"not {c.uav}", position=(0.0, -2.2 * m, 0.0),
-                                                    anchor="top-center", font_screen_scale=0.8))
+            if self.labels:  # a child node: removed with the ring, so not kept as a handle of its own
+                self.scene.add_label(f"{name}/label", f"not {c.uav}", position=(0.0, -2.2 * m, 0.0),
+                                     anchor="top-center", font_screen_scale=0.8)
             return handles
         ends = [next((t for t in s.targets if t.id == tid), None) for tid in (c.from_target, c.to_target)]
         if ends[0] is None or ends[1] is None:

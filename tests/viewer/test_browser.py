@@ -97,6 +97,8 @@ def test_drawing_a_no_flight_path_between_two_targets(app, open_page) -> None:
 def _start_fast(page) -> None:
     page.tab("Run")
     page.choose("Speed", "as fast as possible")
+    page.page.get_by_role("checkbox", name="Keep running").check()  # these tests outlast the horizon
+    wait_for(lambda: page.app.run_panel.keep_running.value, what="Keep running to reach the server")
     page.page.get_by_role("button", name="Start").click()
     wait_for(lambda: page.app.runner.status == "running", what="the run to start")
 
