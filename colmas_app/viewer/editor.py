@@ -1,16 +1,20 @@
 """Authoring on the map (paper Figures 3 and 4): the Mode dropdown and what a click on the terrain does.
 
-A scene click arrives as a ray; :meth:`SceneFrame.pick` finds the terrain point under it, and the
-current mode decides: select the nearest feature, add a target / UAV / zone there, or build a
-per-UAV constraint from two clicked targets (desired path, no-flight path) or one (no-flight
-target). Shift+click moves the selected feature to the clicked place; the selected point feature
+A scene click arrives as a ray. What is drawn under the cursor comes first
+(:func:`colmas_app.viewer.picking.pick_ray`: UAV glyphs, targets, constraint arrows and rings, zone
+volumes and tops, nearest to the camera): a click on a drawn feature selects it in every mode (or
+uses the target in the constraint modes). Only a click on bare terrain, found by
+:meth:`SceneFrame.pick`, places something in the current mode: add a target / UAV / zone there,
+a polygon corner; in select mode it clears the selection, as does a click off the map. Pickable
+nodes also carry a click handler so viser outlines them under the cursor. Shift+click moves the selected feature to the clicked place; the selected point feature
 also gets a drag handle. Undo/redo and delete are here too. Every edit goes through the session.
 """
 
 from __future__ import annotations
 
 import math
-from typing import Literal, cast
+import time
+from typing import Any, Literal, cast
 
 import numpy as np
 import viser
@@ -27,6 +31,7 @@ from colmas_app.viewer.authoring import (
     pick_feature,
 )
 from colmas_app.viewer.messages import Notices
+from colmas_app.viewer.picking import pick_ray
 from colmas_app.viewer.scene import MapScene
 from colmas_app.viewer.session import EditSession
 
@@ -53,7 +58,9 @@ _HINTS: dict[str, str] = {
     "no-flight target": "Choose the UAV, then click the target it must never visit.",
 }
 PICK_PIXELS = 18.0
-"""How far from a marker (in screen pixels) a click still picks it."""
+"""How far from a target (in screen pixels) a constraint click on the ground still takes it."""
+SLACK_PIXELS = 6.0
+"""How many screen pixels beyond a marker's drawn edge a click still hits it."""
 NO_UAV = "(no UAV)"
 
 
@@ -86,6 +93,8 @@ class Editor:
         self.redo_button.on_click(notices.guard(self._redo))
         self.delete_button.on_click(notices.guard(lambda _: self.delete_selected()))
         self.finish_button.on_click(notices.guard(lambda _: self.finish_polygon()))
+        self._last_ray: tuple[Any, float] = (None, 0.0)
+        scene.on_node_click = notices.guard(self._on_click)
         server.scene.on_click()(notices.guard(self._on_click))
         server.scene.on_click(modifier="shift")(notices.guard(self._on_shift_click))
         self.refresh()
@@ -151,12 +160,41 @@ class Editor:
         self.notices.show(f"Added polygon zone {fid} ({len(ring)} corners).")
 
     # ------------------------------------------------------------------ clicks
-    def _on_click(self, event: viser.SceneClickEvent) -> None:
-        xy = self.map.frame.pick(event.ray_origin, event.ray_direction)
-        if xy is None:
-            self.hint.content = "That click missed the terrain."
+    def _on_click(self, event: Any) -> None:
+        """A scene click or a click on a pickable node (both may fire for one click: handled once)."""
+        key = (event.client_id, tuple(round(float(v), 6) for v in event.ray_direction))
+        now = time.monotonic()
+        if key == self._last_ray[0] and now - self._last_ray[1] < 1.0:
+            return
+        self._last_ray = (key, now)
+        f = self.map.frame
+        xy = f.pick(event.ray_origin, event.ray_direction)
+        hit = None
+        if self.mode.value not in _POLYGON_KIND:
+            terrain_t = None
+            if xy is not None:
+                terrain_t = float(np.linalg.norm(f.ground(xy[0], xy[1]) - np.asarray(event.ray_origin)))
+            hit = pick_ray(self.map.pick_shapes(), event.ray_origin, event.ray_direction, terrain_t=terrain_t,
+                           slack_rad=SLACK_PIXELS * _radians_per_pixel(event.client))
+        if hit is not None:
+            self.click_feature(hit)
+            return
+        if xy is None or self.mode.value == "select":
+            self.session.select(None)  # nothing drawn under the cursor: off the map, or bare terrain
+            if xy is None:
+                self.hint.content = "That click missed the terrain: nothing selected."
             return
         self.click_at(xy, tolerance_m=self._tolerance_m(event, xy))
+
+    def click_feature(self, fid: str) -> None:
+        """A click on a drawn feature: the target of a constraint being drawn, else select it."""
+        mode = self.mode.value
+        if mode in _CONSTRAINT_OF and isinstance(self.session.scenario.get(fid), Target):
+            self._constraint_click(_CONSTRAINT_OF[mode], None, 0.0, target=fid)
+            return
+        self.session.select(fid)
+        if mode != "select":
+            self.hint.content = f"Selected {fid} (click bare terrain to place)."
 
     def _on_shift_click(self, event: viser.SceneClickEvent) -> None:
         xy = self.map.frame.pick(event.ray_origin, event.ray_direction)
@@ -168,10 +206,7 @@ class Editor:
         f = self.map.frame
         hit = f.ground(xy[0], xy[1])
         distance = float(np.linalg.norm(hit - np.asarray(event.ray_origin)))
-        cam = event.client.camera
-        px = max(int(cam.image_height or 0), 1) if cam.image_height else 800
-        per_pixel = 2.0 * distance * math.tan(cam.fov / 2.0) / px
-        return max(2.0 * f.marker_m, PICK_PIXELS * per_pixel)
+        return max(2.0 * f.marker_m, PICK_PIXELS * distance * _radians_per_pixel(event.client))
 
     def click_at(self, xy: tuple[float, float], *, tolerance_m: float) -> None:
         """What a click at local ``xy`` [m] does in the current mode."""
@@ -204,13 +239,15 @@ class Editor:
         self.session.select(fid)
         self.notices.show(f"Added {fid} at {at[0]:.5f}, {at[1]:.5f}.")
 
-    def _constraint_click(self, kind: ConstraintKind, xy: tuple[float, float], tolerance_m: float) -> None:
+    def _constraint_click(self, kind: ConstraintKind, xy: tuple[float, float] | None, tolerance_m: float, *,
+                          target: str | None = None) -> None:
         s = self.session.scenario
         uav = self.uav.value
         if uav not in {u.id for u in s.uavs}:
             self.hint.content = "Add a UAV first: constraints belong to one UAV."
             return
-        target = pick_feature(s, self.map.frame, xy, tolerance_m, kinds=("target",))
+        if target is None and xy is not None:
+            target = pick_feature(s, self.map.frame, xy, tolerance_m, kinds=("target",))
         if target is None:
             self.hint.content = "Click on a target (none is close to that click)."
             return
@@ -274,3 +311,10 @@ class Editor:
             return
         pos = event.target.position
         self.move_selected(self.map.frame.scene_to_xy(float(pos[0]), float(pos[1])))
+
+
+def _radians_per_pixel(client: Any) -> float:
+    """The view angle one screen pixel covers for this client's camera."""
+    cam = client.camera
+    px = int(cam.image_height) if getattr(cam, "image_height", None) else 800
+    return 2.0 * math.tan(cam.fov / 2.0) / max(px, 1)

@@ -30,6 +30,8 @@ __all__ = ["LiveLayer", "SnapshotPump", "uav_poses"]
 
 Polyline = tuple[NDArray[np.float64], float, tuple[int, int, int], bool, float]
 """(local (K, 2) points, altitude [m AMSL], colour, closed, longest step drawn [m])."""
+UAV_GLYPH_SCALE = 3.5
+"""UAV glyph size in marker radii."""
 UAV_LABEL_LIMIT = 16
 """UAVs are labelled only up to this many (each label is a scene node updated every frame)."""
 
@@ -198,8 +200,10 @@ class LiveLayer:
             if ids:
                 v, faces = self._glider
                 self._uavs = self.server.scene.add_batched_meshes_simple(
-                    "/uavs", v * (3.5 * f.marker_m), faces, batched_wxyzs=wxyz, batched_positions=pts,
+                    "/uavs", v * (UAV_GLYPH_SCALE * f.marker_m), faces, batched_wxyzs=wxyz, batched_positions=pts,
                     batched_colors=colours, cast_shadow=False, receive_shadow=False, lod="off")
+                if self.map.on_node_click is not None:
+                    self._uavs.on_click(self.map.on_node_click)
             self._uav_count = len(ids)
             self._uav_colours = colours
         elif self._uavs is not None:
@@ -208,6 +212,7 @@ class LiveLayer:
             if self._uav_colours is None or not np.array_equal(colours, self._uav_colours):
                 self._uavs.batched_colors = colours
                 self._uav_colours = colours
+        self.map.uav_markers = (ids, pts, UAV_GLYPH_SCALE * 0.6 * f.marker_m)  # the glyph spans ±0.6 of its scale
         self._show_uav_labels(ids, pts)
 
     def _show_uav_labels(self, ids: tuple[str, ...], pts: NDArray[np.float64]) -> None:

@@ -287,10 +287,11 @@ class RunPanel:
             self.plot.data = (np.zeros(1), np.zeros(1))
         else:
             # The series is thinned as it grows; the plot always ends at the status line's time and value.
-            t = np.append(np.asarray(snap.series_t_s), snap.time_s) / 3600.0
-            v = np.append(np.asarray(snap.series_avg_idleness_s),
-                          snap.average_global_idleness_s / max(1, len(snap.target_ids)))
-            self.plot.data = (t, v)
+            t, v = np.asarray(snap.series_t_s, dtype=float), np.asarray(snap.series_avg_idleness_s, dtype=float)
+            if snap.time_s > t[-1]:
+                t = np.append(t, snap.time_s)
+                v = np.append(v, snap.average_global_idleness_s / max(1, len(snap.target_ids)))
+            self.plot.data = (t / 3600.0, v)
 
     def _buttons(self, status: str) -> None:
         """Start only when not running, Pause only while running."""

@@ -19,6 +19,7 @@ from colmas_app.scenario.model import Constraint, Scenario, Zone
 from colmas_app.terrain import Terrain
 from colmas_app.viewer.authoring import anchor_xy
 from colmas_app.viewer.frame import SceneFrame
+from colmas_app.viewer.picking import Shapes
 from colmas_app.viewer.shapes import extruded_polygon, hex_rgb, ring, sphere
 from colmas_app.viewer.terrain_mesh import terrain_glb
 from colmas_app.world.world import CLEARANCE_M
@@ -73,6 +74,10 @@ class MapScene:
         self._sphere = sphere()
         self._ring = ring()
         self._terrain_node: viser.GlbHandle | None = None
+        self.uav_markers: tuple[tuple[str, ...], NDArray[np.float64], float] = ((), np.zeros((0, 3)), 0.0)
+        """(ids, scene centres, radius) of the UAV glyphs as the live layer last drew them."""
+        self.on_node_click: Any = None
+        """Called with the click event of any pickable node (it also gives viser's hover outline)."""
         self._build_terrain()
 
     # ------------------------------------------------------------------ terrain
@@ -166,10 +171,10 @@ class MapScene:
                 self._targets = None
             if ids:
                 v, f = self._sphere
-                self._targets = self.scene.add_batched_meshes_simple(
+                self._targets = self._clickable(self.scene.add_batched_meshes_simple(
                     "/targets", v * self.frame.marker_m, f, batched_wxyzs=np.tile([1.0, 0, 0, 0], (len(ids), 1)),
                     batched_positions=pts, batched_colors=np.tile(TARGET_RGB, (len(ids), 1)).astype(np.uint8),
-                    cast_shadow=False, receive_shadow=False, lod="off")
+                    cast_shadow=False, receive_shadow=False, lod="off"))
         elif self._targets is not None:
             self._targets.batched_positions = pts.astype(np.float32)
         self.target_ids = ids
@@ -212,26 +217,35 @@ class MapScene:
     def _zone_key(self, z: Zone) -> tuple[Any, ...]:
         return (z, flight_altitude_m(self.scenario, self.terrain), self.labels)
 
+    def _zone_top(self) -> float:
+        """Scene z of every zone's top: a little above the flight altitude."""
+        return float(self.frame.scene_z(flight_altitude_m(self.scenario, self.terrain))) + 3.0 * self.frame.marker_m
+
+    def _clickable(self, handle: Any) -> Any:
+        if self.on_node_click is not None:
+            handle.on_click(self.on_node_click)
+        return handle
+
     def _add_zone(self, z: Zone) -> list[Any]:
         f = self.frame
         rgb = NO_FLIGHT_RGB if z.kind == "no_flight_zone" else DANGER_RGB
-        top = float(f.scene_z(flight_altitude_m(self.scenario, self.terrain))) + 3.0 * f.marker_m
+        top = self._zone_top()
         name = f"/zones/{z.id}"
         handles: list[Any] = []
         if z.centre is not None and z.radius_m is not None:
             x, y = f.lonlat_to_xy(z.centre[0], z.centre[1])
             centre = f.to_scene(x, y, f.base_m)
-            handles.append(self.scene.add_cylinder(
+            handles.append(self._clickable(self.scene.add_cylinder(
                 name, radius=z.radius_m, height=top, color=rgb, opacity=0.35, radial_segments=48,
-                position=centre + np.array([0.0, 0.0, top / 2]), cast_shadow=False, receive_shadow=False))
+                position=centre + np.array([0.0, 0.0, top / 2]), cast_shadow=False, receive_shadow=False)))
             label_at = np.array([0.0, 0.0, top / 2])
         else:
             assert z.polygon is not None
             xy = f.lonlat_to_xy([p[0] for p in z.polygon], [p[1] for p in z.polygon])
             sxy = xy - np.array([f.centre_x_m, f.centre_y_m])
             v, faces = extruded_polygon(sxy, 0.0, top)
-            handles.append(self.scene.add_mesh_simple(name, v, faces, color=rgb, opacity=0.35, side="double",
-                                                      cast_shadow=False, receive_shadow=False))
+            handles.append(self._clickable(self.scene.add_mesh_simple(
+                name, v, faces, color=rgb, opacity=0.35, side="double", cast_shadow=False, receive_shadow=False)))
             loop = np.column_stack([sxy, np.full(len(sxy), top)])
             segs = np.stack([loop, np.roll(loop, -1, axis=0)], axis=1)
             handles.append(self.scene.add_line_segments(f"{name}_outline", segs, colors=rgb, thickness=3.0,
@@ -259,28 +273,65 @@ class MapScene:
             x, y = f.lonlat_to_xy(*t.position)
             p = f.ground(x, y, above_m=0.3 * m)
             v, faces = self._ring
-            handles: list[Any] = [self.scene.add_mesh_simple(name, v * (2.0 * m), faces, color=(0, 0, 0),
-                                                             position=p, side="double", cast_shadow=False,
-                                                             receive_shadow=False)]
+            handles: list[Any] = [self._clickable(self.scene.add_mesh_simple(
+                name, v * (2.0 * m), faces, color=(0, 0, 0), position=p, side="double", cast_shadow=False,
+                receive_shadow=False))]
             if self.labels:  # a child node: removed with the ring, so not kept as a handle of its own
                 self.scene.add_label(f"{name}/label", f"not {c.uav}", position=(0.0, -2.2 * m, 0.0),
                                      anchor="top-center", font_screen_scale=0.8)
             return handles
-        ends = [next((t for t in s.targets if t.id == tid), None) for tid in (c.from_target, c.to_target)]
-        if ends[0] is None or ends[1] is None:
+        ends = self._arrow_ends(c)
+        if ends is None:
             return []
+        pts = np.array([ends])
+        uav = next((x for x in s.uavs if x.id == c.uav), None)
+        rgb = hex_rgb(uav.colour) if c.kind == "desired_path" and uav is not None else (0, 0, 0)
+        return [self.scene.add_arrows(name, pts, colors=rgb, shaft_radius=0.25 * m, head_radius=0.7 * m,
+                                      head_length=1.8 * m)]
+
+    def _arrow_ends(self, c: Constraint) -> tuple[NDArray[np.float64], NDArray[np.float64]] | None:
+        """Scene start and end of a path constraint's arrow (None when not drawn)."""
+        f, m = self.frame, self.frame.marker_m
+        ends = [next((t for t in self.scenario.targets if t.id == tid), None) for tid in (c.from_target, c.to_target)]
+        if ends[0] is None or ends[1] is None:
+            return None
         xy = f.lonlat_to_xy([e.position[0] for e in ends if e], [e.position[1] for e in ends if e])
         a, b = f.ground(xy[:, 0], xy[:, 1], above_m=2.5 * m)
         d = b - a
         length = float(np.linalg.norm(d))
         if length < 3.0 * m:
-            return []
+            return None
         u = d / length
-        pts = np.array([[a + 1.2 * m * u, b - 1.2 * m * u]])
-        uav = next((x for x in s.uavs if x.id == c.uav), None)
-        rgb = hex_rgb(uav.colour) if c.kind == "desired_path" and uav is not None else (0, 0, 0)
-        return [self.scene.add_arrows(name, pts, colors=rgb, shaft_radius=0.25 * m, head_radius=0.7 * m,
-                                      head_length=1.8 * m)]
+        return a + 1.2 * m * u, b - 1.2 * m * u
+
+    # ------------------------------------------------------------------ picking
+    def pick_shapes(self) -> Shapes:
+        """Every pickable shape as drawn now (see :mod:`colmas_app.viewer.picking`)."""
+        f, m, s = self.frame, self.frame.marker_m, self.scenario
+        spheres: list[tuple[str, NDArray[np.float64], float]] = []
+        if self._targets is not None and len(self.target_ids):
+            pts = np.asarray(self._targets.batched_positions, dtype=float).reshape(-1, 3)
+            spheres += [(fid, p, m) for fid, p in zip(self.target_ids, pts, strict=False)]
+        ids, uav_pts, radius = self.uav_markers
+        spheres += [(fid, p, radius) for fid, p in zip(ids, uav_pts, strict=False)]
+        rings, capsules = [], []
+        for c in s.constraints:
+            if c.kind == "no_flight_target":
+                t = next((t for t in s.targets if t.id == c.target), None)
+                if t is not None:
+                    x, y = f.lonlat_to_xy(*t.position)
+                    rings.append((c.id, f.ground(x, y, above_m=0.3 * m), 1.6 * m, 2.0 * m))
+            elif (ends := self._arrow_ends(c)) is not None:
+                capsules.append((c.id, ends[0], ends[1], 0.7 * m))
+        top = self._zone_top()
+        cylinders, prisms = [], []
+        for z in s.zones:
+            if z.centre is not None and z.radius_m is not None:
+                cylinders.append((z.id, f.lonlat_to_xy(*z.centre) - [f.centre_x_m, f.centre_y_m], z.radius_m, 0.0, top))
+            elif z.polygon is not None:
+                xy = f.lonlat_to_xy([p[0] for p in z.polygon], [p[1] for p in z.polygon])
+                prisms.append((z.id, xy - [f.centre_x_m, f.centre_y_m], 0.0, top))
+        return Shapes(spheres, rings, capsules, cylinders, prisms)
 
     # ------------------------------------------------------------------ highlights
     def show_selection(self, feature_id: str | None) -> None:

@@ -132,8 +132,9 @@ def _segment_distance(c: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray
 
 
 def test_a_zone_added_while_running_is_flown_around(scenario, make_app, open_page) -> None:
-    # One UAV patrolling t-1 <-> t-2 flies straight through the middle, where the new zone goes.
-    for fid in ("u-2", "t-3", "t-4"):
+    # One UAV patrolling t-1 <-> t-2 flies straight along y = -2000 m, where the new zone goes (on bare
+    # terrain: a click on a drawn feature, such as the arrow c-1 or dz-1, would select it instead).
+    for fid in ("c-1", "u-2", "t-3", "t-4"):
         scenario = scenario.without(fid)
     app = make_app(scenario)
     page = open_page(app)
@@ -143,13 +144,13 @@ def test_a_zone_added_while_running_is_flown_around(scenario, make_app, open_pag
     _start_fast(page)
     wait_for(lambda: app.pump.latest is not None and "u-1" in app.pump.latest.patterns, timeout_s=30,
              what="u-1's pattern")
-    page.click_scene(_ground(app, 0.0, -2000.0))
+    page.click_scene(_ground(app, -1000.0, -2000.0))
     zone = wait_for(lambda: next((z for z in app.session.scenario.zones if z.kind == "no_flight_zone"
                                   and z.id != "nfz-1"), None), what="the new zone")
     wait_for(lambda: zone in app.runner.scenario.zones, timeout_s=20, what="the runner to take the zone")
     t = app.scene.terrain
     centre = np.array(t.to_xy(*zone.centre))
-    assert zone.radius_m is not None and np.hypot(*(centre - [t.width_m / 2, t.height_m / 2 - 2000])) < 100
+    assert zone.radius_m is not None and np.hypot(*(centre - [t.width_m / 2 - 1000, t.height_m / 2 - 2000])) < 100
     # The pattern is re-planned around the zone, and the UAV never enters it afterwards.
     version = app.runner.snapshot().version
 
