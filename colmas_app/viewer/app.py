@@ -29,6 +29,7 @@ from colmas_app.viewer.map_panel import MapPanel, frame_camera
 from colmas_app.viewer.messages import Notices, ProblemsPanel
 from colmas_app.viewer.properties_panel import PropertiesPanel
 from colmas_app.viewer.run_panel import RunPanel
+from colmas_app.viewer.scenario_panel import ScenarioPanel
 from colmas_app.viewer.scene import MapScene
 from colmas_app.viewer.session import Change, EditSession
 from colmas_app.world.load import DEFAULT_SCENARIO, load_terrain
@@ -36,6 +37,8 @@ from colmas_app.world.load import DEFAULT_SCENARIO, load_terrain
 __all__ = ["ViewerApp", "serve", "serve_forever"]
 
 SNAPSHOT_OVERSAMPLING = 1.5
+RESTART_LABELS = ("load", "new scenario", "clear", "move onto the new terrain")
+"""Session changes after which the run starts over (a different scenario, not an edit of the running one)."""
 
 
 class ViewerApp:
@@ -58,6 +61,8 @@ class ViewerApp:
         with tabs.add_tab("Edit", viser.Icon.PENCIL):
             self.editor = Editor(self.server, self.session, self.scene, self.notices)
             self.properties = PropertiesPanel(self.server, self.session, self.notices)
+            self.scenario_panel = ScenarioPanel(self.server, self.session, self.scene, self.notices,
+                                                reframe=self.reframe)
         with tabs.add_tab("Run", viser.Icon.PLAYER_PLAY):
             self.run_panel = RunPanel(self.server, lambda: self.runner, self.session, self.notices)
         with tabs.add_tab("Files", viser.Icon.FOLDER):
@@ -110,7 +115,7 @@ class ViewerApp:
             self.properties.scenario_changed()
             self.run_panel.sync()
             self.live.refresh()
-        self._push(change.scenario, restart=change.label == "load")
+        self._push(change.scenario, restart=change.label in RESTART_LABELS)
 
     def _push(self, scenario: Scenario, *, restart: bool = False) -> None:
         """Hand a valid edited scenario to the runner (a running simulation re-plans at once)."""
@@ -138,7 +143,9 @@ class ViewerApp:
         """Replace the scenario (undoable); the run restarts on it. The current terrain stays."""
         dem = scenario.settings.terrain.dem
         kept = replace(scenario, base_dir=None)
+        self.session.select(None)
         self.session.apply(kept, "load")
+        self.reframe()
         if dem:
             self.notices.show(f"The file names the DEM {dem!r}: upload it (Files → Upload DEM) to use it; "
                               "the current terrain stays meanwhile.")
@@ -146,17 +153,22 @@ class ViewerApp:
     def use_terrain(self, terrain: Terrain, name: str) -> None:
         """Switch to an uploaded terrain: a new runner, the scene redrawn, features re-validated there."""
         s = self.session.scenario
+        old_terrain = self.session.terrain
         scenario = s.with_settings(replace(s.settings, terrain=replace(s.settings.terrain, dem=name)))
         with self.lock:
             self.scene.set_terrain(terrain)
             self.map_panel.refresh()
         self.session.set_terrain(terrain, scenario)
-        frame_camera(self.server, self.scene, self.session.scenario)
         old = self.runner
         self.runner = self._make_runner(self.session.scenario, terrain)
         self.run_panel.apply_speed()
         self.pump.attach(self.runner)
         old.close()
+        self.scenario_panel.offer_relocation(old_terrain, s)
+
+    def reframe(self) -> None:
+        """Every tab's camera (and Reset View) on the scenario's features, or on the whole terrain."""
+        frame_camera(self.server, self.scene, self.session.scenario, move_tabs=True)
 
     # ------------------------------------------------------------------ lifetime
     def stop(self) -> None:

@@ -65,10 +65,18 @@ class MapPanel:
         self.extent.content = extent_markdown(self.scene.terrain, self.scene.frame.exaggeration)
 
 
-def frame_camera(server: viser.ViserServer, scene: MapScene, scenario: Scenario) -> None:
-    """Point the initial camera (new tabs, "Reset View") at the scenario's features."""
+def frame_camera(server: viser.ViserServer, scene: MapScene, scenario: Scenario, *, move_tabs: bool = False) -> None:
+    """Point the initial camera (new tabs, "Reset View") at the scenario's features on the map (else the whole map).
+
+    ``move_tabs`` also moves the camera of every open tab there (after a terrain switch or a new scenario).
+    """
     terrain = scene.terrain
-    pts = [p for feat in scenario.features if (p := scene.anchor_point(feat.id)) is not None]
+    pts = []
+    for feat in scenario.features:
+        p = scene.anchor_point(feat.id)
+        xy = scene.frame.scene_to_xy(float(p[0]), float(p[1])) if p is not None else None
+        if p is not None and xy is not None and terrain.contains_xy(*xy):
+            pts.append(p)
     if pts:
         lo, hi = np.min(pts, axis=0), np.max(pts, axis=0)
         centre = (lo + hi) / 2.0
@@ -82,3 +90,11 @@ def frame_camera(server: viser.ViserServer, scene: MapScene, scenario: Scenario)
     cam.up = (0.0, 0.0, 1.0)
     cam.near = max(1.0, 0.0005 * scene.frame.extent_m)
     cam.far = 20.0 * scene.frame.extent_m
+    if move_tabs:
+        for client in server.get_clients().values():
+            with client.atomic():
+                client.camera.look_at = cam.look_at
+                client.camera.position = cam.position
+                client.camera.up_direction = (0.0, 0.0, 1.0)
+                client.camera.near = cam.near
+                client.camera.far = cam.far
