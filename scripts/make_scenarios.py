@@ -93,7 +93,7 @@ def exp4() -> Scenario:
     zones = (circle("nfz-1", "no_flight_zone", -2300.0, -1500.0, 900.0),
              circle("nfz-2", "no_flight_zone", 600.0, 2200.0, 1000.0),
              circle("nfz-3", "no_flight_zone", 3100.0, 600.0, 700.0),
-             circle("danger-1", "danger_zone", 0.0, -2000.0, 800.0))
+             circle("dz-1", "danger_zone", 0.0, -2000.0, 800.0))
     return Scenario(settings(
         "Experiment 4: 3 UAVs, 10 targets, obstacles",
         "Paper §6, Figure 7 (left): three UAVs patrol ten targets among three no-flight zones (red) and a "

@@ -24,6 +24,7 @@ from colmas_app.scenario.model import Scenario
 from colmas_app.terrain import Terrain, default_terrain
 from colmas_app.viewer.editor import Editor
 from colmas_app.viewer.files_panel import FilesPanel
+from colmas_app.viewer.keyboard import install_shortcuts
 from colmas_app.viewer.live import LiveLayer, SnapshotPump
 from colmas_app.viewer.map_panel import MapPanel, frame_camera
 from colmas_app.viewer.messages import Notices, ProblemsPanel
@@ -84,6 +85,7 @@ class ViewerApp:
         frame_camera(self.server, self.scene, self.session.scenario)
         self.run_panel.apply_speed()
         self.pump.attach(self.runner)
+        install_shortcuts(self.server)
 
     @property
     def port(self) -> int:

@@ -30,6 +30,7 @@ from colmas_app.scenario.model import (
 from colmas_app.viewer.frame import SceneFrame
 
 __all__ = [
+    "KIND_LABELS",
     "PickKind",
     "ZONE_RADIUS_FRACTION",
     "add_constraint",
@@ -39,6 +40,8 @@ __all__ = [
     "add_zone",
     "anchor_xy",
     "default_zone_radius_m",
+    "describe_change",
+    "kind_label",
     "move_feature",
     "next_colour",
     "pick_feature",
@@ -47,6 +50,36 @@ __all__ = [
 PickKind = Literal["target", "uav", "zone", "constraint"]
 ZONE_RADIUS_FRACTION = 0.03
 """A new circular zone's radius as a fraction of the shorter map side."""
+
+
+KIND_LABELS: dict[str, str] = {
+    "no_flight_zone": "no-flight zone", "danger_zone": "danger zone", "desired_path": "desired path",
+    "no_flight_path": "no-flight path", "no_flight_target": "no-flight target",
+}
+"""What the user reads for each zone and constraint kind."""
+
+
+def kind_label(feature: Feature) -> str:
+    """The feature's kind as the user reads it (``target``, ``UAV``, ``no-flight zone``...)."""
+    if isinstance(feature, Target):
+        return "target"
+    if isinstance(feature, Uav):
+        return "UAV"
+    return KIND_LABELS[feature.kind]
+
+
+def describe_change(before: Scenario, after: Scenario) -> str:
+    """One line saying what differs between two scenarios (features added, removed, changed; settings)."""
+    old = {f.id: f for f in before.features}
+    new = {f.id: f for f in after.features}
+    parts = []
+    for verb, ids in (("added", [i for i in new if i not in old]), ("removed", [i for i in old if i not in new]),
+                      ("changed", [i for i in new if i in old and new[i] != old[i]])):
+        if ids:
+            parts.append(f"{verb} {', '.join(ids[:6])}{' …' if len(ids) > 6 else ''}")
+    if before.settings != after.settings:
+        parts.append("settings changed")
+    return "; ".join(parts) or "no change"
 
 
 def default_zone_radius_m(frame: SceneFrame) -> float:

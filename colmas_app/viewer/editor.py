@@ -21,12 +21,14 @@ import viser
 
 from colmas_app.scenario.model import ConstraintKind, Scenario, Target, Uav, Zone, ZoneKind
 from colmas_app.viewer.authoring import (
+    KIND_LABELS,
     add_constraint,
     add_polygon_zone,
     add_target,
     add_uav,
     add_zone,
     default_zone_radius_m,
+    describe_change,
     move_feature,
     pick_feature,
 )
@@ -78,9 +80,12 @@ class Editor:
         self.mode = gui.add_dropdown("Mode", MODES, initial_value="select", hint="What a click on the map does")
         self.uav = gui.add_dropdown("Constraint UAV", (NO_UAV,), hint="The UAV a drawn constraint applies to")
         self.hint = gui.add_markdown(_HINTS["select"])
-        self.undo_button = gui.add_button("Undo", icon=viser.Icon.ARROW_BACK_UP, disabled=True)
-        self.redo_button = gui.add_button("Redo", icon=viser.Icon.ARROW_FORWARD_UP, disabled=True)
-        self.delete_button = gui.add_button("Delete selected", icon=viser.Icon.TRASH, color="red", disabled=True)
+        self.undo_button = gui.add_button("Undo", icon=viser.Icon.ARROW_BACK_UP, disabled=True, hint="Ctrl+Z")
+        self.redo_button = gui.add_button("Redo", icon=viser.Icon.ARROW_FORWARD_UP, disabled=True, hint="Ctrl+Y")
+        self.delete_button = gui.add_button("Delete selected", icon=viser.Icon.TRASH, color="red", disabled=True,
+                                            hint="Delete key")
+        self.deselect_button = gui.add_button("Deselect", icon=viser.Icon.X,
+                                              hint="Esc: clear the selection, cancel a polygon or path being drawn")
         self.finish_button = gui.add_button("Finish polygon", icon=viser.Icon.POLYGON, disabled=True,
                                             hint="Close the polygon being drawn into a zone (3 corners or more)")
         self._drag: viser.TransformControlsHandle | None = None
@@ -92,6 +97,7 @@ class Editor:
         self.undo_button.on_click(notices.guard(self._undo))
         self.redo_button.on_click(notices.guard(self._redo))
         self.delete_button.on_click(notices.guard(lambda _: self.delete_selected()))
+        self.deselect_button.on_click(notices.guard(lambda _: self.escape()))
         self.finish_button.on_click(notices.guard(lambda _: self.finish_polygon()))
         self._last_ray: tuple[Any, float] = (None, 0.0)
         scene.on_node_click = notices.guard(self._on_click)
@@ -114,12 +120,25 @@ class Editor:
         self._place_drag_handle()
 
     def _undo(self, _: object) -> None:
+        before = self.session.scenario
         if not self.session.undo():
             self.notices.show("Nothing to undo.")
+            return
+        self.notices.show(f"Undone: {describe_change(before, self.session.scenario)}.")
 
     def _redo(self, _: object) -> None:
+        before = self.session.scenario
         if not self.session.redo():
             self.notices.show("Nothing to redo.")
+            return
+        self.notices.show(f"Redone: {describe_change(before, self.session.scenario)}.")
+
+    def escape(self) -> None:
+        """Esc: drop the selection and whatever is half-drawn (polygon corners, a path's first target)."""
+        self.pending = None
+        self._set_corners([])
+        self.session.select(None)
+        self.hint.content = _HINTS[self.mode.value]
 
     def _mode_changed(self, _: object) -> None:
         self.pending = None
@@ -268,7 +287,7 @@ class Editor:
         self.session.apply(scenario, f"add {fid}")
         self.session.select(fid)
         self.hint.content = _HINTS[self.mode.value]
-        self.notices.show(f"Added {kind.replace('_', ' ')} {fid} for {uav}.")
+        self.notices.show(f"Added {KIND_LABELS[kind]} {fid} for {uav}.")
 
     # ------------------------------------------------------------------ selection edits
     def move_selected(self, xy: tuple[float, float]) -> None:

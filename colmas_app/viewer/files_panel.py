@@ -88,6 +88,9 @@ class FilesPanel:
         if len(uploaded.content) > MAX_SCENARIO_BYTES:
             self._refuse(event, f"{uploaded.name}: larger than {MAX_SCENARIO_BYTES // 2**20} MB; not a scenario?")
             return
+        if uploaded.content[:4] in (b"II*\x00", b"MM\x00*", b"II+\x00", b"MM\x00+"):
+            self._refuse(event, f"{uploaded.name} is a GeoTIFF (a DEM), not a scenario: use Upload DEM (GeoTIFF).")
+            return
         try:
             scenario = parse_scenario(uploaded.content, source=uploaded.name)
         except ScenarioError as exc:

@@ -15,6 +15,7 @@ from typing import Any
 import viser
 
 from colmas_app.scenario.model import Constraint, Feature, Motion, Target, Uav, Zone
+from colmas_app.viewer.authoring import KIND_LABELS, kind_label
 from colmas_app.viewer.messages import Notices
 from colmas_app.viewer.session import EditSession
 from colmas_app.viewer.shapes import hex_rgb
@@ -24,6 +25,8 @@ __all__ = ["PropertiesPanel"]
 MOTION_MODELS = ("static", "random_waypoint", "loop")
 DEFAULT_AREA_RADIUS_M = 1000.0
 """Area (random waypoint) or loop half-size [m] given to a target that starts to move."""
+ZONE_KIND_LABELS = {k: KIND_LABELS[k] for k in ("no_flight_zone", "danger_zone")}
+_ZONE_KIND_OF = {v: k for k, v in ZONE_KIND_LABELS.items()}
 
 
 def _hex(rgb: tuple[int, int, int]) -> str:
@@ -93,7 +96,7 @@ class PropertiesPanel:
                     "no_flight_path": f"no-flight path {f.from_target} → {f.to_target}",
                     "no_flight_target": f"no-flight target {f.target}"}[f.kind]
             return f"**{f.id}**: {what} for UAV **{f.uav}**"
-        kind = "target" if isinstance(f, Target) else "UAV" if isinstance(f, Uav) else f.kind.replace("_", " ")
+        kind = kind_label(f)
         where = f.position if isinstance(f, (Target, Uav)) else f.centre
         at = f" at {where[0]:.5f}, {where[1]:.5f}" if where else ""
         return f"**{f.id}** ({kind}){at}"
@@ -138,11 +141,11 @@ class PropertiesPanel:
     def _zone_widgets(self, z: Zone) -> None:
         gui = self.server.gui
         with self.folder:
-            kind = gui.add_dropdown("Kind", ("no_flight_zone", "danger_zone"), initial_value=z.kind)
+            kind = gui.add_dropdown("Kind", tuple(ZONE_KIND_LABELS.values()), initial_value=ZONE_KIND_LABELS[z.kind])
             self.widgets["kind"] = kind
             if z.is_circle:
                 self.widgets["radius"] = gui.add_number("Radius (m)", float(z.radius_m or 0.0), min=1.0, step=50.0)
-        self._bind(kind, lambda f, v: replace(f, kind=v))
+        self._bind(kind, lambda f, v: replace(f, kind=_ZONE_KIND_OF[v]))
         if "radius" in self.widgets:
             self._bind(self.widgets["radius"], lambda f, v: replace(f, radius_m=float(v)))
 
@@ -178,7 +181,7 @@ class PropertiesPanel:
             if f.altitude_m is not None:
                 values["altitude"] = f.altitude_m
         elif isinstance(f, Zone):
-            values["kind"] = f.kind
+            values["kind"] = ZONE_KIND_LABELS[f.kind]
             if f.radius_m is not None:
                 values["radius"] = f.radius_m
         self._syncing = True
