@@ -319,7 +319,7 @@ def row_columns() -> list[tuple[str, str]]:
     head = [("cell", "string"), ("scenario", "string"), ("scenario_name", "string"), ("strategy", "string"),
             ("uavs", "int64"), ("params", "string"), ("seed", "int64"), ("horizon_s", "float64"),
             ("status", "string"), ("error", "string")]
-    tail = [("cell_wall_s", "float64"), ("host", "string"), ("pid", "int64"), ("finished_at", "string")]
+    tail = [("cell_wall_s", "float64"), ("cell_cpu_s", "float64"), ("host", "string"), ("pid", "int64"), ("finished_at", "string")]
     return head + [(f, "float64") for f in FIGURES] + tail
 
 
@@ -339,7 +339,7 @@ def run_cell(cell: Cell) -> dict[str, Any]:
     """Run one cell and return its row; any error is caught and recorded in the row (``status = failed``)."""
     from colmas_app.evaluation.compare import FIGURES, compare
 
-    t0 = time.perf_counter()
+    t0, cpu0 = time.perf_counter(), time.process_time()
     try:
         space = build_space(cell)
         settings = space.scenario.settings
@@ -349,7 +349,7 @@ def run_cell(cell: Cell) -> dict[str, Any]:
         run = result.strategies[cell.strategy].runs[0]
         return cell_row(cell, status="ok", scenario_name=result.space_name or Path(cell.scenario).stem,
                         uavs=len(space.uavs), horizon_s=float(horizon),
-                        cell_wall_s=time.perf_counter() - t0, **{f: float(getattr(run, f)) for f in FIGURES})
+                        cell_wall_s=time.perf_counter() - t0, cell_cpu_s=time.process_time() - cpu0, **{f: float(getattr(run, f)) for f in FIGURES})
     except Exception as exc:  # a cell never stops the study: its error is its result
         where = traceback.extract_tb(exc.__traceback__)[-1] if exc.__traceback__ else None
         at = f" (at {Path(where.filename).name}:{where.lineno})" if where else ""
