@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Install what the tests need (Python test extras, Debian's Chromium for the browser tests), then run
+# Install what the tests need (Python test extras, Debian's Chromium for the browser tests and caddy for
+# the container tests), then run
 # lint (ruff), the type checker (mypy) and every test (pytest, browser tests included).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -9,6 +10,13 @@ if [ ! -x /usr/bin/chromium ]; then
   SUDO=""; [ "$(id -u)" -ne 0 ] && SUDO="sudo"
   $SUDO apt-get update -qq
   DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq chromium >/dev/null
+fi
+
+if ! command -v caddy >/dev/null 2>&1; then
+  echo "== installing Debian's caddy (tests/docker validates and runs docker/Caddyfile with it)"
+  SUDO=""; [ "$(id -u)" -ne 0 ] && SUDO="sudo"
+  $SUDO apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq caddy >/dev/null
 fi
 
 echo "== installing colmas with its test extras"
