@@ -98,3 +98,11 @@ def test_unknown_map_name_lists_the_known_ones(capsys):
     assert main(["compare", "map_zz", "--uavs", "2"]) == 2
     err = capsys.readouterr().err
     assert "map_zz" in err and "map_a" in err and "DIAG_labs" in err
+
+
+def test_run_a_classic_map_by_name(tmp_path, capsys):
+    out = tmp_path / "sol.geojson"
+    assert main(["run", "map_corridor", "--uavs", "2", "--strategy", "cyclic", "-o", str(out), "--sim-time", "2000"]) == 0
+    steady = json.loads(out.read_text())["colmas"]["metrics"]["steady"]
+    assert steady["worst_idleness_s"] == pytest.approx(392 / 2, rel=0.01)  # optimal tour 392, two UAVs spread on it
+    capsys.readouterr()
