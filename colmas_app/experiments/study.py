@@ -285,7 +285,9 @@ def build_space(cell: Cell) -> Any:
         from colmas_app.graphs.space import graph_scenario
 
         assert cell.uavs is not None  # read_study requires team sizes with graphs
-        space = graph_scenario(_graph(cell.path, cell.digest), cell.uavs, seed=0, horizon_s=cell.horizon_s)
+        # a classic map is found in this worker's own installation when its paths differ from the client's
+        path = cell.path if Path(cell.path).is_file() else str(resolve_map(cell.scenario))
+        space = graph_scenario(_graph(path, cell.digest), cell.uavs, seed=0, horizon_s=cell.horizon_s)
         space.scenario = dataclasses.replace(space.scenario, settings=_with_settings(space.scenario.settings, params))
         if speed is not None:  # the graph space reads speeds when it prices a leg
             space.uavs = {u: dataclasses.replace(spec, speed_mps=float(speed)) for u, spec in space.uavs.items()}

@@ -134,14 +134,19 @@ def _serial(cells: list[Cell]) -> Iterator[dict[str, Any]]:
         yield run_cell(cell)
 
 
-def _on_dask(cells: list[Cell], address: str | None, workers: int | None) -> Iterator[dict[str, Any]]:
+def _on_dask(cells: list[Cell], address: str | None, workers: int | None,
+             connect_timeout_s: float) -> Iterator[dict[str, Any]]:
     from distributed import Client, LocalCluster, as_completed
 
     cluster = None
     if address is None:
         cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1, processes=True,
                                host="127.0.0.1", dashboard_address=None)
-    client = Client(cluster if cluster is not None else address)
+    try:
+        client = Client(cluster if cluster is not None else address, timeout=connect_timeout_s)
+    except OSError as exc:
+        raise ColmasError(f"cannot reach the dask scheduler at {address}: {exc}. Start one (`dask scheduler`, then "
+                          "`dask worker ADDRESS` on each machine) or fix --scheduler / DASK_SCHEDULER_ADDRESS") from None
     try:
         tag = uuid.uuid4().hex[:8]
         futures = {client.submit(run_cell, cell, key=f"colmas-cell-{cell.key}-{tag}", pure=False): cell
@@ -161,11 +166,13 @@ def _on_dask(cells: list[Cell], address: str | None, workers: int | None) -> Ite
 
 
 def run_study(study: Study, results: str | Path, *, scheduler: str | None = None, workers: int | None = None,
-              progress: bool = False, on_row: Callable[[dict[str, Any]], None] | None = None) -> SweepSummary:
+              progress: bool = False, on_row: Callable[[dict[str, Any]], None] | None = None,
+              connect_timeout_s: float = 30.0) -> SweepSummary:
     """Run the cells of ``study`` not yet done in ``results`` (see the module docstring).
 
     ``workers``: processes of the local cluster (default: every core); 0 runs serially without dask;
-    not allowed with ``scheduler``. ``on_row`` sees every row once it is recorded.
+    not allowed with ``scheduler``. ``on_row`` sees every row once it is recorded. An unreachable
+    scheduler is a :class:`~colmas_app.errors.ColmasError` after ``connect_timeout_s``.
     """
     address = scheduler_address(scheduler)
     if address is not None and workers is not None:
@@ -178,7 +185,7 @@ def run_study(study: Study, results: str | Path, *, scheduler: str | None = None
     todo = [c for c in study.cells if c.key not in done]
     rows: Iterator[dict[str, Any]] = iter(())
     if todo:
-        rows = _serial(todo) if workers == 0 else _on_dask(todo, address, workers)
+        rows = _serial(todo) if workers == 0 else _on_dask(todo, address, workers, connect_timeout_s)
     t0 = time.perf_counter()
     ok = failed = 0
     bar = _bar(len(todo), progress)

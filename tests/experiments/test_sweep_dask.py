@@ -155,3 +155,12 @@ def test_resume_after_an_interrupted_run(study: Study, serial, tmp_path: Path) -
     assert all(r["finished_at"] == kept[r["cell"]] for r in rows if r["cell"] in kept)  # not recomputed
     third = run_study(study, tmp_path, workers=2)
     assert (third.skipped, third.ok) == (18, 0)
+
+
+def test_an_unreachable_scheduler_is_a_clear_error(study: Study, tmp_path: Path) -> None:
+    from colmas_app.errors import ColmasError
+
+    address = f"tcp://127.0.0.1:{free_port()}"  # nothing listens there
+    with pytest.raises(ColmasError, match=r"cannot reach the dask scheduler at tcp://127\.0\.0\.1:\d+.*dask scheduler"):
+        run_study(study, tmp_path, scheduler=address, connect_timeout_s=2.0)
+    assert not (tmp_path / "parquet").exists()  # nothing half-written
