@@ -95,11 +95,14 @@ def test_parameters_reach_the_run(tmp_path: Path) -> None:
     assert a["status"] == b["status"] == "ok" and a["steady_average_idleness_s"] != b["steady_average_idleness_s"]
 
 
-def test_failing_cells_are_recorded_and_do_not_stop_the_study(tmp_path: Path, write_doc, small_doc) -> None:
+def test_failing_cells_are_recorded_and_do_not_stop_the_study(tmp_path: Path, write_doc, small_doc,
+                                                              capsys) -> None:
     write_doc(small_doc, "two.geojson")  # a scenario with 2 UAVs
-    body = 'scenarios = ["two.geojson"]\nstrategies = ["cyclic"]\nuavs = [1, 5]\nhorizon_s = 300\n'
-    summary = run_study(read_study(study(tmp_path, body)), tmp_path / "out", workers=0)
+    body = 'scenarios = ["two.geojson"]\nstrategies = ["cyclic"]\nuavs = [5, 1]\nhorizon_s = 300\n'
+    summary = run_study(read_study(study(tmp_path, body)), tmp_path / "out", workers=0, progress=True)
     assert (summary.ok, summary.failed) == (1, 1)
+    bar = capsys.readouterr().err
+    assert "2/2" in bar and "done=1" in bar and "failed=1" in bar  # the progress bar counts both
     rows = {r["uavs"]: r for r in ResultStore(tmp_path / "out").rows()}
     assert rows[1]["status"] == "ok" and math.isfinite(rows[1]["steady_average_idleness_s"])
     bad = rows[5]
