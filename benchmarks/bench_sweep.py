@@ -9,7 +9,8 @@ workers' imports, as a user would see it. The speed-up goal is >= 1.8 x at 2 wor
     python benchmarks/bench_sweep.py [--seeds 2] [--horizon 8000] [--modes serial,1,2]
 
 "overall" counts from the call to the last row (cluster start included); "first-to-last row" is the
-rate once the workers run.
+rate once the workers run. "CPU cores" is the cells' CPU time over the first-to-last span: on an idle
+machine it approaches the worker count; far below it, the speed-up is limited by other load, not by dask.
 """
 
 from __future__ import annotations
@@ -71,6 +72,7 @@ def main() -> None:
             summary = run_study(study, out, workers=workers, on_row=lambda _row, s=stamps: s.append(time.perf_counter()))
             wall = time.perf_counter() - t0
             steady = 60.0 * (len(stamps) - 1) / (stamps[-1] - stamps[0]) if len(stamps) > 1 else float("nan")
+            span = stamps[-1] - stamps[0] if len(stamps) > 1 else float("nan")
             start = stamps[0] - t0 if stamps else float("nan")
             done = ResultStore(out).rows()
             cell_s = [r["cell_wall_s"] for r in done]
@@ -81,7 +83,7 @@ def main() -> None:
             print(f"{label:<26} {summary.ok:3d} ok {summary.failed:2d} failed  {wall:7.1f} s wall  "
                   f"{rates[mode]:7.1f} cells/min overall, {steady:7.1f} first-to-last row "
                   f"(first row after {start:.1f} s; median cell {statistics.median(cell_s):.2f} s wall, "
-                  f"{statistics.median(cpu_s):.2f} s CPU)")
+                  f"{statistics.median(cpu_s):.2f} s CPU; the cells got {sum(cpu_s) / span:.2f} CPU cores on average)")
         for name, table in (("overall", rates), ("first-to-last row", steady_rates)):
             if "2" in table and ("1" in table or "serial" in table):
                 ref = "1" if "1" in table else "serial"

@@ -188,6 +188,10 @@ def test_the_image_commands_run_in_a_clean_venv(venv: Path, tmp_path: Path) -> N
         done = subprocess.run([str(venv / "bin" / "colmas"), *args], capture_output=True, text=True,
                               env=clean_env(), cwd=tmp_path, timeout=120)
         assert done.returncode == 0 and "usage: colmas" in done.stdout, done.stderr
+    maps = subprocess.run([str(venv / "bin" / "python"), "-c", "from colmas_app.graphs.maps import classic_maps; "
+                           "print(classic_maps()['map_a'])"], capture_output=True, text=True, env=clean_env(),
+                          cwd=tmp_path, check=True)
+    assert maps.stdout.strip().startswith(str(venv))  # the classic maps ship inside the installed package
 
 
 @pytest.fixture
