@@ -347,8 +347,8 @@ def scenario_from_dict(data: Any, *, base_dir: str | None = None, source: str | 
         r.add("top level", "", f"the JSON is nested more than {limits.MAX_JSON_DEPTH} levels deep; a scenario "
               "needs 6: remove the deeply nested values")
         raise ScenarioError(r.problems, source=source)
-    n_events = len(data["colmas"].get("events") or []) if isinstance(data.get("colmas"), dict) else 0
-    if len(feats) + (n_events if isinstance(n_events, int) else 0) > limits.MAX_FEATURES:
+    events = data["colmas"].get("events") if isinstance(data.get("colmas"), dict) else None
+    if len(feats) + (len(events) if isinstance(events, list) else 0) > limits.MAX_FEATURES:
         r.add("top level", "features", f"{len(feats)} features, more than the limit of {limits.MAX_FEATURES}: "
               "split the scenario")
         raise ScenarioError(r.problems, source=source)

@@ -16,7 +16,7 @@ from colmas_app.scenario.model import Scenario
 from colmas_app.scenario.validation import team_problems
 from colmas_app.terrain import Terrain, default_terrain, load_dem
 from colmas_app.terrain.dem import DEFAULT_DEM
-from colmas_app.world.world import World
+from colmas_app.world.world import World, placement_problems
 
 __all__ = ["load_terrain", "open_scenario", "build_world", "DEFAULT_SCENARIO"]
 
@@ -47,7 +47,12 @@ def build_world(scenario: Scenario, terrain: Terrain | None = None, *, check: bo
         team = team_problems(scenario)
         if team:
             raise ScenarioError(team)
-    world = World(scenario, terrain if terrain is not None else load_terrain(scenario), seed=seed)
+    terrain = terrain if terrain is not None else load_terrain(scenario)
+    if check:
+        off_map, _ = placement_problems(scenario, terrain)
+        if off_map:  # a World needs finite local coordinates for every zone and motion
+            raise ScenarioError(off_map)
+    world = World(scenario, terrain, seed=seed)
     if check:
         problems = world.geometry_problems()
         if problems:

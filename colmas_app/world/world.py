@@ -303,29 +303,9 @@ class World:
     # ------------------------------------------------------------------ checks
     def geometry_problems(self) -> list[Problem]:
         """Places outside the terrain, starts inside no-flight zones, targets no UAV can reach."""
-        problems: list[Problem] = []
-        t = self.terrain
-
-        def outside(fid: str, lon: float, lat: float) -> bool:
-            x, y = t.to_xy(lon, lat)
-            if not bool(t.contains_xy(x, y)):
-                lon0, lat0, lon1, lat1 = terrain_bounds_lonlat(t)
-                problems.append(Problem(f"feature '{fid}'", "geometry.coordinates",
-                                        f"[{lon:.5f}, {lat:.5f}] lies outside the terrain "
-                                        f"(lon {lon0:.4f}..{lon1:.4f}, lat {lat0:.4f}..{lat1:.4f}): move it inside "
-                                        "or load a DEM that covers it"))
-                return True
-            return False
-
-        placed: list[tuple[str, str, np.ndarray]] = []
+        problems, off = placement_problems(self.scenario, self.terrain)
         points: list[Target | Uav] = [*self.scenario.targets, *self.scenario.uavs]
-        for f in points:
-            if not outside(f.id, *f.position):
-                placed.append((f.id, "target" if isinstance(f, Target) else "UAV", self._xy_of(f)))
-        for z in self.scenario.zones:
-            ref = z.centre if z.centre is not None else (z.polygon[0] if z.polygon else None)
-            if ref is not None:
-                outside(z.id, *ref)
+        placed = [(f.id, "target" if isinstance(f, Target) else "UAV", self._xy_of(f)) for f in points if f.id not in off]
         blocked: set[str] = set()
         for fid, what, xy in placed:
             alt = self.uavs[fid].altitude_m if what == "UAV" else self.altitude_m
@@ -340,8 +320,9 @@ class World:
                                         f"({alt:.0f} m AMSL): move it or raise altitude_m"))
                 blocked.add(fid)
         problems += self._reachability_problems([p for p in placed if p[0] not in blocked])
-        problems += self._colocated_problems()
-        problems += self._motion_problems()
+        on_map = {fid for fid, _, _ in placed}
+        problems += self._colocated_problems(on_map)
+        problems += self._motion_problems(on_map)
         if not problems:  # events are judged on a sound starting state
             problems += self._event_problems()
         return problems
@@ -407,13 +388,13 @@ class World:
                                     "open a gap, move the target, or raise the flight altitude"))
         return problems
 
-    def _colocated_problems(self) -> list[Problem]:
+    def _colocated_problems(self, on_map: set[str] | None = None) -> list[Problem]:
         """Targets closer together than the visit radius: refused (a UAV at one visits both, and flying
         between them takes no time), with the nearest neighbour named."""
-        ids = self.target_ids
+        ids = [t for t in self.target_ids if on_map is None or t in on_map]
         if len(ids) < 2:
             return []
-        xy = self.targets_array()
+        xy = np.array([self.target_xy[t] for t in ids])
         dist, nn = cKDTree(xy).query(xy, k=2)
         problems: list[Problem] = []
         for i in np.flatnonzero(dist[:, 1] < self.visit_radius_m):
@@ -425,13 +406,15 @@ class World:
                                         "one target or move one away"))
         return problems
 
-    def _motion_problems(self) -> list[Problem]:
+    def _motion_problems(self, on_map: set[str]) -> list[Problem]:
         """Loop paths off the terrain or through a no-flight zone; random-waypoint areas with no room."""
         problems: list[Problem] = []
         zones = ZoneSet(self.no_flight) if self.no_flight else None
         names = [z.id for z in self.scenario.zones if z.kind == "no_flight_zone"]
         for t in self.scenario.targets:
             m, place = t.motion, f"feature '{t.id}'"
+            if t.id not in on_map:
+                continue
             if m.model == "loop" and m.path:
                 xy = np.column_stack(self.terrain.to_xy(np.array([p[0] for p in m.path]),
                                                         np.array([p[1] for p in m.path])))
@@ -488,6 +471,44 @@ class World:
                                                        "it may visit outside the no-flight zones: shrink or move "
                                                        "the zone, or keep a target free"))
         return problems
+
+
+def placement_problems(scenario: Scenario, terrain: Terrain) -> tuple[list[Problem], set[str]]:
+    """Features placed off the terrain (points, circle centres, a polygon's first corner) or with positions
+    the terrain's frame cannot hold (any corner of a ring or path), and the ids of those features.
+
+    Checked before a World is built: its zones and motions need finite local coordinates."""
+    problems: list[Problem] = []
+    off: set[str] = set()
+    lon0, lat0, lon1, lat1 = terrain_bounds_lonlat(terrain)
+
+    def check(fid: str, positions: Sequence[LonLat], field: str, *, first_inside: bool = True) -> None:
+        lon = np.array([p[0] for p in positions], dtype=float)
+        lat = np.array([p[1] for p in positions], dtype=float)
+        x, y = terrain.to_xy(lon, lat)
+        x, y = np.atleast_1d(x), np.atleast_1d(y)
+        bad = ~(np.isfinite(x) & np.isfinite(y))
+        if first_inside:
+            bad[0] |= not bool(np.asarray(terrain.contains_xy(x[:1], y[:1]))[0])
+        if bad.any():
+            k = int(np.flatnonzero(bad)[0])
+            off.add(fid)
+            problems.append(Problem(f"feature '{fid}'", field if len(positions) == 1 else f"{field}[{k}]",
+                                    f"[{lon[k]:.5f}, {lat[k]:.5f}] lies outside the terrain (lon {lon0:.4f}..{lon1:.4f}, "
+                                    f"lat {lat0:.4f}..{lat1:.4f}): move it inside or load a DEM that covers it"))
+
+    for f in scenario.features:
+        if isinstance(f, Target | Uav):
+            check(f.id, [f.position], "geometry.coordinates")
+            if isinstance(f, Target) and f.id not in off:
+                for ring, field in ((f.motion.area, "properties.motion.area"), (f.motion.path, "properties.motion.path")):
+                    if ring:
+                        check(f.id, ring, field, first_inside=False)
+        elif isinstance(f, Zone):
+            corners = [f.centre] if f.centre is not None else list(f.polygon or ())
+            if corners:
+                check(f.id, corners, "geometry.coordinates" if f.centre is not None else "geometry.coordinates[0]")
+    return problems, off
 
 
 def _anchor(f: Feature) -> LonLat | None:
