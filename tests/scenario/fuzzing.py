@@ -13,6 +13,7 @@ as strict JSON. Anything else (another exception, a stall) is a bug. Used by
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import json
 import re
@@ -143,9 +144,9 @@ def _geometry(draw: st.DrawFn, doc: Any) -> None:
     elif how == "huge-ring":
         geom["type"] = "Polygon"
         geom["coordinates"] = [[lonlat(x, y) for x, y in [(-9e3, -9e3), (9e3, -9e3), (9e3, 9e3), (-9e3, 9e3), (-9e3, -9e3)]]]
-    elif how == "jitter" and geom.get("type") == "Point" and isinstance(geom.get("coordinates"), list):
+    elif how == "jitter":
         dx, dy = draw(st.floats(-30, 30)), draw(st.floats(-30, 30))
-        geom["coordinates"] = lonlat(dx, dy) if not points else [c + 1e-6 * d for c, d in zip(points[0], (dx, dy))]
+        geom["type"], geom["coordinates"] = "Point", lonlat(-2000 + dx, -2000 + dy)  # near t-1, or just beyond
 
 
 @st.composite
@@ -218,10 +219,9 @@ def mutants(draw: st.DrawFn) -> bytes:
     """The bytes of a mutated scenario file."""
     doc = copy.deepcopy(FUZZ_BASE)
     for _ in range(draw(st.sampled_from([1, 1, 1, 2, 3, 4]))):
-        try:
+        # an earlier mutation may have left nothing for this one to change
+        with contextlib.suppress(KeyError, IndexError, TypeError, AttributeError, ValueError):
             draw(draw(st.sampled_from(MUTATIONS))(doc))
-        except (KeyError, IndexError, TypeError, AttributeError, ValueError):
-            pass  # an earlier mutation left nothing for this one to change
     text = re.sub(f'"{_DEEP}(\\d+)"', lambda m: "[" * int(m.group(1)) + "]" * int(m.group(1)), json.dumps(doc))
     encoding = draw(st.sampled_from(["utf-8"] * 6 + ["utf-16", "utf-8-sig", "latin-1", "truncated"]))
     if encoding == "truncated":

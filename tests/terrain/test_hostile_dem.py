@@ -28,7 +28,7 @@ def test_deflated_16000_square_dem_is_refused_without_reading(tmp_path, monkeypa
                        crs="EPSG:4326", transform=from_origin(-84.5, 36.5, 1e-5, 1e-5), tiled=True,
                        blockxsize=1024, blockysize=1024, compress="deflate", sparse_ok=True) as dst:
         dst.write(np.zeros((1024, 1024), dtype="float32"), 1, window=rasterio.windows.Window(0, 0, 1024, 1024))
-    assert path.stat().st_size < 700_000 and 16000 * 16000 > MAX_DEM_CELLS
+    assert path.stat().st_size < 700_000 and MAX_DEM_CELLS < 16000 * 16000
 
     def no_read(*a, **k):
         raise AssertionError("the DEM's pixels were read")
