@@ -139,9 +139,12 @@ def test_sigterm_during_a_run_leaves_nothing(tmp_path):
     doc["colmas"]["simulation"]["horizon_s"] = 1e9
     s.write_text(json.dumps(doc))
     out = tmp_path / "sol.geojson"
-    proc = subprocess.Popen([sys.executable, "-m", "colmas_app.cli", "run", str(s), "-o", str(out)],
-                            env={**os.environ, "PYTHONPATH": str(ROOT)}, stderr=subprocess.PIPE, text=True)
-    time.sleep(3.0)
+    code = ("import sys; from colmas_app.cli import main; print('imported', flush=True); "
+            f"sys.exit(main(['run', {str(s)!r}, '-o', {str(out)!r}]))")
+    proc = subprocess.Popen([sys.executable, "-c", code], env={**os.environ, "PYTHONPATH": str(ROOT)},
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    assert proc.stdout is not None and proc.stdout.readline().strip() == "imported"
+    time.sleep(1.5)  # inside main(): reading, validating, then a run of 10⁹ simulated s
     proc.send_signal(signal.SIGTERM)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 128 + signal.SIGTERM, err
