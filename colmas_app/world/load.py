@@ -16,7 +16,8 @@ from colmas_app.scenario.model import Scenario
 from colmas_app.scenario.validation import team_problems
 from colmas_app.terrain import Terrain, default_terrain, load_dem
 from colmas_app.terrain.dem import DEFAULT_DEM
-from colmas_app.world.world import World, placement_problems
+from colmas_app.world.checks import placement_problems
+from colmas_app.world.world import World
 
 __all__ = ["load_terrain", "open_scenario", "build_world", "DEFAULT_SCENARIO"]
 

@@ -8,6 +8,7 @@ from hypothesis import strategies as st
 
 from colmas_app.scenario import scenario_from_dict
 from colmas_app.terrain import default_terrain
+from colmas_app.world.checks import free_space_faces
 from colmas_app.world.geometry import inside_any
 from colmas_app.world.world import World
 from tests.conftest import point_feature
@@ -33,7 +34,7 @@ def test_faces_agree_with_planner_costs(seed: int, n_zones: int) -> None:
     far = np.array([all(np.hypot(*(p - [ob.x, ob.y])) > ob.radius_m + 10 for ob in obstacles if hasattr(ob, "x"))
                     for p in pts])
     pts = pts[clear & far]
-    faces = world._faces(world.altitude_m, pts)
+    faces = free_space_faces(world, world.altitude_m, pts)
     cost = world.planner().cost_matrix(pts)
     same_face = faces[:, None] == faces[None, :]
     assert np.array_equal(same_face, np.isfinite(cost))
