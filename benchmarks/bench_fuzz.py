@@ -2,10 +2,13 @@
 
 Draws mutants from the strategy of ``tests/scenario/fuzzing.py`` (the one the test suite runs 2 000 of,
 derandomized) with a seeded random source, so a run is reproducible, and applies its oracle: each mutant
-must be refused with ScenarioError or validate, run 2 000 simulated s and serialise. Any other
+must be refused with ScenarioError or validate, run a short while and serialise. Any other
 exception is counted by type with the first examples shown (and the mutant saved with ``--keep``).
 
-    python benchmarks/bench_fuzz.py [--cases 20000] [--seed 0] [--keep DIR]
+    python benchmarks/bench_fuzz.py [--cases 20000] [--seed 0] [--run-s 400] [--keep DIR]
+
+``--run-s`` is the simulated time of each accepted mutant's run: 400 s (the test suite's, which passes both
+timed events) keeps 20 000 cases near a quarter of an hour on a shared machine; 2 000 s is 4-5x slower.
 """
 
 from __future__ import annotations
@@ -31,6 +34,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--cases", type=int, default=20_000)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--run-s", type=float, default=400.0, help="simulated seconds of each accepted mutant's run")
     ap.add_argument("--keep", help="folder to save mutants that failed the oracle")
     args = ap.parse_args()
     rnd = random.Random(args.seed)
@@ -48,7 +52,7 @@ def main() -> None:
                 continue
             t = time.perf_counter()
             try:
-                outcomes[check(data, folder)] += 1
+                outcomes[check(data, folder, run_s=args.run_s)] += 1
             except Exception as exc:  # noqa: BLE001 - counting every kind of failure is the point
                 name = f"BUG {type(exc).__name__}"
                 outcomes[name] += 1
@@ -63,7 +67,7 @@ def main() -> None:
                       flush=True)
     wall = time.perf_counter() - t0
     print(f"{args.cases:,} mutants in {wall:,.1f} s ({wall / args.cases * 1000:.1f} ms each; slowest "
-          f"{slowest[0]:.2f} s), seed {args.seed}")
+          f"{slowest[0]:.2f} s), seed {args.seed}, runs of {args.run_s:g} simulated s")
     for name, n in outcomes.most_common():
         print(f"  {name:<28} {n:>7,}  {100 * n / args.cases:5.1f} %")
     for name, text in examples.items():
