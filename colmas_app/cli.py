@@ -140,8 +140,13 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
 def cmd_serve(args: argparse.Namespace) -> int:
     from colmas_app.viewer.app import serve_forever
+    from colmas_app.viewer.autosave import Autosaver
 
-    serve_forever(args.scenario, host=args.host, port=args.port)
+    if not 0 <= args.port <= 65535:
+        raise ColmasError(f"--port {args.port}: a port is 1-65535 (0 = any free port)")
+    autosave = None if args.no_autosave else Autosaver(args.autosave_dir)
+    serve_forever(args.scenario, host=args.host, port=args.port, require_token=args.token,
+                  autosave=autosave, restore=args.restore)
     return 0
 
 
@@ -151,8 +156,14 @@ def build_parser() -> argparse.ArgumentParser:
 
     s = sub.add_parser("serve", help="start the browser editor and live viewer (viser)")
     s.add_argument("scenario", nargs="?", help="scenario GeoJSON (default: the embedded default scenario)")
-    s.add_argument("--host", default="127.0.0.1", help="address to bind (default 127.0.0.1; the editor has no authentication)")
-    s.add_argument("--port", type=int, default=8080)
+    s.add_argument("--host", default="127.0.0.1",
+                   help="address to bind (default 127.0.0.1); beyond loopback an access token is required")
+    s.add_argument("--port", type=int, default=8080, help="port (default 8080; a busy port is an error; 0 = any free)")
+    s.add_argument("--token", action="store_true", help="require the access token on loopback too")
+    s.add_argument("--autosave-dir", help="folder for autosaves (default $COLMAS_AUTOSAVE_DIR, "
+                                          "else $XDG_STATE_HOME/colmas/autosave or ~/.local/state/colmas/autosave)")
+    s.add_argument("--no-autosave", action="store_true", help="do not autosave edits")
+    s.add_argument("--restore", action="store_true", help="open the session a crashed server autosaved")
     s.set_defaults(func=cmd_serve)
 
     v = sub.add_parser("validate", help="check a scenario and report every problem (exit 2 when any)")

@@ -3,25 +3,36 @@
 Viewers (the viser editor, tests) never touch the engine: they call :class:`SimulationRunner`'s
 commands (start, pause, step, reset, speed, strategy, edit) and subscribe to :class:`Snapshot`s,
 published at most ``snapshot_hz`` times per wall second. One lock serialises the engine.
+
+The thread never dies: an exception in the engine sets status ``error`` with a message (Reset
+recovers), and so does the watchdog when decisions keep coming while simulated time stands still.
+Commands take effect within one decision even when the simulation is slow (the engine's ``stop``
+callback sees them). A live run pauses at ``simulation.horizon_s`` unless ``keep_running``, and it keeps
+only the newest :data:`~colmas_app.limits.MAX_LIVE_VISITS_KEPT` visits, so memory stays flat.
 """
 
 from __future__ import annotations
 
+import contextlib
+import dataclasses
+import math
 import threading
 import time
 import traceback
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from typing import Any, Literal
 
 import numpy as np
 
 from colmas_app.engine.engine import Engine
 from colmas_app.engine.snapshot import PatternView, Snapshot, Trails, pattern_view, take_snapshot
+from colmas_app.errors import ColmasError
+from colmas_app.limits import MAX_LIVE_VISITS_KEPT, WATCHDOG_DECISIONS
 from colmas_app.scenario.model import Scenario
 from colmas_app.terrain import Terrain
 from colmas_app.world.world import World
 
-__all__ = ["SimulationRunner", "Status"]
+__all__ = ["SimulationRunner", "Status", "StalledError"]
 
 Status = Literal["idle", "running", "paused", "error"]
 
@@ -32,19 +43,34 @@ def default_policy_factory(name: str, scenario: Scenario) -> Any:
     return make_policy(name, scenario.settings.learning)
 
 
+class StalledError(ColmasError):
+    """The watchdog's finding: decisions keep coming but simulated time does not advance."""
+
+
 class SimulationRunner:
     """Owns one engine at a time; thread-safe commands; snapshots to subscribers."""
 
     def __init__(self, scenario: Scenario, terrain: Terrain, *, strategy: str | None = None,
-                 snapshot_hz: float = 20.0, speed: float | None = None,
-                 policy_factory: Callable[[str, Scenario], Any] = default_policy_factory) -> None:
+                 snapshot_hz: float = 20.0, speed: float | None = None, keep_running: bool = False,
+                 policy_factory: Callable[[str, Scenario], Any] = default_policy_factory,
+                 watchdog_decisions: int = WATCHDOG_DECISIONS, visits_kept: int = MAX_LIVE_VISITS_KEPT) -> None:
         self.scenario = scenario
         self.terrain = terrain
         self.strategy = strategy or scenario.settings.learning.strategy
         self.snapshot_hz = snapshot_hz
         self.speed = speed
         """Simulated seconds per wall second; None = as fast as possible."""
+        self.keep_running = keep_running
+        """Run past ``simulation.horizon_s`` (False: pause there)."""
         self.policy_factory = policy_factory
+        self.watchdog_decisions = watchdog_decisions
+        self.visits_kept = visits_kept
+        self.visits_dropped = 0
+        """Visits counted but no longer kept (the oldest)."""
+        self._waiting = 0
+        """Commands waiting for the lock: while any, the engine stops at its next decision."""
+        self._waiting_lock = threading.Lock()
+        self._stalled_at = (-1.0, 0)
         self.lock = threading.RLock()
         self.status: Status = "idle"
         self.message = ""
@@ -67,6 +93,38 @@ class SimulationRunner:
         self._series_t.clear()
         self._series_v.clear()
         self._pattern_cache.clear()
+        self.visits_dropped = 0
+        self._stalled_at = (-1.0, 0)
+
+    @property
+    def horizon_s(self) -> float:
+        return self.scenario.settings.simulation.horizon_s
+
+    @contextlib.contextmanager
+    def _command(self) -> Iterator[None]:
+        """The engine lock, taken promptly: a running stretch stops at its next decision to hand it over."""
+        with self._waiting_lock:
+            self._waiting += 1
+        try:
+            self.lock.acquire()
+        finally:
+            with self._waiting_lock:
+                self._waiting -= 1
+        try:
+            yield
+        finally:
+            self.lock.release()
+
+    def _stop_now(self) -> bool:
+        """The engine's ``stop`` callback: a command is waiting, or the watchdog fired (raises)."""
+        e = self.engine
+        t, n = self._stalled_at
+        if e.time_s > t:
+            self._stalled_at = (e.time_s, e.decisions)
+        elif e.decisions - n > self.watchdog_decisions:
+            raise StalledError(f"no progress in simulated time: {e.decisions - n:,} decisions at t = {e.time_s:,.1f} s "
+                               "(targets at the same point? a UAV that cannot leave?); fix the scenario, then Reset")
+        return self._waiting > 0 or self._closed
 
     def start(self) -> None:
         with self.lock:
@@ -75,42 +133,50 @@ class SimulationRunner:
         self._wake.set()
 
     def pause(self) -> None:
-        with self.lock:
+        with self._command():
             if self.status == "running":
                 self.status = "paused"
         self.publish()
 
     def step(self, sim_s: float | None = None) -> None:
         """Advance by ``sim_s`` simulated seconds, or to the next decision when None; then pause."""
-        with self.lock:
+        with self._command():
             if self.status == "error":
                 return
             if self.status == "running":
                 self.status = "paused"
-            if sim_s is None:
-                n = self.engine.decisions
-                self.engine.run(self.engine.time_s + 1e7, stop=lambda: self.engine.decisions > n)
+            try:
+                if sim_s is None:
+                    n = self.engine.decisions
+                    self.engine.run(self.engine.time_s + 1e7, stop=lambda: self._stop_now() or self.engine.decisions > n)
+                else:
+                    self.engine.run(self.engine.time_s + sim_s, stop=self._stop_now)
+            except Exception as exc:
+                self._failed(exc)
             else:
-                self.engine.run(self.engine.time_s + sim_s)
-            if self.status == "idle":
-                self.status = "paused"
-            self._record()
+                if self.status == "idle":
+                    self.status = "paused"
+                self._record()
         self.publish()
 
     def reset(self) -> None:
-        with self.lock:
+        with self._command():
             self._build()
             self.status = "idle"
             self.message = ""
         self.publish()
 
     def set_speed(self, sim_s_per_wall_s: float | None) -> None:
-        with self.lock:
+        with self._command():
             self.speed = sim_s_per_wall_s
+
+    def set_keep_running(self, keep: bool) -> None:
+        with self._command():
+            self.keep_running = keep
 
     def set_strategy(self, name: str) -> None:
         """Switch strategy; the run restarts (a ColmasError for an unknown name leaves everything as it was)."""
-        with self.lock:
+        with self._command():
             self.policy_factory(name, self.scenario)
             self.strategy = name
             self._build()
@@ -119,7 +185,7 @@ class SimulationRunner:
 
     def edit(self, scenario: Scenario) -> None:
         """Apply an edited scenario at once: a running simulation re-plans and keeps learning."""
-        with self.lock:
+        with self._command():
             self.scenario = scenario
             self.engine.apply_scenario(scenario)
             self._pattern_cache.clear()
@@ -157,9 +223,10 @@ class SimulationRunner:
                 if view is not None:
                     patterns[u] = PatternView(view.uav, view.targets, view.polyline, view.length_m, view.period_s,
                                               e.tracker.stable(u))
-            return take_snapshot(e, status=self.status, strategy=self.strategy, trails=self.trails,
+            snap = take_snapshot(e, status=self.status, strategy=self.strategy, trails=self.trails,
                                  series=(np.array(self._series_t), np.array(self._series_v)),
                                  patterns=patterns, message=self.message)
+            return dataclasses.replace(snap, visits=snap.visits + self.visits_dropped)
 
     def solution(self) -> dict[str, Any]:
         """The current solution as GeoJSON (same format as ``colmas run``)."""
@@ -179,8 +246,20 @@ class SimulationRunner:
                 traceback.print_exc()
 
     # ------------------------------------------------------------------ thread
+    def _failed(self, exc: BaseException) -> None:
+        """Stop on an error the user sees (status ``error``, the message); Reset recovers."""
+        self.status = "error"
+        self.message = f"simulation stopped: {exc}" if isinstance(exc, ColmasError) else \
+            f"simulation stopped: {type(exc).__name__}: {exc}"
+        if not isinstance(exc, ColmasError):
+            traceback.print_exc()
+
     def _record(self) -> None:
         e = self.engine
+        excess = len(e.visits) - self.visits_kept
+        if excess > self.visits_kept // 4:  # trimmed in batches: deleting from a list's head is O(n)
+            del e.visits[:excess]
+            self.visits_dropped += excess
         t = e.time_s
         self.trails.record(t, e.positions())
         if t > 0 and (not self._series_t or t > self._series_t[-1]):
@@ -204,16 +283,13 @@ class SimulationRunner:
             now = time.perf_counter()
             wall_dt = now - last_wall
             last_wall = now
-            try:
-                with self.lock:
-                    if self.status == "running":
+            with self.lock:
+                if self.status == "running":
+                    try:
                         self._advance(wall_dt, period, last_pub + period)
                         self._record()
-            except Exception as exc:  # shown to the user; the server keeps running
-                with self.lock:
-                    self.status = "error"
-                    self.message = f"simulation stopped: {type(exc).__name__}: {exc}"
-                traceback.print_exc()
+                    except Exception as exc:  # shown to the user; the thread and the server keep running
+                        self._failed(exc)
             now = time.perf_counter()
             if now - last_pub >= period or self.status != "running":
                 # A steady cadence: the next snapshot is due one period after this one was due.
@@ -223,9 +299,14 @@ class SimulationRunner:
 
     def _advance(self, wall_dt: float, period: float, publish_at: float) -> None:
         e = self.engine
+        end_s = math.inf if self.keep_running else self.horizon_s
+        if e.time_s >= end_s:
+            self.status = "paused"
+            self.message = f"reached the horizon ({self.horizon_s:,.0f} simulated s): Reset, or tick Keep running"
+            return
         if self.speed is None:
             # Run up to the next publication, so viewers get snapshot_hz snapshots per second.
             deadline = max(time.perf_counter() + period * 0.2, publish_at)
-            e.run(e.time_s + 1e9, stop=lambda: time.perf_counter() >= deadline)
+            e.run(min(e.time_s + 1e9, end_s), stop=lambda: self._stop_now() or time.perf_counter() >= deadline)
         else:
-            e.run(e.time_s + self.speed * min(wall_dt, 0.25))
+            e.run(min(e.time_s + self.speed * min(wall_dt, 0.25), end_s), stop=self._stop_now)

@@ -4,12 +4,16 @@
 (what ``colmas serve`` calls) prints the URL and blocks until Ctrl+C. Every browser tab shares one
 session: the GUI and scene are the server's (``server.gui`` / ``server.scene``), so tabs see each
 other's edits. The simulation runs in a :class:`SimulationRunner`; the viewer only sends it
-commands and edited scenarios, and draws its snapshots.
+commands and edited scenarios, and draws its snapshots; its errors and its watchdog reach every tab.
+
+Only the user drives it (:mod:`colmas_app.viewer.security`): WebSockets from other origins are
+refused, an access token is required off loopback, client messages cannot change the shared GUI
+beyond an input's value, uploads are bounded while they stream. Each edit is autosaved
+(:mod:`colmas_app.viewer.autosave`) and a crashed session is offered back.
 """
 
 from __future__ import annotations
 
-import ipaddress
 import threading
 import time
 import traceback
@@ -19,21 +23,34 @@ from pathlib import Path
 import viser
 
 from colmas_app.engine.runner import SimulationRunner
+from colmas_app.engine.snapshot import Snapshot
+from colmas_app.errors import ColmasError
 from colmas_app.scenario.geojson_io import read_scenario
 from colmas_app.scenario.model import Scenario
 from colmas_app.terrain import Terrain, default_terrain
+from colmas_app.viewer.autosave import Autosaver, CrashedSession
 from colmas_app.viewer.editor import Editor
 from colmas_app.viewer.files_panel import FilesPanel
 from colmas_app.viewer.live import LiveLayer, SnapshotPump
 from colmas_app.viewer.map_panel import MapPanel, frame_camera
-from colmas_app.viewer.messages import Notices, ProblemsPanel
+from colmas_app.viewer.messages import Notices, ProblemsPanel, escape_md
 from colmas_app.viewer.properties_panel import PropertiesPanel
 from colmas_app.viewer.run_panel import RunPanel
 from colmas_app.viewer.scene import MapScene
+from colmas_app.viewer.security import (
+    AccessPolicy,
+    ConnectionGuard,
+    UploadGuard,
+    guard_client_messages,
+    is_loopback,
+    make_token,
+    start_viser,
+    url_host,
+)
 from colmas_app.viewer.session import Change, EditSession
 from colmas_app.world.load import DEFAULT_SCENARIO, load_terrain
 
-__all__ = ["ViewerApp", "serve", "serve_forever"]
+__all__ = ["ViewerApp", "is_loopback", "serve", "serve_forever"]
 
 SNAPSHOT_OVERSAMPLING = 1.5
 
@@ -42,8 +59,15 @@ class ViewerApp:
     """One running editor: the viser server, the shared session, the runner and the panels."""
 
     def __init__(self, scenario: Scenario, terrain: Terrain, *, host: str = "127.0.0.1", port: int = 8080,
-                 update_hz: float = 20.0) -> None:
-        self.server = viser.ViserServer(host=host, port=port, verbose=False)
+                 update_hz: float = 20.0, token: str | None = None, autosave: Autosaver | None = None,
+                 crashed: CrashedSession | None = None) -> None:
+        """``token``: required of every request (None = none); ``autosave``: where each edit is written;
+        ``crashed``: an earlier session to offer back (a notice with a Restore button)."""
+        self.host = host
+        self.token = token
+        self.guard = ConnectionGuard(AccessPolicy(host, token))
+        self.server = start_viser(host, port, self.guard)
+        self.autosave = autosave
         self._configure()
         self.lock = threading.RLock()
         """Serialises scene updates between GUI callbacks and the snapshot stream."""
@@ -54,22 +78,32 @@ class ViewerApp:
         self.scene = MapScene(self.server, terrain)
         gui = self.server.gui
         self.notices = Notices(self.server)
+        self.uploads = UploadGuard(self.server, self._tell_client)
+        guard_client_messages(self.server, self.uploads)
+        self.crashed = crashed
+        self.restore = self._restore_offer(crashed) if crashed is not None else None
         tabs = gui.add_tab_group()
         with tabs.add_tab("Edit", viser.Icon.PENCIL):
             self.editor = Editor(self.server, self.session, self.scene, self.notices)
             self.properties = PropertiesPanel(self.server, self.session, self.notices)
         with tabs.add_tab("Run", viser.Icon.PLAYER_PLAY):
             self.run_panel = RunPanel(self.server, lambda: self.runner, self.session, self.notices)
+            self.keep_running = gui.add_checkbox("Keep running", False,
+                                                 hint="Run past the scenario's horizon (simulation.horizon_s)")
+            self.keep_running.on_update(self.notices.guard(lambda _: self.runner.set_keep_running(
+                self.keep_running.value)))
         with tabs.add_tab("Files", viser.Icon.FOLDER):
             self.files = FilesPanel(self.server, self.session, lambda: self.runner, self.notices,
-                                    load_scenario=self.load_scenario, use_terrain=self.use_terrain)
+                                    load_scenario=self.load_scenario, use_terrain=self.use_terrain,
+                                    uploads=self.uploads)
         with tabs.add_tab("Map", viser.Icon.MAP):
             self.map_panel = MapPanel(self.server, self.scene, self.notices, self._redraw_live)
         self.problems = ProblemsPanel(self.server)
         self.live = LiveLayer(self.server, self.scene, lambda: self.session.scenario,
                               trail_sample_s=self.runner.trails.every_s)
         self.pump = SnapshotPump(self.server, hz=update_hz, lock=self.lock)
-        self.pump.consumers += [self.live.show, self.run_panel.show]
+        self._last_error = ""
+        self.pump.consumers += [self.live.show, self.run_panel.show, self._watch]
         self.session.on_change(self._changed)
         self.session.on_select(self._selected)
         self.scene.draw(self.session.scenario)
@@ -83,6 +117,12 @@ class ViewerApp:
     @property
     def port(self) -> int:
         return self.server.get_port()
+
+    @property
+    def url(self) -> str:
+        """The address to open (with the token when one is required)."""
+        query = f"?token={self.token}" if self.token else ""
+        return f"http://{url_host(self.host)}:{self.port}/{query}"
 
     # ------------------------------------------------------------------ setup
     def _configure(self) -> None:
@@ -102,8 +142,53 @@ class ViewerApp:
                 traceback.print_exc()
         return SimulationRunner(Scenario(settings=scenario.settings), terrain, snapshot_hz=self.snapshot_hz)
 
+    def _tell_client(self, client_id: int, text: str) -> None:
+        """A refusal for the tab ``client_id`` (also in the shared status line)."""
+        self.notices.show(text, client=self.server.get_clients().get(client_id), error=True)
+
+    def _restore_offer(self, crashed: CrashedSession) -> viser.GuiMarkdownHandle:
+        when = time.strftime("%Y-%m-%d %H:%M", time.localtime(crashed.saved_at))
+        with self.server.gui.add_folder("Restore"):
+            text = self.server.gui.add_markdown(
+                f"The previous session did not stop cleanly. Its last edit ({when}, "
+                f"{len(crashed.scenario.targets)} targets, {len(crashed.scenario.uavs)} UAVs) was autosaved "
+                f"to {escape_md(crashed.path)}.")
+            button = self.server.gui.add_button("Restore autosaved session", icon=viser.Icon.RESTORE)
+        button.on_click(self.notices.guard(lambda _: self.restore_crashed()))
+        self._restore_button = button
+        return text
+
+    def restore_crashed(self) -> None:
+        """Take the crashed session's scenario back (undoable); the offer goes away."""
+        if self.crashed is None:
+            return
+        self.load_scenario(self.crashed.scenario)
+        self.notices.show(f"Restored the autosave {self.crashed.path.name}.")
+        self.crashed = None
+        if self.restore is not None:
+            self.restore.content = "Restored."
+            self._restore_button.disabled = True
+
+    def _watch(self, snap: Snapshot) -> None:
+        """The simulation thread's errors and its watchdog, told to every tab once each."""
+        if snap.status != "error":
+            self._last_error = ""
+            return
+        if snap.message == self._last_error:
+            return
+        self._last_error = snap.message
+        self.notices.show(f"{snap.message}. Reset (Run tab) starts again.", error=True)
+        for client in self.server.get_clients().values():
+            client.add_notification("Simulation stopped", escape_md(snap.message), color="red",
+                                    auto_close_seconds=12.0)
+
     # ------------------------------------------------------------------ following the session
     def _changed(self, change: Change) -> None:
+        if self.autosave is not None:
+            try:
+                self.autosave.save(change.scenario)
+            except OSError as exc:
+                self.notices.show(f"Autosave to {self.autosave.folder} failed: {exc}", error=True)
         with self.lock:
             self.scene.draw(change.scenario)
             self.editor.refresh()
@@ -164,6 +249,8 @@ class ViewerApp:
         self.pump.close()
         self.runner.close()
         self.server.stop()
+        if self.autosave is not None:
+            self.autosave.end()
 
 
 def open_scenario_for_viewer(scenario_path: str | None, *, open_default: bool = True) -> tuple[Scenario, Terrain]:
@@ -178,35 +265,45 @@ def open_scenario_for_viewer(scenario_path: str | None, *, open_default: bool = 
 
 
 def serve(scenario_path: str | None = None, *, host: str = "127.0.0.1", port: int = 8080,
-          open_default: bool = True) -> ViewerApp:
+          open_default: bool = True, token: str | None = None, autosave: Autosaver | None = None,
+          restore: bool = False) -> ViewerApp:
     """Start the editor on ``host:port`` (port 0 = any free port) and return at once.
 
     ``scenario_path`` None opens the embedded default scenario (or an empty one when ``open_default``
-    is False). Raises ScenarioError when the file or its DEM cannot be read.
+    is False). With ``autosave``, a crashed session found there is offered back in the UI, or opened
+    at once when ``restore``. Raises ScenarioError when the file or its DEM cannot be read, ColmasError
+    when the port is busy.
     """
-    scenario, terrain = open_scenario_for_viewer(scenario_path, open_default=open_default)
-    return ViewerApp(scenario, terrain, host=host, port=port)
+    crashed = autosave.crashed_session() if autosave is not None else None
+    if restore and crashed is None:
+        raise ColmasError(f"--restore: no crashed session to restore in {autosave.folder if autosave else '(none)'}")
+    if restore and crashed is not None:
+        scenario, terrain = crashed.scenario, load_terrain(crashed.scenario)
+        crashed = None
+    else:
+        scenario, terrain = open_scenario_for_viewer(scenario_path, open_default=open_default)
+    app = ViewerApp(scenario, terrain, host=host, port=port, token=token, autosave=autosave, crashed=crashed)
+    if autosave is not None:
+        autosave.begin(scenario.base_dir)
+    return app
 
 
-def is_loopback(host: str) -> bool:
-    """Whether ``host`` only accepts connections from this machine."""
-    if host == "localhost":
-        return True
-    try:
-        return ipaddress.ip_address(host).is_loopback
-    except ValueError:
-        return False
+def serve_forever(scenario_path: str | None = None, *, host: str = "127.0.0.1", port: int = 8080,
+                  require_token: bool = False, autosave: Autosaver | None = None, restore: bool = False) -> None:
+    """``colmas serve``: start the editor, print its URL, block until Ctrl+C.
 
-
-def serve_forever(scenario_path: str | None = None, *, host: str = "127.0.0.1", port: int = 8080) -> None:
-    """``colmas serve``: start the editor, print its URL, block until Ctrl+C."""
-    app = serve(scenario_path, host=host, port=port)
-    shown = "localhost" if host in ("0.0.0.0", "::") else host
+    A token is required off loopback (and on loopback with ``require_token``).
+    """
+    token = make_token() if require_token or not is_loopback(host) else None
+    app = serve(scenario_path, host=host, port=port, token=token, autosave=autosave, restore=restore)
     name = Path(scenario_path).name if scenario_path else "the default scenario"
-    print(f"COLMAS Studio: open http://{shown}:{app.port}/ ({name}); Ctrl+C stops it.", flush=True)
+    print(f"COLMAS Studio: open {app.url} ({name}); Ctrl+C stops it.", flush=True)
+    if autosave is not None:
+        offer = " A crashed session can be restored (Restore panel)." if app.crashed else ""
+        print(f"Edits are autosaved to {autosave.folder}.{offer}", flush=True)
     if not is_loopback(host):
-        print(f"WARNING: listening on {host}: the editor has no authentication; anyone who can reach this "
-              "address can edit the scenario and run simulations.", flush=True)
+        print(f"Listening on {host}: anyone who can reach this address and has the URL above (with its token) "
+              "can edit the scenario and run simulations.", flush=True)
     try:
         while True:
             time.sleep(1.0)

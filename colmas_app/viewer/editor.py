@@ -26,7 +26,7 @@ from colmas_app.viewer.authoring import (
     move_feature,
     pick_feature,
 )
-from colmas_app.viewer.messages import Notices
+from colmas_app.viewer.messages import Notices, escape_md
 from colmas_app.viewer.scene import MapScene
 from colmas_app.viewer.session import EditSession
 
@@ -217,7 +217,7 @@ class Editor:
         if kind != "no_flight_target" and self.pending is None:
             self.pending = target
             self.session.select(target)
-            self.hint.content = f"From **{target}**: now click the final target."
+            self.hint.content = f"From **{escape_md(target)}**: now click the final target."
             return
         first, second = (target, None) if kind == "no_flight_target" else (cast(str, self.pending), target)
         if second == first:

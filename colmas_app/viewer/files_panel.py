@@ -1,9 +1,11 @@
 """The Files panel: save and load the scenario, upload a DEM, export the current solution.
 
-Uploads are checked before anything changes: a scenario goes through ``parse_scenario`` (every
-problem listed on failure, the current scenario untouched), a DEM through ``load_dem`` on a
-temporary file (CRS, size and format checks; the current terrain kept on failure). Downloads go to
-the tab that asked (``client.send_file_download``).
+Uploads are checked before anything changes: their size while they stream (an :class:`UploadGuard`
+with the limits of :mod:`colmas_app.limits`), then a scenario goes through ``parse_scenario`` (every
+problem listed on failure, the current scenario untouched), a DEM first through its header (cells and
+decoded bytes, before any pixel is read), then ``load_dem`` on a temporary file (CRS, size and format
+checks; the current terrain kept on failure). The uploaded bytes are released once handled. Downloads
+go to the tab that asked (``client.send_file_download``).
 """
 
 from __future__ import annotations
@@ -15,21 +17,45 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+import rasterio
 import viser
+from rasterio.errors import RasterioError
 
 from colmas_app.engine.runner import SimulationRunner
 from colmas_app.errors import Problem, ScenarioError
+from colmas_app.limits import (
+    MAX_DEM_CELLS,
+    MAX_DEM_DECODED_BYTES,
+    MAX_DEM_UPLOAD_BYTES,
+    MAX_SCENARIO_UPLOAD_BYTES,
+)
 from colmas_app.scenario.geojson_io import dumps_scenario, parse_scenario
 from colmas_app.scenario.model import Scenario
 from colmas_app.terrain import Terrain, load_dem
-from colmas_app.viewer.messages import Notices, problems_markdown
+from colmas_app.viewer.messages import Notices, escape_md, problems_markdown
+from colmas_app.viewer.security import UploadGuard
 from colmas_app.viewer.session import EditSession
 
-__all__ = ["FilesPanel", "MAX_DEM_BYTES", "MAX_SCENARIO_BYTES", "safe_filename"]
+__all__ = ["FilesPanel", "dem_header_problem", "safe_filename"]
 
-MAX_SCENARIO_BYTES = 20 * 1024 * 1024
-MAX_DEM_BYTES = 200 * 1024 * 1024
-"""Largest DEM upload accepted [bytes] (the reprojected grid is limited separately by load_dem)."""
+
+def dem_header_problem(path: Path, name: str) -> Problem | None:
+    """Why a GeoTIFF is too large to decode, read from its header alone (no pixel is decompressed)."""
+    try:
+        with rasterio.open(path) as src:
+            width, height, bands = src.width, src.height, src.count
+            sample_bytes = max(np.dtype(d).itemsize for d in src.dtypes) if src.dtypes else 1
+    except RasterioError:
+        return None  # not a readable raster: load_dem says why
+    cells = width * height
+    decoded = cells * max(1, bands) * sample_bytes
+    if cells > MAX_DEM_CELLS or decoded > MAX_DEM_DECODED_BYTES:
+        return Problem(name, "size", f"{width} x {height} cells x {bands} band(s) decompress to "
+                                     f"{decoded / 2**20:,.0f} MB, more than the {MAX_DEM_CELLS / 2**20:.0f} M cells / "
+                                     f"{MAX_DEM_DECODED_BYTES / 2**20:.0f} MB accepted: crop or coarsen it "
+                                     "(e.g. gdal_translate -outsize 25% 25%)")
+    return None
 
 
 def safe_filename(name: str, default: str) -> str:
@@ -42,7 +68,7 @@ class FilesPanel:
 
     def __init__(self, server: viser.ViserServer, session: EditSession, runner: Callable[[], SimulationRunner],
                  notices: Notices, *, load_scenario: Callable[[Scenario], None],
-                 use_terrain: Callable[[Terrain, str], None]) -> None:
+                 use_terrain: Callable[[Terrain, str], None], uploads: UploadGuard | None = None) -> None:
         self.server = server
         self.session = session
         self.runner = runner
@@ -61,6 +87,9 @@ class FilesPanel:
         self.report = gui.add_markdown("")
         self.downloads: list[tuple[str, bytes]] = []
         """Every file sent (name, content), newest last."""
+        if uploads is not None:
+            uploads.limit(self.load, MAX_SCENARIO_UPLOAD_BYTES, "scenario")
+            uploads.limit(self.dem, MAX_DEM_UPLOAD_BYTES, "DEM")
         g = notices.guard
         self.save.on_click(g(self._save))
         self.export.on_click(g(self._export))
@@ -84,14 +113,15 @@ class FilesPanel:
         self.notices.show("Exported solution.geojson.")
 
     def _load(self, event: viser.GuiEvent[Any]) -> None:
-        uploaded = self.load.value
-        if len(uploaded.content) > MAX_SCENARIO_BYTES:
-            self._refuse(event, f"{uploaded.name}: larger than {MAX_SCENARIO_BYTES // 2**20} MB; not a scenario?")
+        uploaded = _take(self.load)
+        if len(uploaded.content) > MAX_SCENARIO_UPLOAD_BYTES:
+            self._refuse(event, f"{uploaded.name}: larger than {MAX_SCENARIO_UPLOAD_BYTES // 2**20} MB; "
+                                "not a scenario?")
             return
         try:
             scenario = parse_scenario(uploaded.content, source=uploaded.name)
         except ScenarioError as exc:
-            self.report.content = f"**{uploaded.name} was not loaded** (the scenario is unchanged):\n\n" \
+            self.report.content = f"**{escape_md(uploaded.name)} was not loaded** (the scenario is unchanged):\n\n" \
                                   + problems_markdown(exc.problems)
             self._refuse(event, f"{uploaded.name}: {len(exc.problems)} problem(s); the scenario is unchanged.")
             return
@@ -100,19 +130,24 @@ class FilesPanel:
         self.notices.show(f"Loaded {uploaded.name}: {len(scenario.targets)} targets, {len(scenario.uavs)} UAVs.")
 
     def _dem(self, event: viser.GuiEvent[Any]) -> None:
-        uploaded = self.dem.value
-        if len(uploaded.content) > MAX_DEM_BYTES:
-            self._refuse(event, f"{uploaded.name}: larger than {MAX_DEM_BYTES // 2**20} MB; crop or coarsen the DEM.")
+        uploaded = _take(self.dem)
+        if len(uploaded.content) > MAX_DEM_UPLOAD_BYTES:
+            self._refuse(event, f"{uploaded.name}: larger than {MAX_DEM_UPLOAD_BYTES // 2**20} MB; "
+                                "crop or coarsen the DEM.")
             return
         name = Path(uploaded.name).name or "dem.tif"
         with tempfile.TemporaryDirectory(prefix="colmas-dem-") as tmp:
             path = Path(tmp) / safe_filename(name, "dem.tif")
             path.write_bytes(uploaded.content)
+            del uploaded
             try:
+                too_large = dem_header_problem(path, name)
+                if too_large is not None:
+                    raise ScenarioError(too_large)
                 terrain = load_dem(path)
             except ScenarioError as exc:
                 problems = [Problem(name, p.field, p.message.replace(str(path), name)) for p in exc.problems]
-                self.report.content = f"**{name} was not used** (the terrain is unchanged):\n\n" \
+                self.report.content = f"**{escape_md(name)} was not used** (the terrain is unchanged):\n\n" \
                                       + problems_markdown(problems)
                 self._refuse(event, f"{name}: {problems[0].message}")
                 return
@@ -124,3 +159,10 @@ class FilesPanel:
 
     def _refuse(self, event: viser.GuiEvent[Any], text: str) -> None:
         self.notices.show(text, client=event.client, error=True)
+
+
+def _take(button: viser.GuiUploadButtonHandle) -> viser.UploadedFile:
+    """The file just uploaded through ``button``, which then lets go of it (viser would hold it until the next)."""
+    uploaded = button.value
+    button._impl.value = viser.UploadedFile(name=uploaded.name, content=b"")
+    return uploaded

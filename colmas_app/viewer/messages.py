@@ -4,6 +4,11 @@
 of a traceback in the server log only (viser keeps running either way, but the user would see nothing).
 The Problems panel lists every validation problem of the current scenario at once, each naming its
 feature; the scene rings the offending features in red (:meth:`MapScene.show_problems`).
+
+viser renders Markdown with raw HTML allowed, so every text that comes from a user or a file (file
+names, feature ids, kinds, messages quoting them) goes through :func:`escape_md` before it reaches a
+Markdown element or a notification: :meth:`Notices.show` escapes its whole text, problem lists escape
+each part, and panels building Markdown escape what they interpolate.
 """
 
 from __future__ import annotations
@@ -17,9 +22,24 @@ import viser
 
 from colmas_app.errors import ColmasError, Problem
 
-__all__ = ["Notices", "ProblemsPanel", "problems_markdown"]
+__all__ = ["Notices", "ProblemsPanel", "escape_md", "problems_markdown"]
+
+_MARKUP = "&<>`\\*_[](){}!|~$"
+_LINE_START = "#-+=>"
+_ESCAPES = {ord(c): f"&#{ord(c)};" for c in _MARKUP} | {ord("\n"): " ", ord("\r"): " "}
 
 _F = TypeVar("_F", bound=Callable[..., Any])
+
+
+def escape_md(text: object) -> str:
+    """``text`` as literal characters in viser's Markdown: HTML and Markdown syntax become character references.
+
+    A character reference renders as its character and starts no tag, link, emphasis or code, so
+    ``<img src=x onerror=...>`` shows as those characters and runs nothing. Newlines become spaces and
+    a leading ``#-+=>`` is escaped too (at a line start they make headings, lists, quotes).
+    """
+    out = str(text).translate(_ESCAPES)
+    return f"&#{ord(out[0])};{out[1:]}" if out[:1] in _LINE_START and out else out
 
 
 class Notices:
@@ -32,10 +52,11 @@ class Notices:
         """The last message shown (tests read it)."""
 
     def show(self, text: str, *, client: viser.ClientHandle | None = None, error: bool = False) -> None:
+        """Show plain ``text`` (escaped here) in the shared status line, and as a notification to ``client`` on error."""
         self.last = text
-        self.status.content = f"**Error:** {text}" if error else text
+        self.status.content = f"**Error:** {escape_md(text)}" if error else escape_md(text)
         if client is not None and error:
-            client.add_notification("COLMAS", text, color="red", auto_close_seconds=8.0)
+            client.add_notification("COLMAS", escape_md(text), color="red", auto_close_seconds=8.0)
 
     def guard(self, func: _F) -> _F:
         """The callback, with exceptions shown as messages (to the acting client when the event names one)."""
@@ -64,7 +85,8 @@ def _client_of(args: tuple[Any, ...]) -> viser.ClientHandle | None:
 
 def problems_markdown(problems: list[Problem] | tuple[Problem, ...], *, limit: int = 30) -> str:
     """A markdown list of problems, each naming its place in bold."""
-    lines = [f"- **{p.place}**{' · ' + p.field if p.field else ''}: {p.message}" for p in problems[:limit]]
+    lines = [f"- **{escape_md(p.place)}**{' · ' + escape_md(p.field) if p.field else ''}: {escape_md(p.message)}"
+             for p in problems[:limit]]
     if len(problems) > limit:
         lines.append(f"- … and {len(problems) - limit} more")
     return "\n".join(lines)

@@ -15,7 +15,7 @@ from typing import Any
 import viser
 
 from colmas_app.scenario.model import Constraint, Feature, Motion, Target, Uav, Zone
-from colmas_app.viewer.messages import Notices
+from colmas_app.viewer.messages import Notices, escape_md
 from colmas_app.viewer.session import EditSession
 from colmas_app.viewer.shapes import hex_rgb
 
@@ -92,11 +92,11 @@ class PropertiesPanel:
             what = {"desired_path": f"desired path {f.from_target} → {f.to_target}",
                     "no_flight_path": f"no-flight path {f.from_target} → {f.to_target}",
                     "no_flight_target": f"no-flight target {f.target}"}[f.kind]
-            return f"**{f.id}**: {what} for UAV **{f.uav}**"
+            return f"**{escape_md(f.id)}**: {escape_md(what)} for UAV **{escape_md(f.uav)}**"
         kind = "target" if isinstance(f, Target) else "UAV" if isinstance(f, Uav) else f.kind.replace("_", " ")
         where = f.position if isinstance(f, (Target, Uav)) else f.centre
         at = f" at {where[0]:.5f}, {where[1]:.5f}" if where else ""
-        return f"**{f.id}** ({kind}){at}"
+        return f"**{escape_md(f.id)}** ({escape_md(kind)}){at}"
 
     def _target_widgets(self, t: Target) -> None:
         gui = self.server.gui

@@ -22,7 +22,7 @@ from colmas_app.engine.runner import SimulationRunner
 from colmas_app.engine.snapshot import Snapshot
 from colmas_app.policies.registry import STRATEGIES
 from colmas_app.scenario.model import ExplorationSettings, LearningSettings
-from colmas_app.viewer.messages import Notices
+from colmas_app.viewer.messages import Notices, escape_md
 from colmas_app.viewer.session import EditSession
 
 __all__ = ["RunPanel", "SPEEDS"]
@@ -51,13 +51,13 @@ def status_text(snap: Snapshot) -> str:
     n = max(1, len(snap.target_ids))
     converged = "**converged** (every pattern stable)" if snap.converged else "learning (patterns not stable yet)"
     stable = sum(1 for p in snap.patterns.values() if p.stable)
-    text = (f"**{snap.status}** · {snap.strategy} · t = {_clock(snap.time_s)} · {snap.decisions} decisions  \n"
+    text = (f"**{snap.status}** · {escape_md(snap.strategy)} · t = {_clock(snap.time_s)} · {snap.decisions} decisions  \n"
             f"average idleness {snap.average_global_idleness_s / n:,.0f} s per target · "
             f"patterns {len(snap.patterns)}/{len(snap.uav_ids)} ({stable} stable) · {converged}  \n"
             f"visits {snap.visits} · danger-zone crossings {snap.danger_crossings} · "
             f"flown {snap.distance_m / 1000:,.0f} km")
     if snap.message:
-        text += f"  \n**{snap.message}**"
+        text += f"  \n**{escape_md(snap.message)}**"
     return text
 
 
