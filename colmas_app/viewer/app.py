@@ -179,7 +179,7 @@ class ViewerApp:
         self._last_error = snap.message
         self.notices.show(f"{snap.message}. Reset (Run tab) starts again.", error=True)
         for client in self.server.get_clients().values():
-            client.add_notification("Simulation stopped", escape_md(snap.message), color="red",
+            client.add_notification("Simulation stopped", snap.message, color="red",
                                     auto_close_seconds=12.0)
 
     # ------------------------------------------------------------------ following the session

@@ -7,8 +7,9 @@ feature; the scene rings the offending features in red (:meth:`MapScene.show_pro
 
 viser renders Markdown with raw HTML allowed, so every text that comes from a user or a file (file
 names, feature ids, kinds, messages quoting them) goes through :func:`escape_md` before it reaches a
-Markdown element or a notification: :meth:`Notices.show` escapes its whole text, problem lists escape
-each part, and panels building Markdown escape what they interpolate.
+Markdown element: :meth:`Notices.show` escapes its whole text, problem lists escape each part, and
+panels building Markdown escape what they interpolate. Notifications, labels and input values are
+plain text in the browser (React escapes them) and take the text as it is.
 """
 
 from __future__ import annotations
@@ -56,7 +57,7 @@ class Notices:
         self.last = text
         self.status.content = f"**Error:** {escape_md(text)}" if error else escape_md(text)
         if client is not None and error:
-            client.add_notification("COLMAS", escape_md(text), color="red", auto_close_seconds=8.0)
+            client.add_notification("COLMAS", text, color="red", auto_close_seconds=8.0)
 
     def guard(self, func: _F) -> _F:
         """The callback, with exceptions shown as messages (to the acting client when the event names one)."""
