@@ -240,6 +240,7 @@ class ViewerApp:
         old = self.runner
         self.runner = self._make_runner(self.session.scenario, terrain)
         self.run_panel.apply_speed()
+        self.runner.set_keep_running(self.keep_running.value)
         self.pump.attach(self.runner)
         old.close()
 

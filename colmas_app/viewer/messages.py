@@ -25,7 +25,7 @@ from colmas_app.errors import ColmasError, Problem
 
 __all__ = ["Notices", "ProblemsPanel", "escape_md", "problems_markdown"]
 
-_MARKUP = "&<>`\\*_[](){}!|~$"
+_MARKUP = "&<>`\\*[](){}!|~$"
 _LINE_START = "#-+=>"
 _ESCAPES = {ord(c): f"&#{ord(c)};" for c in _MARKUP} | {ord("\n"): " ", ord("\r"): " "}
 
