@@ -8,7 +8,8 @@ The thread never dies: an exception in the engine sets status ``error`` with a m
 recovers), and so does the watchdog when decisions keep coming while simulated time stands still.
 Commands take effect within one decision even when the simulation is slow (the engine's ``stop``
 callback sees them). A live run pauses at ``simulation.horizon_s`` unless ``keep_running``, and it keeps
-only the newest :data:`~colmas_app.limits.MAX_LIVE_VISITS_KEPT` visits, so memory stays flat.
+only the newest :data:`~colmas_app.limits.MAX_LIVE_VISITS_KEPT` visits and the idleness history since
+the oldest of them (figures of a long run cover that window), so memory stays flat.
 """
 
 from __future__ import annotations
@@ -258,6 +259,7 @@ class SimulationRunner:
         e = self.engine
         excess = len(e.visits) - self.visits_kept
         if excess > self.visits_kept // 4:  # trimmed in batches: deleting from a list's head is O(n)
+            e.ledger.forget_before(e.visits[excess].time_s)  # the idleness history goes with the visits
             del e.visits[:excess]
             self.visits_dropped += excess
         t = e.time_s

@@ -178,6 +178,32 @@ class IdlenessLedger:
         self._ev_area.append(self._area)
         self._ev_count.append(float(len(self._last)))
 
+    def forget_before(self, t_s: float) -> None:
+        """Drop the history before ``t_s`` (a long live run keeps bounded memory); later queries stay exact.
+
+        ``t0_s`` becomes ``t_s`` (earlier times can no longer be asked); integrals still count from the
+        original start. Each target keeps its last visit before ``t_s``, so idleness after it is exact.
+        """
+        t = min(float(t_s), self._now)
+        if not t > self.t0_s:
+            return
+        # the state holding at t (numpy views are temporaries: an array exporting its buffer cannot shrink)
+        k = max(int(np.searchsorted(np.frombuffer(self._ev_t, dtype=np.float64), t, side="right")) - 1, 0)
+        for arr in (self._ev_t, self._ev_value, self._ev_area, self._ev_count):
+            del arr[:k]
+        for visits in self._visits.values():
+            j = int(np.searchsorted(np.frombuffer(visits, dtype=np.float64), t, side="right"))
+            del visits[:max(j - 1, 0)]
+        for target_id in list(self._lives):
+            kept = [life for life in self._lives[target_id] if life[1] >= t]
+            if kept:
+                self._lives[target_id] = kept
+            elif target_id not in self._last:
+                del self._lives[target_id], self._visits[target_id]
+        j = int(np.searchsorted(np.frombuffer(self._visit_t, dtype=np.float64), t, side="left"))
+        del self._visit_t[:j], self._visit_uav[:j]
+        self.t0_s = t
+
     # -- queries --------------------------------------------------------------------------------
 
     @property

@@ -88,7 +88,7 @@ def solution_geojson(engine: Engine, terrain: Terrain | None, *, strategy: str,
     space = engine.space
     sim = space.scenario.settings.simulation
     t_end = engine.time_s
-    steady_from = sim.warmup_fraction * t_end
+    steady_from = max(sim.warmup_fraction * t_end, engine.ledger.t0_s)  # a long live run forgets its start
     summary = engine.ledger.summary(t_end, steady_from_s=steady_from) if t_end > 0 else None
     feats: list[dict[str, Any]] = []
     geo = isinstance(space, World) and terrain is not None
