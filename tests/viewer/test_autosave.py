@@ -9,6 +9,7 @@ import sys
 import time
 from dataclasses import replace
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -17,6 +18,7 @@ from colmas_app.scenario.geojson_io import read_scenario
 from colmas_app.scenario.model import Scenario
 from colmas_app.viewer.app import serve
 from colmas_app.viewer.autosave import AUTOSAVE_ENV, Autosaver, default_autosave_dir
+from tests.viewer.conftest import wait_for
 
 
 def _named(s: Scenario, name: str) -> Scenario:
@@ -112,5 +114,21 @@ def test_restore_opens_the_crashed_session_at_once(scenario: Scenario, tmp_path:
     app = serve(None, port=0, autosave=Autosaver(tmp_path), restore=True)
     try:
         assert app.session.scenario.settings.name == "crashed" and app.crashed is None
+    finally:
+        app.stop()
+
+
+def test_the_restore_button_brings_the_crashed_session_back(scenario: Scenario, tmp_path: Path,
+                                                            open_page: Any) -> None:
+    saver = Autosaver(tmp_path)
+    saver.begin(None)
+    saver.save(_named(scenario, "crashed-in-the-browser"))
+    app = serve(None, port=0, autosave=Autosaver(tmp_path))
+    try:
+        page = open_page(app)
+        page.page.get_by_text("did not stop cleanly").wait_for(timeout=20_000)
+        page.page.get_by_role("button", name="Restore autosaved session").click()
+        wait_for(lambda: app.session.scenario.settings.name == "crashed-in-the-browser", what="the restore")
+        page.page.get_by_text("Restored.", exact=True).wait_for(timeout=20_000)
     finally:
         app.stop()

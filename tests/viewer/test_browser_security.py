@@ -13,6 +13,7 @@ import viser
 
 from colmas_app.scenario.geojson_io import scenario_from_dict
 from colmas_app.scenario.model import Scenario
+from colmas_app.terrain import default_terrain
 from colmas_app.viewer.app import ViewerApp
 from tests.conftest import point_feature
 from tests.viewer.conftest import wait_for
@@ -128,3 +129,18 @@ def test_a_stalled_simulation_is_shown_and_reset_recovers(make_app: Callable[[Sc
     assert "no progress in simulated time" in app.notices.last
     page.page.get_by_role("button", name="Reset").click()
     wait_for(lambda: app.runner.status == "idle" and app.runner.engine.time_s == 0.0, what="the reset")
+
+
+def test_with_a_token_the_printed_url_opens_the_editor_and_the_bare_address_does_not(
+        scenario: Scenario, browser: Any) -> None:
+    app = ViewerApp(scenario, default_terrain(), host="127.0.0.1", port=0, token="tok-123")
+    page = browser.new_page()
+    try:
+        bare = page.goto(f"http://127.0.0.1:{app.port}/")
+        assert bare is not None and bare.status == 403 and "access token" in page.inner_text("body")
+        page.goto(app.url)  # ?token=...: the page loads, its WebSocket carries the cookie
+        page.wait_for_selector("canvas", timeout=20_000)
+        wait_for(lambda: app.server.get_clients(), what="the client with the token")
+    finally:
+        page.close()
+        app.stop()
