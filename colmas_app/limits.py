@@ -8,7 +8,7 @@ browser can make the server hold.
 from __future__ import annotations
 
 __all__ = ["MAX_DEM_CELLS", "MAX_DEM_DECODED_BYTES", "MAX_DEM_UPLOAD_BYTES", "MAX_SCENARIO_UPLOAD_BYTES",
-           "MAX_UPLOAD_PARTS", "MAX_UPLOADS_IN_FLIGHT", "MAX_LIVE_VISITS_KEPT", "WATCHDOG_DECISIONS"]
+           "MAX_TEXT_INPUT_CHARS", "MAX_UPLOAD_PARTS", "MAX_UPLOADS_IN_FLIGHT", "MAX_LIVE_VISITS_KEPT", "WATCHDOG_DECISIONS"]
 
 MAX_SCENARIO_UPLOAD_BYTES = 20 * 2**20
 """Largest scenario file the editor accepts [bytes] (the default scenario is ~20 KB)."""
@@ -21,6 +21,9 @@ MAX_DEM_CELLS = 64 * 2**20
 
 MAX_DEM_DECODED_BYTES = 512 * 2**20
 """Most bytes an uploaded DEM may decompress to (cells × bands × bytes per sample), from its header."""
+
+MAX_TEXT_INPUT_CHARS = 10_000
+"""Longest text a browser may type into an input (names and the like)."""
 
 MAX_UPLOAD_PARTS = 4096
 """Most parts one upload may announce (the browser sends parts of ~1 MB at most)."""

@@ -131,6 +131,7 @@ class SimulationRunner:
         with self.lock:
             if self.status != "error":
                 self.status = "running"
+                self.message = ""
         self._wake.set()
 
     def pause(self) -> None:

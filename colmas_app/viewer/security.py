@@ -13,7 +13,7 @@ with that hook wrapped by a :class:`ConnectionGuard`, which refuses (HTTP 403) b
 Once connected, a browser only sends messages; :func:`guard_client_messages` filters those viser
 would otherwise apply to the GUI shared by every tab: a GUI update may only change an enabled input's
 ``value`` (viser ``setattr``\\ s any property, so ``{"update_cb": []}`` removed a button's callbacks
-for all), within its options and range; uploads are held to the limits of :mod:`colmas_app.limits`
+for all), within its options, range and text length; uploads are held to the limits of :mod:`colmas_app.limits`
 while they stream (:class:`UploadGuard`).
 """
 
@@ -38,7 +38,7 @@ from websockets.asyncio.server import ServerConnection
 from websockets.http11 import Request, Response
 
 from colmas_app.errors import ColmasError
-from colmas_app.limits import MAX_UPLOAD_PARTS, MAX_UPLOADS_IN_FLIGHT
+from colmas_app.limits import MAX_TEXT_INPUT_CHARS, MAX_UPLOAD_PARTS, MAX_UPLOADS_IN_FLIGHT
 
 __all__ = ["AccessPolicy", "ConnectionGuard", "UploadGuard", "check_port_free", "guard_client_messages",
            "is_loopback", "make_token", "start_viser", "url_host"]
@@ -131,7 +131,11 @@ class ConnectionGuard:
         if origin is None:  # not a browser: browsers always send Origin on a WebSocket
             return True
         parts = urlsplit(origin)
-        if parts.scheme not in ("http", "https") or parts.port != port:
+        try:
+            origin_port = parts.port
+        except ValueError:  # not a number
+            return False
+        if parts.scheme not in ("http", "https") or origin_port != port:
             return False
         if parts.netloc in {f"{name}:{port}" for name in LOOPBACK_NAMES}:
             return True
@@ -214,6 +218,8 @@ def update_allowed(handle: Any, updates: dict[str, Any]) -> bool:
     if getattr(props, "disabled", False) or not getattr(props, "visible", True):
         return False
     value = updates["value"]
+    if isinstance(value, str) and len(value) > MAX_TEXT_INPUT_CHARS:
+        return False
     options = getattr(props, "options", None)
     if isinstance(options, tuple) and not isinstance(handle._impl.value, tuple) and value not in options:
         return False

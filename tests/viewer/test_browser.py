@@ -95,6 +95,7 @@ def test_drawing_a_no_flight_path_between_two_targets(app, open_page) -> None:
 
 
 def _start_fast(page) -> None:
+    page.app.runner.set_keep_running(True)  # at full speed the small scenario's 20 000 s horizon passes in seconds
     page.tab("Run")
     page.choose("Speed", "as fast as possible")
     page.page.get_by_role("button", name="Start").click()
@@ -134,7 +135,6 @@ def test_a_zone_added_while_running_is_flown_around(scenario, make_app, open_pag
     for fid in ("u-2", "t-3", "t-4"):
         scenario = scenario.without(fid)
     app = make_app(scenario)
-    app.runner.set_keep_running(True)  # at full speed the 20 000 s horizon passes before the zone is drawn
     page = open_page(app)
     # GUI steps go first: the software-rendered page is slow while a run streams.
     page.choose("Mode", "add no-flight zone")

@@ -25,7 +25,7 @@ from tests.viewer.raw_client import open_socket, register, send
 
 def test_websockets_from_other_origins_are_refused_before_the_handshake(app: ViewerApp) -> None:
     for origin in ("http://127.0.0.1:1", "http://evil.example", f"http://evil.example:{app.port}",
-                   "null", f"file://127.0.0.1:{app.port}"):
+                   "null", f"file://127.0.0.1:{app.port}", "http://127.0.0.1:port"):
         with pytest.raises(InvalidStatus) as refused:
             open_socket(app, origin=origin)
         assert refused.value.response.status_code == 403
@@ -107,6 +107,7 @@ def test_one_client_cannot_change_the_shared_gui_beyond_an_inputs_value(app: Vie
     probe = app.server.gui.add_dropdown("Probe choice", ("a", "b"), initial_value="a")
     number = app.server.gui.add_number("Probe number", 5.0, min=0.0, max=10.0)
     locked = app.server.gui.add_button("Locked", disabled=True)
+    text = app.server.gui.add_text("Probe text", "short")
     locked.on_click(lambda _: pressed.append(99))
     callbacks = list(button._impl.update_cb)
     with open_socket(app, origin=f"http://127.0.0.1:{app.port}") as ws:
@@ -117,12 +118,13 @@ def test_one_client_cannot_change_the_shared_gui_beyond_an_inputs_value(app: Vie
         send(ws, "GuiUpdateMessage", uuid=number._impl.uuid, updates={"value": 1e308})
         send(ws, "GuiUpdateMessage", uuid=number._impl.uuid, updates={"value": 3.0, "disabled": True})
         send(ws, "GuiUpdateMessage", uuid=locked._impl.uuid, updates={"value": True})
+        send(ws, "GuiUpdateMessage", uuid=text._impl.uuid, updates={"value": "x" * 100_000})
         send(ws, "GuiUpdateMessage", uuid=probe._impl.uuid, updates={"value": "b"})  # a real edit, last
         wait_for(lambda: probe.value == "b", what="the legitimate update")
         send(ws, "GuiUpdateMessage", uuid=button._impl.uuid, updates={"value": True})
         wait_for(lambda: pressed, what="the button press")
     assert button._impl.update_cb == callbacks and not button._impl.removed
-    assert number.value == 5.0 and not number.disabled and pressed == [1]
+    assert number.value == 5.0 and not number.disabled and pressed == [1] and text.value == "short"
 
 
 def test_the_app_guard_replaced_vipers_handlers_in_place(make_app: Callable[[Scenario], ViewerApp],
