@@ -62,12 +62,16 @@ def main() -> None:
     p.add_argument("--every-s", type=float, default=60.0, help="seconds between RSS lines (default 60)")
     p.add_argument("--clients", type=int, default=20)
     p.add_argument("--warmup", type=float, default=0.3, help="fraction of the samples counted as warm-up")
+    p.add_argument("--visits-kept", type=int, help="visits the live run keeps (default: colmas_app.limits; "
+                                                  "a huge number shows the unbounded run for comparison)")
     args = p.parse_args()
 
     app = serve(None, host="127.0.0.1", port=0)
     me = psutil.Process()
     tabs = subprocess.Popen([sys.executable, "-c", CLIENTS, str(app.port), str(args.clients)])
     try:
+        if args.visits_kept is not None:
+            app.runner.visits_kept = args.visits_kept
         app.runner.set_speed(None)
         app.runner.set_keep_running(True)
         app.runner.start()

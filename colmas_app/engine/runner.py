@@ -36,6 +36,8 @@ from colmas_app.world.world import World
 __all__ = ["SimulationRunner", "Status", "StalledError"]
 
 Status = Literal["idle", "running", "paused", "error"]
+PATTERN_CACHE_SIZE = 256
+"""Drawn patterns kept for reuse (a learning run keeps changing them; the current ones are redrawn at once)."""
 
 
 def default_policy_factory(name: str, scenario: Scenario) -> Any:
@@ -221,6 +223,8 @@ class SimulationRunner:
                 if view is None:
                     view = pattern_view(e, u)
                     if view is not None:
+                        if len(self._pattern_cache) >= PATTERN_CACHE_SIZE:  # patterns seen long ago
+                            self._pattern_cache.clear()
                         self._pattern_cache[key] = view
                 if view is not None:
                     patterns[u] = PatternView(view.uav, view.targets, view.polyline, view.length_m, view.period_s,
