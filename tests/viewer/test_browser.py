@@ -95,6 +95,7 @@ def test_drawing_a_no_flight_path_between_two_targets(app, open_page) -> None:
 
 
 def _start_fast(page) -> None:
+    page.app.runner.set_keep_running(True)  # at full speed the small scenario's 20 000 s horizon passes in seconds
     page.tab("Run")
     page.choose("Speed", "as fast as possible")
     page.page.get_by_role("checkbox", name="Keep running").check()  # these tests outlast the horizon
