@@ -169,7 +169,7 @@ class Engine:
             if target not in self.ctx.index or not allowed[self.ctx.index[target]]:
                 raise RuntimeError(f"policy {self.policy.name!r} chose {target!r} for {uav}, which is not allowed")
         self.decisions += 1
-        self.watchdog.tick(self.time_s, f"last: {uav} at {at} chose {target}")
+        self.watchdog.tick(self.time_s, uav, at, target)
         self._fly(uav, target, xy, at, hold_s=max(0.0, float(self.ctx.hold_s.pop(uav, 0.0))))
 
     def _fly(self, uav: str, target: str, xy: np.ndarray, at: str | None = None, *, hold_s: float = 0.0) -> None:

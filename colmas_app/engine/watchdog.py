@@ -31,16 +31,18 @@ class Watchdog:
         self._since_t = 0.0
         self._count = 0
 
-    def tick(self, time_s: float, where: str = "", *, decisions: int = 1) -> None:
-        """``decisions`` decisions (one, or a compiled batch) up to simulated ``time_s``; raises
-        SimulationStalled when the run makes no progress."""
+    def tick(self, time_s: float, *last: object, decisions: int = 1) -> None:
+        """``decisions`` decisions (one, or a compiled batch) up to simulated ``time_s``; ``last`` (the UAV, where
+        it was, what it chose) names the last one in the error. Raises SimulationStalled when the run makes
+        no progress; formats nothing otherwise (it runs once per decision)."""
         self._count += decisions
         if self._count < self.max_decisions:
             return
         if time_s - self._since_t < self.max_decisions * self.min_step_s:
+            where = f" (last decision: {' / '.join(str(x) for x in last)})" if last else ""
             raise SimulationStalled(
                 f"the simulation stalled at t = {time_s:,.6f} s: {self._count:,} decisions advanced simulated "
-                f"time by {time_s - self._since_t:.3g} s{' (' + where + ')' if where else ''}. Usually two targets "
-                "are at the same place, or a UAV flies absurdly fast: merge the targets or fix the speed")
+                f"time by {time_s - self._since_t:.3g} s{where}. Usually two targets are at the same place, "
+                "or a UAV flies absurdly fast: merge the targets or fix the speed")
         self._since_t = time_s
         self._count = 0
