@@ -73,7 +73,13 @@ def cmd_run(args: argparse.Namespace) -> int:
     out = Path(args.output)
     if out.parent and not out.parent.exists():
         raise ColmasError(f"-o {out}: the folder {out.parent} does not exist; create it or choose another path")
+    for flag, value in (("--plan", args.plan), ("--kml", args.kml)):
+        if value and not Path(value).parent.exists():
+            raise ColmasError(f"{flag} {value}: the folder {Path(value).parent} does not exist; create it or choose "
+                              "another path")
     space = open_space(args.scenario, uavs=args.uavs, seed=args.seed, sim_time_s=args.sim_time)
+    if (args.plan or args.kml) and getattr(space, "terrain", None) is None:
+        raise ColmasError("--plan/--kml need a geographic scenario (GeoJSON on a terrain), not a benchmark graph")
     settings = space.scenario.settings
     strategy = args.strategy or settings.learning.strategy
     policy = make_policy(strategy, settings.learning)
@@ -85,6 +91,16 @@ def cmd_run(args: argparse.Namespace) -> int:
     terrain = getattr(space, "terrain", None)
     sol = solution_geojson(result.engine, terrain, strategy=strategy, plan=result.plan, run_time_s=result.wall_s)
     write_solution(str(out), sol)
+    if terrain is not None and (args.plan or args.kml):
+        from colmas_app.export.kml import solution_kml, write_kml
+        from colmas_app.export.plan import mission_plans, write_plans
+
+        if args.plan:
+            written = write_plans(args.plan, mission_plans(result.engine, terrain))
+            print(f"{len(written)} QGroundControl plan(s) written to {args.plan}", file=sys.stderr)
+        if args.kml:
+            write_kml(args.kml, solution_kml(result.engine, terrain, name=settings.name or "COLMAS patrol"))
+            print(f"KML written to {args.kml}", file=sys.stderr)
     if args.json:
         print(json.dumps({"output": str(out), "strategy": strategy, "converged": result.converged,
                           "sim_time_s": result.engine.time_s, "decisions": result.engine.decisions,
@@ -169,6 +185,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--strategy", help="qlearning (default) or a baseline: cyclic, partition, nearest, ...")
     r.add_argument("--uavs", type=int, help="team size on a benchmark graph")
     r.add_argument("--json", action="store_true", help="print a JSON summary instead of the table")
+    r.add_argument("--plan", metavar="DIR", help="also write one QGroundControl .plan mission per UAV into DIR")
+    r.add_argument("--kml", metavar="FILE", help="also write the patterns, targets and UAV starts as KML")
     r.set_defaults(func=cmd_run)
 
     c = sub.add_parser("compare", help="compare strategies on a scenario or benchmark map")

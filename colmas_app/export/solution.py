@@ -1,4 +1,7 @@
-"""Solution GeoJSON (RFC 7946, WGS84): the UAVs' patterns, the targets with their metrics, the zones.
+"""Solution GeoJSON (RFC 7946, WGS84): the UAVs' patterns, the targets with their metrics, the zones, the UAV starts.
+
+Every coordinate carries Z in metres above mean sea level: a pattern at its UAV's flight altitude,
+targets, UAV starts and zone outlines on the ground. Polygon exteriors run counter-clockwise (RFC 7946 §3.1.6).
 
 One closed LineString per UAV pattern along the path actually flown around the zones, with the UAV id,
 colour, ordered target ids, cycle length [m], period [s] and the visit schedule (target and time offset
@@ -15,6 +18,7 @@ from typing import Any
 
 import numpy as np
 from shapely.geometry import Point
+from shapely.geometry.polygon import orient
 
 from colmas_app import __version__
 from colmas_app.engine.engine import Engine
@@ -45,9 +49,15 @@ def summary_dict(s: IdlenessSummary) -> dict[str, Any]:
     return out
 
 
-def _lonlat_line(terrain: Terrain, xy: np.ndarray) -> list[list[float]]:
+def _lonlat_line(terrain: Terrain, xy: np.ndarray, altitude_m: float | None = None) -> list[list[float]]:
+    """[lon, lat, z] of local points: z = ``altitude_m``, or the ground's elevation when None."""
     lon, lat = terrain.to_lonlat(xy[:, 0], xy[:, 1])
-    return [[round(float(a), 7), round(float(b), 7)] for a, b in zip(lon, lat, strict=True)]
+    if altitude_m is None:
+        z = np.asarray(terrain.elevation_at(xy[:, 0], xy[:, 1]), dtype=float)
+        z = np.where(np.isfinite(z), z, terrain.min_elevation_m)
+    else:
+        z = np.full(len(xy), altitude_m)
+    return [[round(float(a), 7), round(float(b), 7), round(float(c), 1)] for a, b, c in zip(lon, lat, z, strict=True)]
 
 
 def _pattern_features(engine: Engine, terrain: Terrain) -> list[dict[str, Any]]:
@@ -72,8 +82,9 @@ def _pattern_features(engine: Engine, terrain: Terrain) -> list[dict[str, Any]]:
             line = np.vstack([line, line])
         feats.append({
             "type": "Feature", "id": f"pattern-{uav}",
-            "geometry": {"type": "LineString", "coordinates": _lonlat_line(terrain, line)},
+            "geometry": {"type": "LineString", "coordinates": _lonlat_line(terrain, line, space.uavs[uav].altitude_m)},
             "properties": {"kind": "pattern", "uav": uav, "colour": space.uavs[uav].colour,
+                           "altitude_m": _r(space.uavs[uav].altitude_m, 1),
                            "targets": list(targets), "cycle_length_m": _r(view.length_m),
                            "period_s": _r(view.period_s), "schedule": schedule,
                            "phase_s": _r(phase) if phase is not None else None, "stable": view.stable},
@@ -104,15 +115,21 @@ def solution_geojson(engine: Engine, terrain: Terrain | None, *, strategy: str,
         geom = None
         if geo:
             assert terrain is not None
-            lon, lat = terrain.to_lonlat(float(xy[0]), float(xy[1]))
-            geom = {"type": "Point", "coordinates": [round(lon, 7), round(lat, 7)]}
+            geom = {"type": "Point", "coordinates": _lonlat_line(terrain, np.asarray(xy, dtype=float)[None, :])[0]}
         feats.append({"type": "Feature", "id": tid, "geometry": geom, "properties": props})
+    if geo:
+        assert terrain is not None
+        for uav, spec in space.uavs.items():
+            start = _lonlat_line(terrain, np.asarray(spec.start_xy, dtype=float)[None, :])[0]
+            feats.append({"type": "Feature", "id": f"start-{uav}", "geometry": {"type": "Point", "coordinates": start},
+                          "properties": {"kind": "uav_start", "uav": uav, "colour": spec.colour,
+                                         "speed_mps": spec.speed_mps, "altitude_m": _r(spec.altitude_m, 1)}})
     if geo:
         assert terrain is not None
         for z in space.scenario.zones:
             ob = zone_geometry(z, terrain)
             poly = ob if not hasattr(ob, "radius_m") else Point(ob.x, ob.y).buffer(ob.radius_m, quad_segs=16)  # type: ignore[union-attr]
-            ring = np.asarray(poly.exterior.coords)  # type: ignore[union-attr]
+            ring = np.asarray(orient(poly, sign=1.0).exterior.coords)  # type: ignore[arg-type]  # RFC 7946: CCW
             feats.append({"type": "Feature", "id": z.id,
                           "geometry": {"type": "Polygon", "coordinates": [_lonlat_line(terrain, ring)]},
                           "properties": {"kind": z.kind, **({"radius_m": z.radius_m} if z.radius_m else {})}})

@@ -28,6 +28,7 @@ from colmas_app.viewer.keyboard import install_shortcuts
 from colmas_app.viewer.live import LiveLayer, SnapshotPump
 from colmas_app.viewer.map_panel import MapPanel, frame_camera
 from colmas_app.viewer.messages import Notices, ProblemsPanel
+from colmas_app.viewer.mission_export import MissionExport
 from colmas_app.viewer.properties_panel import PropertiesPanel
 from colmas_app.viewer.run_panel import RunPanel
 from colmas_app.viewer.scenario_panel import ScenarioPanel
@@ -69,6 +70,8 @@ class ViewerApp:
         with tabs.add_tab("Files", viser.Icon.FOLDER):
             self.files = FilesPanel(self.server, self.session, lambda: self.runner, self.notices,
                                     load_scenario=self.load_scenario, use_terrain=self.use_terrain)
+            self.mission_export = MissionExport(self.server, lambda: self.runner, self.notices,
+                                                self.files._send)
         with tabs.add_tab("Map", viser.Icon.MAP):
             self.map_panel = MapPanel(self.server, self.scene, self.notices, self._redraw_live)
         self.problems = ProblemsPanel(self.server)

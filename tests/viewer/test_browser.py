@@ -185,7 +185,7 @@ def test_export_downloads_the_solution_as_geojson(app, open_page) -> None:
     kinds = {f["properties"].get("kind") for f in doc["features"]}
     assert kinds & {"pattern", "target"}
     for f in doc["features"]:
-        coords = np.asarray(f["geometry"]["coordinates"], dtype=float).reshape(-1, 2) if f["geometry"] else None
+        coords = np.asarray(f["geometry"]["coordinates"], dtype=float).reshape(-1, 3) if f["geometry"] else None
         if coords is not None:
             assert np.all(np.abs(coords[:, 0]) <= 180) and np.all(np.abs(coords[:, 1]) <= 90)
 
