@@ -26,7 +26,7 @@ from colmas_app.viewer.editor import Editor
 from colmas_app.viewer.files_panel import FilesPanel
 from colmas_app.viewer.keyboard import install_shortcuts
 from colmas_app.viewer.live import LiveLayer, SnapshotPump
-from colmas_app.viewer.map_panel import MapPanel, frame_camera
+from colmas_app.viewer.map_panel import UPDATE_RATES, MapPanel, frame_camera
 from colmas_app.viewer.messages import Notices, ProblemsPanel
 from colmas_app.viewer.mission_export import MissionExport
 from colmas_app.viewer.properties_panel import PropertiesPanel
@@ -47,12 +47,12 @@ class ViewerApp:
     """One running editor: the viser server, the shared session, the runner and the panels."""
 
     def __init__(self, scenario: Scenario, terrain: Terrain, *, host: str = "127.0.0.1", port: int = 8080,
-                 update_hz: float = 20.0) -> None:
+                 update_hz: float = 5.0) -> None:
         self.server = viser.ViserServer(host=host, port=port, verbose=False)
         self._configure()
         self.lock = threading.RLock()
         """Serialises scene updates between GUI callbacks and the snapshot stream."""
-        self.snapshot_hz = SNAPSHOT_OVERSAMPLING * update_hz
+        self.snapshot_hz = SNAPSHOT_OVERSAMPLING * max(update_hz, float(UPDATE_RATES[-1]))
         """The runner publishes a little faster than the scene updates, so every update has a fresh snapshot."""
         self.session = EditSession(scenario, terrain)
         self.runner = self._make_runner(scenario, terrain)
@@ -73,11 +73,14 @@ class ViewerApp:
             self.mission_export = MissionExport(self.server, lambda: self.runner, self.notices,
                                                 self.files._send)
         with tabs.add_tab("Map", viser.Icon.MAP):
-            self.map_panel = MapPanel(self.server, self.scene, self.notices, self._redraw_live)
+            self.map_panel = MapPanel(self.server, self.scene, self.notices, self._redraw_live,
+                                      scenario=lambda: self.session.scenario, set_rate=self._set_rate,
+                                      initial_rate=min(UPDATE_RATES, key=lambda r: abs(float(r) - update_hz)))
         self.problems = ProblemsPanel(self.server)
         self.live = LiveLayer(self.server, self.scene, lambda: self.session.scenario,
                               trail_sample_s=self.runner.trails.every_s)
         self.pump = SnapshotPump(self.server, hz=update_hz, lock=self.lock)
+        self._set_rate(float(self.map_panel.rate.value))
         self.pump.consumers += [self.live.show, self.run_panel.show]
         self.session.on_change(self._changed)
         self.session.on_select(self._selected)
@@ -137,6 +140,11 @@ class ViewerApp:
             self.scene.show_selection(feature_id)
             self.properties.selection_changed(feature_id)
             self.editor.refresh()
+
+    def _set_rate(self, hz: float) -> None:
+        """Live scene updates per second (the Map panel's choice)."""
+        if hasattr(self, "pump"):
+            self.pump.period_s = 1.0 / hz
 
     def _redraw_live(self) -> None:
         with self.lock:

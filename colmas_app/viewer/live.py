@@ -4,7 +4,9 @@
 the newest snapshot and hands it to its consumers from its own thread at most ``hz`` times a second,
 inside ``server.atomic()``: the simulation never waits for the browser, and a burst of snapshots
 costs one scene update. :class:`LiveLayer` turns a snapshot into scene updates, sending only what
-changed (UAV poses every frame, trails a few times a second, patterns when they change).
+changed (UAV poses every frame, trails a few times a second, patterns when they change). Trails and
+patterns are two line-segment nodes created once and updated in place (points and colours), never
+removed and re-created; an empty set just hides its node.
 """
 
 from __future__ import annotations
@@ -255,15 +257,8 @@ class LiveLayer:
             if pts is not None and len(pts) >= 2:
                 hop_m = 2.0 * u.speed_mps * self.trail_sample_s
                 lines.append((pts, alt[u.id], _lighter(hex_rgb(u.colour)), False, hop_m))
-        if self._trails is not None:
-            self._trails.remove()
-            self._trails = None
-        if not lines:
-            return
-        segs, colours = self._segments(lines)
-        if len(segs):
-            self._trails = self.server.scene.add_line_segments("/trails", segs, colors=colours, thickness=2.0,
-                                                               thickness_units="screen")
+        segs, colours = self._segments(lines) if lines else (np.zeros((0, 2, 3)), np.zeros((0, 2, 3), np.uint8))
+        self._trails = self._update_lines(self._trails, "/trails", segs, colours, 2.0)
 
     def _show_patterns(self, snap: Snapshot | None, scenario: Scenario) -> None:
         patterns = snap.patterns if snap is not None else {}
@@ -273,17 +268,31 @@ class LiveLayer:
         if key == self._pattern_key:
             return
         self._pattern_key = key
-        if self._patterns is not None:
-            self._patterns.remove()
-            self._patterns = None
         colour = {u.id: hex_rgb(u.colour) for u in scenario.uavs}
         alt = self._altitudes(scenario)
         lines: list[Polyline] = [(np.asarray(p.polyline, dtype=float), alt[u], colour[u], True, np.inf)
                                  for u, p in sorted(patterns.items()) if u in colour and len(p.polyline) >= 2]
-        if lines:
-            segs, colours = self._segments(lines)
-            self._patterns = self.server.scene.add_line_segments("/patterns", segs, colors=colours, thickness=5.0,
-                                                                 thickness_units="screen")
+        segs, colours = self._segments(lines) if lines else (np.zeros((0, 2, 3)), np.zeros((0, 2, 3), np.uint8))
+        self._patterns = self._update_lines(self._patterns, "/patterns", segs, colours, 5.0)
+
+    def _update_lines(self, handle: Any, name: str, segs: NDArray[np.float64], colours: NDArray[np.uint8],
+                      thickness: float) -> Any:
+        """One line-segment node, created on first use, then updated in place (hidden when empty)."""
+        if len(segs) == 0:
+            if handle is not None and handle.visible:
+                handle.visible = False
+            return handle
+        if handle is None:
+            return self.server.scene.add_line_segments(name, segs, colors=colours, thickness=thickness,
+                                                       thickness_units="screen")
+        pts = segs.astype(np.float32)
+        if handle.points.shape != pts.shape or not np.array_equal(handle.points, pts):
+            handle.points = pts
+        if handle.colors.shape != colours.shape or not np.array_equal(handle.colors, colours):
+            handle.colors = colours
+        if not handle.visible:
+            handle.visible = True
+        return handle
 
     def _altitudes(self, scenario: Scenario) -> dict[str, float]:
         default = flight_altitude_m(scenario, self.map.terrain)

@@ -99,6 +99,14 @@ class MapScene:
         text = f"{bar_m / 1000:g} km" if bar_m >= 1000 else f"{bar_m:g} m"
         self.scene.add_label("/scale_bar/label", text, position=(x0 + bar_m / 2, y0 - 2 * f.marker_m, 0.0),
                              anchor="top-center")
+        # A compass: a red arrow pointing north (+y) beyond the map's north-east corner.
+        cx, cy = f.terrain.width_m / 2 + 0.04 * f.terrain.width_m, f.terrain.height_m / 2 - 0.08 * f.terrain.height_m
+        top = float(f.scene_z(f.terrain.max_elevation_m))
+        length = 0.08 * f.terrain.height_m
+        self.scene.add_arrows("/compass", np.array([[[cx, cy, top], [cx, cy + length, top]]]), colors=(200, 20, 20),
+                              shaft_radius=0.4 * f.marker_m, head_radius=1.2 * f.marker_m, head_length=3.0 * f.marker_m)
+        self.scene.add_label("/compass/label", "N", position=(cx, cy + length + 2 * f.marker_m, top),
+                             anchor="bottom-center")
 
     def set_terrain(self, terrain: Terrain) -> None:
         """Show another terrain; every feature is redrawn in the new frame."""
