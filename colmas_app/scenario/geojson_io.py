@@ -8,6 +8,7 @@ Unknown feature properties are kept in ``extra`` and written back, so read → w
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import os
@@ -19,6 +20,7 @@ from typing import Any
 from colmas_app.errors import Problem, ScenarioError
 from colmas_app.scenario.model import (
     PALETTE,
+    PREFERENCE_WEIGHT_RANGE,
     SCHEMA_VERSION,
     Constraint,
     Event,
@@ -26,6 +28,7 @@ from colmas_app.scenario.model import (
     LearningSettings,
     LonLat,
     Motion,
+    PreferenceSettings,
     Scenario,
     Settings,
     SimulationSettings,
@@ -317,8 +320,9 @@ def _settings(r: _Reader, value: Any, uav_count: int) -> Settings:
         r.add("colmas", "schema", f"unknown schema version {schema!r}: this COLMAS reads version {SCHEMA_VERSION}; "
               "upgrade COLMAS or re-save the scenario with this version")
         raise ScenarioError(r.problems)
-    settings = from_mapping(Settings, value, "colmas", r.problems, skip=("events", "terrain", "simulation", "learning"))
-    sections = {"terrain": TerrainSettings, "simulation": SimulationSettings, "learning": LearningSettings}
+    settings = from_mapping(Settings, value, "colmas", r.problems, skip=("events", "terrain", "simulation", "learning", "preferences"))
+    sections = {"terrain": TerrainSettings, "simulation": SimulationSettings, "learning": LearningSettings,
+                "preferences": PreferenceSettings}
     parts: dict[str, Any] = {}
     for key, cls in sections.items():
         sub = value.get(key)
@@ -344,6 +348,10 @@ def _settings(r: _Reader, value: Any, uav_count: int) -> Settings:
         r.add("colmas.learning", "alpha", "must be in (0, 1]")
     if not 0 <= learn.gamma < 1:
         r.add("colmas.learning", "gamma", "must be in [0, 1)")
+    low, high = PREFERENCE_WEIGHT_RANGE
+    for f in dataclasses.fields(PreferenceSettings):
+        if not low <= getattr(parts.get("preferences", PreferenceSettings()), f.name) <= high:
+            r.add("colmas.preferences", f.name, f"must be in [{low:g}, {high:g}] (a relative weight)")
     return Settings(schema=settings.schema, name=settings.name, description=settings.description,
                     events=_events(r, value.get("events"), uav_count), **parts)
 

@@ -25,6 +25,8 @@ __all__ = [
     "SimulationSettings",
     "ExplorationSettings",
     "LearningSettings",
+    "PreferenceSettings",
+    "PREFERENCE_WEIGHT_RANGE",
     "Settings",
     "Scenario",
     "Feature",
@@ -208,6 +210,38 @@ class LearningSettings:
     """A run has converged when every UAV's pattern stayed the same for this many of its decisions."""
 
 
+PREFERENCE_WEIGHT_RANGE = (0.0, 100.0)
+"""Allowed range of every ``colmas.preferences`` weight (dimensionless; the features are normalised)."""
+
+
+@dataclass(frozen=True)
+class PreferenceSettings:
+    """Weights of the solution features in the planning objective (see :mod:`colmas_app.evaluation.features`).
+
+    The objective is Σ weight × normalised feature (lower is better). The defaults (average idleness
+    alone) reproduce the objective the learner and the planners had before preferences existed.
+    """
+
+    average_idleness: float = 1.0
+    """Time-averaged idleness per target, ÷ the cyclic reference L/(2·n·v)."""
+    weighted_idleness: float = 0.0
+    """Priority-weighted (``properties.priority``) time-averaged idleness, ÷ the cyclic reference."""
+    worst_idleness: float = 0.0
+    """Longest time between two visits of any target, ÷ twice the cyclic reference."""
+    distance: float = 0.0
+    """Distance flown per hour, ÷ what the team flies flying non-stop."""
+    danger_time: float = 0.0
+    """Time spent inside danger zones, as a fraction of the team's flight time."""
+    danger_length: float = 0.0
+    """Distance flown inside danger zones, as a fraction of the distance flown."""
+    desired_paths: float = 0.0
+    """Fraction of desired paths not followed by their UAV."""
+    overlap: float = 0.0
+    """Overlap of the UAVs' territories, as a fraction of their union."""
+    clearance: float = 0.0
+    """Reward for height above the DEM: the term is −weight × lowest clearance ÷ 100 m."""
+
+
 @dataclass(frozen=True)
 class Settings:
     schema: int = SCHEMA_VERSION
@@ -217,6 +251,8 @@ class Settings:
     simulation: SimulationSettings = field(default_factory=SimulationSettings)
     learning: LearningSettings = field(default_factory=LearningSettings)
     events: tuple[Event, ...] = ()
+    preferences: PreferenceSettings = field(default_factory=PreferenceSettings)
+    """Weights of the planning objective (``colmas preferences learn`` writes them)."""
 
 
 @dataclass(frozen=True)
