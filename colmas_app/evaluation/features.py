@@ -201,7 +201,8 @@ class LegTable:
         if w.size < 2:
             return CycleStats(uav, tuple(w.tolist()), 0.0, 0.0, 0.0, math.inf, 0, spec.speed_mps)
         length, danger, clear = self.legs(uav)
-        nxt = np.roll(w, -1)
+        nxt = np.empty_like(w)
+        nxt[:-1], nxt[-1] = w[1:], w[0]
         moving = w != nxt
         a, b = w[moving], nxt[moving]
         total = float(length[a, b].sum())

@@ -7,9 +7,11 @@ tour cut into balanced contiguous pieces, pieces given to the nearest UAVs by th
 from the same on a danger-penalised cost, and from any solutions the caller passes (the expert, the
 other candidates), then improves each by local search until no move helps:
 
-* *relocate*: take one target out of its walk and insert it at any place of any walk whose UAV may
-  visit it (no-flight targets and no-flight paths are respected);
-* *2-opt*: reverse a segment of one walk.
+* *relocate*: take one target out of its walk and insert it next to one of its :data:`NEAREST`
+  nearest targets in any walk whose UAV may visit it (no-flight targets and paths are respected);
+* *2-opt*: reverse a segment of one walk;
+
+then kicks the best solution (a few targets moved at random) and searches again (iterated local search).
 
 Every move is priced on the true objective (not a surrogate), so whatever the weights, the result is
 a local optimum of exactly what was asked. Deterministic under ``seed`` (the order targets are tried).
@@ -44,6 +46,12 @@ __all__ = ["WeightedPlanner", "DANGER_PENALTY"]
 
 DANGER_PENALTY = 5.0
 """Extra cost per metre inside a danger zone of the danger-avoiding start tour."""
+KICKS = 4
+"""Perturb-and-search rounds after the starts (iterated local search)."""
+KICK_TARGETS = 3
+"""Targets moved at random by one kick."""
+NEAREST = 6
+"""A target is inserted only next to one of its this many nearest targets (neighbour lists, as in Or-opt)."""
 _OVERLAP = FEATURE_NAMES.index("overlap")
 _EPS = 1e-9
 
@@ -76,6 +84,11 @@ class WeightedPlanner:
         for u in self.uavs:
             self.forbidden[u] |= ~np.isfinite(table.legs(u)[0])
             np.fill_diagonal(self.forbidden[u], False)
+        length = table.legs(self.uavs[0])[0] if self.uavs else np.zeros((m, m))
+        near = np.argsort(np.where(np.eye(m, dtype=bool), np.inf, length), axis=1)[:, :NEAREST]
+        self.near = [set(row.tolist()) for row in near]
+        """Per target, its NEAREST nearest targets: insertions are tried next to them only."""
+        self._starts: list[dict[str, list[int]]] | None = None
 
     # ------------------------------------------------------------------ pricing
     def features(self, walks: dict[str, list[int]], stats: dict[str, CycleStats] | None = None, *,
@@ -116,17 +129,18 @@ class WeightedPlanner:
     def _allowed(self, uav: str, walk: Sequence[int]) -> bool:
         if len(walk) < 2:
             return True
-        w = np.asarray(walk)
-        return not bool(self.forbidden[uav][w, np.roll(w, -1)].any()) and not bool(self.banned[uav][w].any())
+        bad, banned = self.forbidden[uav], self.banned[uav]
+        return not any(banned[a] or bad[a, b] for a, b in zip(walk, [*walk[1:], walk[0]], strict=True))
 
     # ------------------------------------------------------------------ starts
     def starts(self) -> list[dict[str, list[int]]]:
         """The partition baseline's structure, on the real cost and on a danger-penalised one."""
-        length, danger, _c = self.table.legs(self.uavs[0])
-        out = [self._partition(length)]
-        if danger.any():
-            out.append(self._partition(length + DANGER_PENALTY * danger))
-        return out
+        if self._starts is None:
+            length, danger, _c = self.table.legs(self.uavs[0])
+            self._starts = [self._partition(length)]
+            if danger.any():
+                self._starts.append(self._partition(length + DANGER_PENALTY * danger))
+        return [{u: list(ws) for u, ws in walks.items()} for walks in self._starts]
 
     def _partition(self, cost: np.ndarray) -> dict[str, list[int]]:
         m, n = len(self.table.target_ids), len(self.uavs)
@@ -161,8 +175,9 @@ class WeightedPlanner:
 
     # ------------------------------------------------------------------ search
     def plan(self, weights: np.ndarray, *, seeds: Sequence[Cycles] = (), seed: int = 0,
-             max_sweeps: int = 60) -> dict[str, list[str]]:
-        """The best local optimum found from the baseline starts and ``seeds`` (UAV → walk of target ids)."""
+             max_sweeps: int = 60, kicks: int = KICKS) -> dict[str, list[str]]:
+        """The best local optimum found from the baseline starts and ``seeds`` (UAV → walk of target ids),
+        then ``kicks`` times: move :data:`KICK_TARGETS` random targets to random walks and search again."""
         w = np.asarray(weights, dtype=float)
         starts = self.starts()
         for cycles in seeds:
@@ -177,6 +192,10 @@ class WeightedPlanner:
             if best is None or state.value < best.value - _EPS:
                 best = state
         assert best is not None
+        for _ in range(kicks):
+            state = self._search(w, self._kick(best.walks, rng), rng, max_sweeps)
+            if state.value < best.value - _EPS:
+                best = state
         return {u: [self.table.target_ids[t] for t in walk] for u, walk in best.walks.items()}
 
     def neighbours(self, cycles: Cycles, *, limit: int, seed: int = 0) -> list[dict[str, list[str]]]:
@@ -205,6 +224,22 @@ class WeightedPlanner:
         picked = rng.permutation(len(moves))[:limit] if len(moves) > limit else range(len(moves))
         ids = self.table.target_ids
         return [{u: [ids[t] for t in ws] for u, ws in {**walks, **moves[k]}.items()} for k in picked]
+
+    def _kick(self, walks: dict[str, list[int]], rng: np.random.Generator) -> dict[str, list[int]]:
+        out = {u: list(ws) for u, ws in walks.items()}
+        m = len(self.table.target_ids)
+        for t in rng.permutation(m)[:KICK_TARGETS].tolist():
+            owner = next(u for u, ws in out.items() if t in ws)
+            takers = [v for v in self.uavs if not self.banned[v][t] and out[v] and v != owner]
+            if len(out[owner]) <= 2 or not takers:
+                continue
+            v = takers[int(rng.integers(len(takers)))]
+            trial = out[v][:]
+            trial.insert(int(rng.integers(len(trial) + 1)), t)
+            left = [x for x in out[owner] if x != t]
+            if self._allowed(v, trial) and self._allowed(owner, left):
+                out[owner], out[v] = left, trial
+        return out
 
     def _search(self, w: np.ndarray, walks: dict[str, list[int]], rng: np.random.Generator,
                 max_sweeps: int) -> _State:
@@ -248,7 +283,10 @@ class WeightedPlanner:
                 base = left if v == owner else state.walks[v]
                 if not base or (v != owner and len(left) == 1):
                     continue  # a walk of one target is a UAV hovering: never create one
+                near = self.near[t]
                 for p in range(len(base)):
+                    if base[p] not in near and base[(p + 1) % len(base)] not in near and len(base) > 2:
+                        continue
                     new = base[:p + 1] + [t] + base[p + 1:]
                     changes = {v: new} if v == owner else {owner: left, v: new}
                     value, stats = self._try(w, state, changes)

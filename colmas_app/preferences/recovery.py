@@ -9,8 +9,9 @@ result is compared with the profile's own optimum there (:func:`judge`):
 * ``feature_error``: the largest error on the features the profile weighs, each relative to the
   optimum's value with a floor of :data:`FEATURE_FLOOR` (so a feature at 0, like the danger time of
   a danger-averse plan, must stay within that floor);
-* ``expert_first``: the profile's optimum scores at least as well as the default-weights plan under
-  the recovered weights (ties count: for the idleness-only profile they are the same plan).
+* ``expert_first``: the profile's optimum (on the training scenario: the expert) scores at least as
+  well as the default-weights plan under the recovered weights (ties count: for the idleness-only
+  profile they are the same plan).
 """
 
 from __future__ import annotations
