@@ -240,10 +240,13 @@ def plans_of(table: LegTable, stats: Sequence[CycleStats], phases_s: Mapping[str
     for s in stats:
         if not s.walk:
             continue
-        length, _d, _c = table.legs(s.uav)
+        seconds = table.legs(s.uav)[0] / s.speed_mps
         ids = [table.target_ids[i] for i in s.walk]
-        period, offsets = cycle_schedule(
-            ids, lambda u, v: 0.0 if u == v else float(length[table.index[u], table.index[v]]) / s.speed_mps)
+
+        def leg_s(u: str, v: str, sec: np.ndarray = seconds) -> float:
+            return 0.0 if u == v else float(sec[table.index[u], table.index[v]])
+
+        period, offsets = cycle_schedule(ids, leg_s)
         out.append(CyclicPlan(s.uav, tuple(ids), period, offsets, (phases_s or {}).get(s.uav, 0.0)))
     return out
 

@@ -29,8 +29,8 @@ from scipy.optimize import linear_sum_assignment
 
 from colmas_app.evaluation.features import (
     FEATURE_NAMES,
-    CycleStats,
     Cycles,
+    CycleStats,
     FeatureScales,
     LegTable,
     SolutionFeatures,
@@ -155,7 +155,7 @@ class WeightedPlanner:
         dist = np.hypot(*(starts[:, None, :] - centres[None, :, :]).transpose(2, 0, 1))
         penalty = np.array([[self.banned[u][p].sum() for p in pieces] for u in self.uavs]) * 1e9
         rows, cols = linear_sum_assignment(dist + penalty)
-        walks = {u: [] for u in self.uavs}
+        walks: dict[str, list[int]] = {u: [] for u in self.uavs}
         for r, c in zip(rows, cols, strict=True):
             walks[self.uavs[r]] = list(pieces[c])
         return self._repair(walks)

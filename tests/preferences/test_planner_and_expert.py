@@ -14,11 +14,9 @@ from colmas_app.preferences.candidates import PreferenceContext, generate
 from colmas_app.preferences.expert import expert_from_document, read_expert, solution_document
 from colmas_app.preferences.layouts import random_layout
 from colmas_app.preferences.recovery import PROFILES, profile_weights
-from colmas_app.scenario.geojson_io import parse_scenario, dumps_scenario, scenario_from_dict
+from colmas_app.scenario.geojson_io import dumps_scenario, parse_scenario, scenario_from_dict
 from colmas_app.scenario.model import PreferenceSettings
 from colmas_app.world.load import build_world
-
-I = {n: i for i, n in enumerate(FEATURE_NAMES)}
 
 
 @pytest.fixture(scope="module")
