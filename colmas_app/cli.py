@@ -138,6 +138,75 @@ def cmd_compare(args: argparse.Namespace) -> int:
     return 0
 
 
+def _writable(path: str, flag: str) -> Path:
+    out = Path(path)
+    if out.parent and not out.parent.exists():
+        raise ColmasError(f"{flag} {out}: the folder {out.parent} does not exist; create it or choose another path")
+    return out
+
+
+def cmd_preferences(args: argparse.Namespace) -> int:
+    """``colmas preferences learn`` / ``apply``: weights from an expert solution, plans under weights."""
+    from colmas_app.preferences.candidates import PreferenceContext
+    from colmas_app.preferences.expert import read_expert, solution_document
+    from colmas_app.preferences.workflow import (
+        features_dict,
+        features_table,
+        learn_into_scenario,
+        plan_side_by_side,
+        weights_text,
+    )
+    from colmas_app.scenario.geojson_io import write_json_atomic, write_scenario
+    from colmas_app.world.load import open_scenario
+
+    out = _writable(args.output, "-o") if args.output else None
+    scenario, world = open_scenario(args.scenario, seed=args.seed)
+    ctx = PreferenceContext(world)
+    report: dict[str, Any] = {}
+    if args.action == "learn":
+        if out is None:
+            raise ColmasError("preferences learn needs -o SCENARIO_WITH_WEIGHTS (the scenario to write)")
+        expert = read_expert(args.expert, world)
+        learned, result = learn_into_scenario(scenario, ctx, expert, method=args.method, seed=args.seed or 0)
+        write_scenario(learned, out)
+        report = {"output": str(out), "weights": dict(zip(result.expert.features.as_dict(), result.weights.tolist(),
+                                                             strict=True)),
+                  "preferences": vars(learned.settings.preferences), "margin": result.margin,
+                  "candidates": len(result.candidates), "iterations": result.iterations,
+                  "wall_s": round(result.wall_s, 3), "expert_source": expert.source}
+        text = [f"learned from {args.expert} ({', '.join(f'{u}: {s}' for u, s in expert.source.items())}) against "
+                f"{len(result.candidates)} alternatives in {result.wall_s:.1f} s ({args.method}, "
+                f"{result.iterations} planner round(s)); margin {result.margin:+.4f} (≥ 0: the expert is optimal "
+                "among them)", "weights (sum 1):", weights_text(result.weights),
+                f"scenario with colmas.preferences written to {out}"]
+        prefs = learned.settings.preferences
+    else:
+        prefs = scenario.settings.preferences
+        text = []
+        if args.weights_from:
+            from colmas_app.scenario.geojson_io import read_scenario
+
+            prefs = read_scenario(args.weights_from).settings.preferences
+            text.append(f"weights of {args.weights_from} applied to {args.scenario}")
+    mine, default = plan_side_by_side(ctx, prefs, seed=args.seed or 0)
+    report.update({"planned": features_dict(mine.features), "default": features_dict(default.features),
+                   "cycles": {u: list(c) for u, c in mine.cycles.items()}})
+    if args.action == "apply" and out is not None:
+        write_json_atomic(out, solution_document(ctx.table, mine.cycles,
+                                                 meta={"preferences": vars(prefs), "features": report["planned"]}))
+        text.append(f"solution under these weights written to {out}")
+    if args.json:
+        print(json.dumps(report, indent=1))
+        return 0
+    for line in text:
+        print(line)
+    print(f"\n{scenario.settings.name or args.scenario}: planned under these weights vs the default weights")
+    print(features_table([mine, default]))
+    for u, c in mine.cycles.items():
+        print(f"  {u}: {' → '.join(c) if c else '-'}")
+    return 0
+
+
 def cmd_serve(args: argparse.Namespace) -> int:
     from colmas_app.viewer.app import serve_forever
 
@@ -181,6 +250,22 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--csv", action="store_true")
     c.add_argument("--plot", help="PNG of average idleness over time per strategy")
     c.set_defaults(func=cmd_compare)
+
+    pr = sub.add_parser("preferences", help="learn objective weights from an expert solution, plan under them")
+    act = pr.add_subparsers(dest="action", required=True)
+    le = act.add_parser("learn", help="recover weights under which EXPERT is optimal; write the scenario with them")
+    le.add_argument("scenario")
+    le.add_argument("expert", help="solution GeoJSON: one pattern LineString per UAV (colmas run output, QGIS-edited)")
+    le.add_argument("-o", "--output", required=True, help="scenario GeoJSON to write, with colmas.preferences")
+    le.add_argument("--method", choices=("mmp", "maxmargin"), default="mmp")
+    ap = act.add_parser("apply", help="plan under the scenario's weights, side by side with the default weights")
+    ap.add_argument("scenario")
+    ap.add_argument("-o", "--output", help="solution GeoJSON to write")
+    ap.add_argument("--weights-from", help="take colmas.preferences from this scenario (transfer to SCENARIO)")
+    for q in (le, ap):
+        q.add_argument("--seed", type=int)
+        q.add_argument("--json", action="store_true")
+        q.set_defaults(func=cmd_preferences)
     return p
 
 

@@ -63,7 +63,8 @@ def judge(ctx: PreferenceContext, true_w: np.ndarray, learned_w: np.ndarray, *, 
     optimum = ctx.plan(true_w, name="profile optimum", seed=seed)
     # planned exactly as the optimum is (same starts, same seed): the optimum is not shown to it
     recovered = ctx.plan(learned_w, name="recovered weights", seed=seed)
-    default = ctx.plan(weight_vector(PreferenceSettings()), name="default weights", seed=seed)
+    default = ctx.plan(weight_vector(PreferenceSettings()), name="default weights",
+                       seeds=[optimum.cycles, recovered.cycles], seed=seed)
     j_opt, j_rec = float(true_w @ optimum.phi), float(true_w @ recovered.phi)
     gap = j_rec / j_opt - 1.0 if j_opt > 0 else j_rec - j_opt
     weighed = np.flatnonzero(true_w)

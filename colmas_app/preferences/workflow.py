@@ -1,0 +1,93 @@
+"""What the ``colmas preferences`` commands and the editor's Preferences tab do, in one place.
+
+:func:`learn_into_scenario` recovers weights from an expert and returns the scenario with them in
+``colmas.preferences``; :func:`plan_side_by_side` plans a scenario under its weights and under the
+defaults (the transfer view); :func:`features_table` lays candidates out as aligned text.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import replace
+
+import numpy as np
+
+from colmas_app.evaluation.features import FEATURE_NAMES, SolutionFeatures, weight_vector
+from colmas_app.preferences.candidates import Candidate, PreferenceContext, preferences_of
+from colmas_app.preferences.expert import Expert
+from colmas_app.preferences.irl import FitMethod, LearnResult, learn_preferences
+from colmas_app.scenario.model import PreferenceSettings, Scenario
+
+__all__ = ["FEATURE_LABELS", "WEIGHT_MEANINGS", "features_table", "learn_into_scenario", "plan_side_by_side"]
+
+WEIGHT_MEANINGS: dict[str, str] = {
+    "average_idleness": "keep every target recently visited (mean idleness)",
+    "weighted_idleness": "visit high-priority targets more often",
+    "worst_idleness": "never leave any target unvisited for long",
+    "distance": "fly less (UAVs hovering instead of flying)",
+    "danger_time": "stay out of danger zones (time inside)",
+    "danger_length": "stay out of danger zones (distance inside)",
+    "desired_paths": "fly the desired paths you drew",
+    "overlap": "keep each UAV in its own territory",
+    "clearance": "fly high above the terrain",
+}
+"""Each weight's meaning in words (the sliders' labels)."""
+
+FEATURE_LABELS: dict[str, str] = {
+    "average_idleness_s": "average idleness [s]",
+    "weighted_idleness_s": "priority-weighted idleness [s]",
+    "worst_idleness_s": "worst idleness [s]",
+    "distance_km_per_h": "distance flown [km/h]",
+    "danger_time_s_per_h": "time in danger zones [s/h]",
+    "danger_length_km_per_h": "distance in danger zones [km/h]",
+    "desired_paths_missed": "desired paths missed [share]",
+    "overlap": "territory overlap [share]",
+    "clearance_m": "lowest clearance above the DEM [m]",
+}
+assert tuple(WEIGHT_MEANINGS) == FEATURE_NAMES and len(FEATURE_LABELS) == len(FEATURE_NAMES)
+
+
+def learn_into_scenario(scenario: Scenario, ctx: PreferenceContext, expert: Expert, *,
+                        method: FitMethod = "mmp", seed: int = 0) -> tuple[Scenario, LearnResult]:
+    """The scenario with the weights recovered from ``expert`` (everything else unchanged)."""
+    result = learn_preferences(ctx, expert, method=method, seed=seed)
+    settings = replace(scenario.settings, preferences=preferences_of(result.weights))
+    return scenario.with_settings(settings), result
+
+
+def plan_side_by_side(ctx: PreferenceContext, prefs: PreferenceSettings, *, seed: int = 0
+                      ) -> tuple[Candidate, Candidate]:
+    """(plan under ``prefs``, plan under the default weights) on ``ctx``'s world."""
+    w, w0 = weight_vector(prefs), weight_vector(PreferenceSettings())
+    first = ctx.plan(w, name="these weights", seed=seed)
+    # each search is seeded with the other's plan, so each is the best known under its own weights
+    default = ctx.plan(w0, name="default weights", seeds=[first.cycles], seed=seed)
+    mine = ctx.plan(w, name="these weights", seeds=[first.cycles, default.cycles], seed=seed)
+    return mine, default
+
+
+def _fmt(v: float) -> str:
+    if not np.isfinite(v):
+        return "∞"
+    return f"{v:,.0f}" if abs(v) >= 100 else f"{v:,.3g}"
+
+
+def features_table(cands: Sequence[Candidate]) -> str:
+    """Rows of features (with units), one column per candidate."""
+    names = [f for f in FEATURE_LABELS]
+    rows = [["feature", *[c.name for c in cands]]]
+    for n in names:
+        rows.append([FEATURE_LABELS[n], *[_fmt(getattr(c.features, n)) for c in cands]])
+    widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
+    return "\n".join("  ".join(cell.ljust(w) for cell, w in zip(r, widths, strict=True)) for r in rows)
+
+
+def weights_text(weights: np.ndarray) -> str:
+    """Non-zero weights with their meaning, largest first."""
+    order = np.argsort(-weights)
+    return "\n".join(f"  {weights[i]:.3f}  {FEATURE_NAMES[i]}: {WEIGHT_MEANINGS[FEATURE_NAMES[i]]}"
+                     for i in order if weights[i] >= 5e-4)
+
+
+def features_dict(f: SolutionFeatures) -> dict[str, float | None]:
+    return {k: (round(v, 4) if np.isfinite(v) else None) for k, v in f.as_dict().items()}
