@@ -27,6 +27,7 @@ from colmas_app.viewer.files_panel import FilesPanel
 from colmas_app.viewer.live import LiveLayer, SnapshotPump
 from colmas_app.viewer.map_panel import MapPanel, frame_camera
 from colmas_app.viewer.messages import Notices, ProblemsPanel
+from colmas_app.viewer.preferences_panel import PreferencesPanel
 from colmas_app.viewer.properties_panel import PropertiesPanel
 from colmas_app.viewer.run_panel import RunPanel
 from colmas_app.viewer.scene import MapScene
@@ -65,6 +66,10 @@ class ViewerApp:
                                     load_scenario=self.load_scenario, use_terrain=self.use_terrain)
         with tabs.add_tab("Map", viser.Icon.MAP):
             self.map_panel = MapPanel(self.server, self.scene, self.notices, self._redraw_live)
+        with tabs.add_tab("Preferences", viser.Icon.ADJUSTMENTS):
+            self.preferences = PreferencesPanel(self.server, self.session, self.scene, self.notices,
+                                                before_drawing=lambda: setattr(self.editor.mode, "value", "select"),
+                                                tolerance_m=self.editor._tolerance_m)
         self.problems = ProblemsPanel(self.server)
         self.live = LiveLayer(self.server, self.scene, lambda: self.session.scenario,
                               trail_sample_s=self.runner.trails.every_s)
