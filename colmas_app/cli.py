@@ -167,7 +167,8 @@ def cmd_preferences(args: argparse.Namespace) -> int:
         if out is None:
             raise ColmasError("preferences learn needs -o SCENARIO_WITH_WEIGHTS (the scenario to write)")
         expert = read_expert(args.expert, world)
-        learned, result = learn_into_scenario(scenario, ctx, expert, method=args.method, seed=args.seed or 0)
+        learned, result = learn_into_scenario(scenario, ctx, expert, method=args.method,
+                                              learner_time_s=args.learner_time, seed=args.seed or 0)
         write_scenario(learned, out)
         report = {"output": str(out), "weights": dict(zip(result.expert.features.as_dict(), result.weights.tolist(),
                                                              strict=True)),
@@ -258,6 +259,8 @@ def build_parser() -> argparse.ArgumentParser:
     le.add_argument("expert", help="solution GeoJSON: one pattern LineString per UAV (colmas run output, QGIS-edited)")
     le.add_argument("-o", "--output", required=True, help="scenario GeoJSON to write, with colmas.preferences")
     le.add_argument("--method", choices=("mmp", "maxmargin"), default="mmp")
+    le.add_argument("--learner-time", type=float, help="also run the Q-learner this many simulated seconds "
+                    "(or until it converges) and add its patterns to the alternatives")
     ap = act.add_parser("apply", help="plan under the scenario's weights, side by side with the default weights")
     ap.add_argument("scenario")
     ap.add_argument("-o", "--output", help="solution GeoJSON to write")

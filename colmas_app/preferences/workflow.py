@@ -13,7 +13,7 @@ from dataclasses import replace
 import numpy as np
 
 from colmas_app.evaluation.features import FEATURE_NAMES, SolutionFeatures, weight_vector
-from colmas_app.preferences.candidates import Candidate, PreferenceContext, preferences_of
+from colmas_app.preferences.candidates import Candidate, PreferenceContext, generate, preferences_of
 from colmas_app.preferences.expert import Expert
 from colmas_app.preferences.irl import FitMethod, LearnResult, learn_preferences
 from colmas_app.scenario.model import PreferenceSettings, Scenario
@@ -48,9 +48,12 @@ assert tuple(WEIGHT_MEANINGS) == FEATURE_NAMES and len(FEATURE_LABELS) == len(FE
 
 
 def learn_into_scenario(scenario: Scenario, ctx: PreferenceContext, expert: Expert, *,
-                        method: FitMethod = "mmp", seed: int = 0) -> tuple[Scenario, LearnResult]:
-    """The scenario with the weights recovered from ``expert`` (everything else unchanged)."""
-    result = learn_preferences(ctx, expert, method=method, seed=seed)
+                        method: FitMethod = "mmp", learner_time_s: float | None = None,
+                        seed: int = 0) -> tuple[Scenario, LearnResult]:
+    """The scenario with the weights recovered from ``expert`` (everything else unchanged); with
+    ``learner_time_s`` the Q-learner's patterns after a headless run of that long join the alternatives."""
+    pool = generate(ctx, learner_time_s=learner_time_s, seed=seed)
+    result = learn_preferences(ctx, expert, method=method, candidates=pool, seed=seed)
     settings = replace(scenario.settings, preferences=preferences_of(result.weights))
     return scenario.with_settings(settings), result
 

@@ -113,3 +113,10 @@ def test_preferences_round_trip_and_range(small_doc) -> None:
     with pytest.raises(ScenarioError) as err:
         scenario_from_dict(doc)
     assert "danger_time" in str(err.value) and "did you mean 'danger" in str(err.value)
+
+
+def test_learner_patterns_join_the_alternatives(layout: PreferenceContext) -> None:
+    learner = layout.learner(30_000.0, seed=1)
+    assert learner.name == "qlearning"
+    assert {t for c in learner.cycles.values() for t in c} == set(layout.table.target_ids)  # missed ones inserted
+    assert np.isfinite(learner.phi).all()
