@@ -46,8 +46,9 @@ def main() -> None:
             result, judged = recover(ctxs[0], ctxs[1:], w, method=method)  # type: ignore[arg-type]
             cpu = time.process_time() - c0
             kept = {k: v for k, v in describe(result.weights).items() if v >= 0.01}
-            print(f"\n[{method}] {name}: learned in {result.wall_s:.1f} s wall ({len(result.candidates)} candidates, "
-                  f"{result.iterations} round(s)); learn + judge CPU {cpu:.1f} s; margin {result.margin:+.4f}")
+            print(f"\n[{method}] {name}: learned in {result.wall_s:.1f} s wall, {result.cpu_s:.1f} s CPU "
+                  f"({len(result.candidates)} candidates, {result.iterations} round(s)); learn + judge CPU {cpu:.1f} s; "
+                  f"margin {result.margin:+.4f}")
             print(f"  weights: {kept}")
             for j in judged:
                 worst_gap, worst_feat = max(worst_gap, j.objective_gap), max(worst_feat, j.feature_error)
@@ -61,7 +62,7 @@ def main() -> None:
         c0 = time.process_time()
         result, judged = recover(ctx, [], w)
         print(f"\npaper 25 / 5 scenario, idleness-only expert: learned in {result.wall_s:.1f} s wall, "
-              f"{time.process_time() - c0:.1f} s CPU (with judging); objective gap "
+              f"{result.cpu_s:.1f} s CPU ({time.process_time() - c0:.1f} s with judging); objective gap "
               f"{100 * judged[0].objective_gap:+.2f} %")
 
 

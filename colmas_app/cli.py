@@ -174,7 +174,8 @@ def cmd_preferences(args: argparse.Namespace) -> int:
                                                              strict=True)),
                   "preferences": vars(learned.settings.preferences), "margin": result.margin,
                   "candidates": len(result.candidates), "iterations": result.iterations,
-                  "wall_s": round(result.wall_s, 3), "expert_source": expert.source}
+                  "wall_s": round(result.wall_s, 3), "cpu_s": round(result.cpu_s, 3),
+                  "expert_source": expert.source, "rounds": result.history}
         text = [f"learned from {args.expert} ({', '.join(f'{u}: {s}' for u, s in expert.source.items())}) against "
                 f"{len(result.candidates)} alternatives in {result.wall_s:.1f} s ({args.method}, "
                 f"{result.iterations} planner round(s)); margin {result.margin:+.4f} (≥ 0: the expert is optimal "

@@ -56,6 +56,8 @@ class LearnResult:
     candidates: list[Candidate]
     iterations: int
     wall_s: float
+    cpu_s: float
+    """Process CPU time of the learning [s] (the wall time includes waiting for a shared CPU)."""
     method: str
     history: list[str] = field(default_factory=list)
 
@@ -115,7 +117,7 @@ def learn_preferences(ctx: PreferenceContext, expert: Expert, *, method: FitMeth
                       candidates: Sequence[Candidate] | None = None, iterations: int = 8,
                       neighbours: int = NEIGHBOURS, seed: int = 0) -> LearnResult:
     """Recover weights from one expert solution on ``ctx``'s world (constraint generation, see above)."""
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     exp = ctx.candidate("expert", expert.cycles)
     pool = unique(list(candidates) if candidates is not None else generate(ctx, seed=seed))
     pool = [c for c in pool if c.cycles != exp.cycles]
@@ -132,7 +134,7 @@ def learn_preferences(ctx: PreferenceContext, expert: Expert, *, method: FitMeth
             break
         pool.append(plan)
         w = fit_weights(exp.phi, [c.phi for c in pool], method=method)
-    return LearnResult(w, exp, pool, done, time.perf_counter() - t0, method, history)
+    return LearnResult(w, exp, pool, done, time.perf_counter() - t0, time.process_time() - c0, method, history)
 
 
 def describe(weights: np.ndarray) -> dict[str, float]:
