@@ -12,6 +12,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from colmas_app.errors import ColmasError
 from colmas_app.evaluation.features import FEATURE_NAMES, SolutionFeatures, weight_vector
 from colmas_app.preferences.candidates import Candidate, PreferenceContext, generate, preferences_of
 from colmas_app.preferences.expert import Expert
@@ -62,6 +63,9 @@ def plan_side_by_side(ctx: PreferenceContext, prefs: PreferenceSettings, *, seed
                       ) -> tuple[Candidate, Candidate]:
     """(plan under ``prefs``, plan under the default weights) on ``ctx``'s world."""
     w, w0 = weight_vector(prefs), weight_vector(PreferenceSettings())
+    if not w.any():
+        raise ColmasError("colmas.preferences: every weight is 0, so every plan is equally good; give at least "
+                          "one weight a value above 0 (the default is average_idleness: 1)")
     first = ctx.plan(w, name="these weights", seed=seed)
     # each search is seeded with the other's plan, so each is the best known under its own weights
     default = ctx.plan(w0, name="default weights", seeds=[first.cycles], seed=seed)

@@ -48,3 +48,9 @@ def test_bad_expert_and_bad_output_exit_2(tmp_path: Path, capsys) -> None:
     assert not (tmp_path / "x.geojson").exists()
     assert main(["preferences", "apply", str(scenario), "-o", str(tmp_path / "missing" / "s.geojson")]) == 2
     assert "does not exist" in capsys.readouterr().err
+
+
+def test_all_zero_weights_are_refused(tmp_path: Path, capsys) -> None:
+    zero = {n: 0.0 for n in ("average_idleness", "weighted_idleness")}
+    assert main(["preferences", "apply", str(_layout(tmp_path, 25, **zero))]) == 2
+    assert "every weight is 0" in capsys.readouterr().err
