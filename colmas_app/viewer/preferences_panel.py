@@ -2,7 +2,8 @@
 
 *Draw patrol*: choose a UAV, press **Draw patrol**, click its targets in order on the map, press
 **Close cycle** (the walk returns to its first target); repeat for other UAVs. Each drawn walk is shown
-in its UAV's colour. **Learn preferences** recovers the weights under which the drawn solution is
+in its UAV's colour. **Load expert solution** takes a solution GeoJSON's patterns instead (then
+redraw a UAV to edit). **Learn preferences** recovers the weights under which the drawn solution is
 optimal (:mod:`colmas_app.preferences.irl`) and sets the sliders; each slider is labelled with its
 meaning in words. **Plan with these weights** runs the weighted planner on the current scenario and
 shows its patterns (dashed in the UAV colours) and its features next to the default weights' plan;
@@ -12,6 +13,7 @@ Learning and planning run in a background thread; the status line says when they
 
 from __future__ import annotations
 
+import json
 import threading
 from collections.abc import Callable
 from dataclasses import replace
@@ -19,9 +21,10 @@ from dataclasses import replace
 import numpy as np
 import viser
 
+from colmas_app.errors import ScenarioError
 from colmas_app.evaluation.features import FEATURE_NAMES, weight_vector
 from colmas_app.preferences.candidates import Candidate, PreferenceContext, preferences_of
-from colmas_app.preferences.expert import drawn_expert
+from colmas_app.preferences.expert import drawn_expert, expert_from_document
 from colmas_app.preferences.irl import learn_preferences
 from colmas_app.preferences.workflow import FEATURE_LABELS, WEIGHT_MEANINGS
 from colmas_app.scenario.model import PreferenceSettings
@@ -37,6 +40,8 @@ __all__ = ["PreferencesPanel"]
 PICK_MARKERS = 4.0
 """A click picks the target within this many marker radii."""
 NO_UAV = "(no UAV)"
+MAX_EXPERT_BYTES = 20 * 2**20
+"""Largest solution upload accepted [bytes]."""
 
 
 class PreferencesPanel:
@@ -68,6 +73,10 @@ class PreferencesPanel:
                                               hint="Then click this UAV's targets in order on the map")
             self.close_button = gui.add_button("Close cycle", icon=viser.Icon.CIRCLE_CHECK, disabled=True)
             self.clear_button = gui.add_button("Clear drawn patrols", icon=viser.Icon.ERASER)
+            self.upload = gui.add_upload_button("Load expert solution", icon=viser.Icon.UPLOAD,
+                                                mime_type=".geojson,.json,application/geo+json,application/json",
+                                                hint="A solution GeoJSON (exported, or edited in QGIS): its "
+                                                     "patterns become the drawn patrols")
             self.drawn_text = gui.add_markdown("_No patrol drawn yet._")
         with gui.add_folder("Weights"):
             self.learn_button = gui.add_button("Learn preferences", icon=viser.Icon.BULB,
@@ -83,6 +92,7 @@ class PreferencesPanel:
         self.draw_button.on_click(notices.guard(lambda _: self.start_drawing(str(self.uav.value))))
         self.close_button.on_click(notices.guard(lambda _: self.close_cycle()))
         self.clear_button.on_click(notices.guard(lambda _: self.clear()))
+        self.upload.on_upload(notices.guard(lambda _: self.load_expert(self.upload.value.content)))
         self.learn_button.on_click(notices.guard(lambda _: self.learn()))
         self.plan_button.on_click(notices.guard(lambda _: self.plan()))
         self.save_button.on_click(notices.guard(lambda _: self.save()))
@@ -154,6 +164,27 @@ class PreferencesPanel:
         self.drawing = None
         self.close_button.disabled = True
         self.status.content = f"Patrol of **{uav}** closed ({len(walk)} stops)."
+        self._show_drawn()
+
+    def load_expert(self, content: bytes) -> None:
+        """Take the patterns of a solution GeoJSON as the drawn patrols (every problem shown at once)."""
+        if len(content) > MAX_EXPERT_BYTES:
+            self.status.content = f"That file is larger than {MAX_EXPERT_BYTES // 2**20} MB: not a solution file?"
+            return
+        try:
+            doc = json.loads(content)
+            expert = expert_from_document(doc, build_world(self.session.scenario, self.session.terrain, check=False),
+                                          source="uploaded solution")
+        except (ValueError, UnicodeDecodeError) as exc:
+            self.status.content = f"Cannot read the solution: {exc}"
+            return
+        except ScenarioError as exc:
+            self.status.content = "  \n".join(exc.report().splitlines())
+            return
+        self.drawn = {u: list(c) for u, c in expert.cycles.items()}
+        self.drawing = None
+        self.close_button.disabled = True
+        self.status.content = f"Loaded {len(self.drawn)} patrols as the expert ({', '.join(sorted(set(expert.source.values())))})."
         self._show_drawn()
 
     def clear(self) -> None:
