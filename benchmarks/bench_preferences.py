@@ -4,7 +4,8 @@ For each profile (idleness-only, danger-averse, priority-heavy) and each fit met
 weighted planner's solution under the profile on layout A; weights are learned from it alone, then
 planned on A and on two unseen layouts B, C. Prints the learning wall and CPU time (the CPU is shared:
 wall time may be inflated, CPU time is not), and per layout the objective gap and the largest feature
-error against the profile's own optimum (goal: both ≤ 10 %), and whether the default plan ranks no
+error against the profile's own optimum (goal: both ≤ 10 %), the angle between the learned and the
+true weight vectors, and whether the default plan ranks no
 better than the expert under the learned weights. Finally the paper's 25 / 5 scenario if present.
 
     python benchmarks/bench_preferences.py [--targets 25] [--uavs 5] [--seeds 4,5,6] [--methods mmp,maxmargin]
@@ -15,6 +16,8 @@ from __future__ import annotations
 import argparse
 import time
 from pathlib import Path
+
+import numpy as np
 
 from colmas_app.preferences.candidates import PreferenceContext
 from colmas_app.preferences.irl import describe
@@ -46,10 +49,12 @@ def main() -> None:
             result, judged = recover(ctxs[0], ctxs[1:], w, method=method)  # type: ignore[arg-type]
             cpu = time.process_time() - c0
             kept = {k: v for k, v in describe(result.weights).items() if v >= 0.01}
+            cosine = float(w @ result.weights / (np.linalg.norm(w) * np.linalg.norm(result.weights)))
             print(f"\n[{method}] {name}: learned in {result.wall_s:.1f} s wall, {result.cpu_s:.1f} s CPU "
                   f"({len(result.candidates)} candidates, {result.iterations} round(s)); learn + judge CPU {cpu:.1f} s; "
                   f"margin {result.margin:+.4f}")
-            print(f"  weights: {kept}")
+            print(f"  weights: {kept}; angle to the true weights {np.degrees(np.arccos(min(1.0, cosine))):.0f}° "
+                  "(weights are identified only up to the set that makes the expert optimal)")
             for j in judged:
                 worst_gap, worst_feat = max(worst_gap, j.objective_gap), max(worst_feat, j.feature_error)
                 print(f"  {j.scenario:<40} objective gap {100 * j.objective_gap:+6.2f} %   feature error "
