@@ -4,7 +4,7 @@
 turns cycles into :class:`Candidate` s (features and normalised vector). :func:`generate` produces
 the alternatives the project can make: the weighted planner under a family of weight vectors
 (:func:`weight_family`: each feature alone, and average idleness plus each other feature at two
-strengths), the shared-tour baseline (``cyclic``: every UAV on one TSP tour, evenly spaced in time),
+strengths; distance flown left out, it is the same for every plan that keeps the UAVs flying), the shared-tour baseline (``cyclic``: every UAV on one TSP tour, evenly spaced in time),
 and optionally the Q-learner's extracted patterns after a headless run.
 """
 
@@ -100,9 +100,10 @@ def weight_family() -> list[tuple[str, np.ndarray]]:
     """Named weight vectors spanning the trade-offs: each feature alone, and idleness + each at two strengths."""
     eye = np.eye(len(FEATURE_NAMES))
     avg = FEATURE_NAMES.index("average_idleness")
+    # distance flown is the same for every plan that keeps all UAVs flying: it would only repeat plans
     out = [(f"only {n}", eye[i]) for i, n in enumerate(FEATURE_NAMES) if n not in ("distance", "clearance")]
     for i, n in enumerate(FEATURE_NAMES):
-        if i != avg:
+        if i != avg and n != "distance":
             out += [(f"idleness + {k:g}×{n}", eye[avg] + k * eye[i]) for k in FAMILY_STRENGTHS]
     return out
 
