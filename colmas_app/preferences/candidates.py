@@ -4,8 +4,9 @@
 turns cycles into :class:`Candidate` s (features and normalised vector). :func:`generate` produces
 the alternatives the project can make: the weighted planner under a family of weight vectors
 (:func:`weight_family`: each feature alone, and average idleness plus each other feature at two
-strengths; distance flown left out, it is the same for every plan that keeps the UAVs flying), the shared-tour baseline (``cyclic``: every UAV on one TSP tour, evenly spaced in time),
-and optionally the Q-learner's extracted patterns after a headless run.
+strengths; distance flown left out, it is the same for every plan that keeps the UAVs flying), the
+shared-tour baseline (``cyclic``: every UAV on one TSP tour, evenly spaced in time), and optionally
+the Q-learner's extracted patterns after a headless run.
 """
 
 from __future__ import annotations
