@@ -13,7 +13,6 @@ import sys
 import time
 from pathlib import Path
 
-from PIL import Image
 from playwright.sync_api import sync_playwright
 
 from colmas_app.preferences.candidates import PreferenceContext
@@ -53,8 +52,6 @@ def main() -> None:
             time.sleep(4.0)  # software WebGL: let the terrain and lines render
             page.screenshot(path=str(out))
             browser.close()
-        # a 256-colour palette keeps the README's image small (~4× smaller, indistinguishable here)
-        Image.open(out).convert("RGB").quantize(256).save(out, optimize=True)
         print(f"saved {out}")
     finally:
         app.stop()
