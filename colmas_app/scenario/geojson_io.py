@@ -26,6 +26,7 @@ from colmas_app.scenario.model import (
     LearningSettings,
     LonLat,
     Motion,
+    PreferenceSettings,
     Scenario,
     Settings,
     SimulationSettings,
@@ -317,8 +318,10 @@ def _settings(r: _Reader, value: Any, uav_count: int, source: str | None) -> Set
         r.add("colmas", "schema", f"unknown schema version {schema!r}: this COLMAS reads version {SCHEMA_VERSION}; "
               "upgrade COLMAS or re-save the scenario with this version")
         raise ScenarioError(r.problems, source=source)
-    settings = from_mapping(Settings, value, "colmas", r.problems, skip=("events", "terrain", "simulation", "learning"))
-    sections = {"terrain": TerrainSettings, "simulation": SimulationSettings, "learning": LearningSettings}
+    settings = from_mapping(Settings, value, "colmas", r.problems, skip=("events", "terrain", "simulation", "learning",
+                                                                           "preferences"))
+    sections = {"terrain": TerrainSettings, "simulation": SimulationSettings, "learning": LearningSettings,
+                "preferences": PreferenceSettings}
     parts: dict[str, Any] = {}
     for key, cls in sections.items():
         sub = value.get(key)

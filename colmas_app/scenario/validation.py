@@ -36,6 +36,7 @@ Every number must be finite (JSON ``NaN`` / ``Infinity`` and ``1e400`` are refus
 | target ``motion.speed_mps`` | (0, 340] m/s | |
 | target ``motion.area_radius_m`` | (0, 100 000] m | clipped to the terrain by the world |
 | event ``at_s`` | [0, 10⁹] s | as ``horizon_s`` |
+| ``preferences.*`` | ``PREFERENCE_WEIGHT_RANGE`` = [0, 100] | relative weights of normalised features |
 
 Structure checked here too: a polygon ring that crosses itself is repaired with shapely's
 ``make_valid`` when that gives one polygon (a spike, a repeated corner) and refused when it splits into
@@ -49,7 +50,7 @@ import difflib
 import math
 from collections.abc import Iterable, Sequence
 from collections.abc import Set as AbstractSet
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import Any, get_args
 
 import shapely
@@ -58,6 +59,7 @@ from shapely.geometry import Polygon
 from colmas_app import limits
 from colmas_app.errors import Problem
 from colmas_app.scenario.model import (
+    PREFERENCE_WEIGHT_RANGE,
     ConstraintKind,
     Event,
     ExplorationRule,
@@ -226,6 +228,11 @@ def settings_problems(settings: Settings) -> list[Problem]:
             continue
         section, _, name = path.rpartition(".")
         p = range_problem(value, rng, f"colmas.{section}", name)
+        if p is not None:
+            out.append(p)
+    weight = Range(*PREFERENCE_WEIGHT_RANGE)
+    for f in fields(settings.preferences):
+        p = range_problem(getattr(settings.preferences, f.name), weight, "colmas.preferences", f.name)
         if p is not None:
             out.append(p)
     p = option_problem(settings.learning.strategy, STRATEGIES, "colmas.learning", "strategy", what="strategy")

@@ -36,6 +36,7 @@ from colmas_app.viewer.live import LiveLayer, SnapshotPump
 from colmas_app.viewer.map_panel import UPDATE_RATES, MapPanel, frame_camera
 from colmas_app.viewer.messages import Notices, ProblemsPanel, escape_md
 from colmas_app.viewer.mission_export import MissionExport
+from colmas_app.viewer.preferences_panel import PreferencesPanel
 from colmas_app.viewer.properties_panel import PropertiesPanel
 from colmas_app.viewer.run_panel import RunPanel
 from colmas_app.viewer.scenario_panel import ScenarioPanel
@@ -109,6 +110,10 @@ class ViewerApp:
             self.map_panel = MapPanel(self.server, self.scene, self.notices, self._redraw_live,
                                       scenario=lambda: self.session.scenario, set_rate=self._set_rate,
                                       initial_rate=min(UPDATE_RATES, key=lambda r: abs(float(r) - update_hz)))
+        with tabs.add_tab("Preferences", viser.Icon.ADJUSTMENTS):
+            self.preferences = PreferencesPanel(self.server, self.session, self.scene, self.notices,
+                                                before_drawing=lambda: setattr(self.editor.mode, "value", "select"),
+                                                tolerance_m=self.editor._tolerance_m)
         self.problems = ProblemsPanel(self.server)
         self.live = LiveLayer(self.server, self.scene, lambda: self.session.scenario,
                               trail_sample_s=self.runner.trails.every_s)
