@@ -41,7 +41,7 @@ import numpy as np
 
 from colmas_app.engine import fast_forward
 from colmas_app.engine.engine import Engine
-from colmas_app.evaluation.plans import cyclic_reference_s, evaluate_patterns
+from colmas_app.experiments.plans import cyclic_reference_s, evaluate_patterns
 from colmas_app.policies.base import PatrolContext, Policy, UavConstraints
 from colmas_app.policies.qlearning import MostIdleCandidatePolicy, QLearningPolicy, shared_tour
 from colmas_app.scenario.model import LearningSettings, Scenario, Settings, SimulationSettings, Target, Uav

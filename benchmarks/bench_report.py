@@ -30,7 +30,7 @@ sys.path.insert(0, str(ROOT))
 
 from colmas_app.engine.space import Space  # noqa: E402
 from colmas_app.errors import ColmasError  # noqa: E402
-from colmas_app.evaluation.compare import CompareResult, compare, format_table  # noqa: E402
+from colmas_app.experiments.compare import CompareResult, compare, format_table  # noqa: E402
 from colmas_app.policies.registry import STRATEGIES, check_strategy  # noqa: E402
 
 __all__ = ["Case", "main"]
@@ -81,7 +81,7 @@ def graph_cases(team_sizes: list[int], scale: float, only: str | None) -> list[C
     if not files:
         print(f"no benchmark maps under {BENCHMARKS}: skipping them", file=sys.stderr)
     from colmas_app.graphs import load_graph
-    from colmas_app.graphs.space import graph_scenario
+    from colmas_app.graphs.space import graph_settings, graph_space
 
     out: list[Case] = []
     for path in files:
@@ -90,13 +90,13 @@ def graph_cases(team_sizes: list[int], scale: float, only: str | None) -> list[C
             continue
         graph = load_graph(path)
         for n in team_sizes:
-            probe = graph_scenario(graph, n, seed=0)
-            horizon = probe.scenario.settings.simulation.horizon_s * scale
+            probe = graph_settings(graph)
+            horizon = probe.horizon_s * scale
 
-            def factory(graph: Any = graph, n: int = n, horizon: float = horizon) -> Space:
-                return graph_scenario(graph, n, seed=0, horizon_s=horizon)
+            def factory(graph: Any = graph, n: int = n) -> Space:
+                return graph_space(graph, n, seed=0)
 
-            out.append(Case(f"{label} ×{n}", factory, horizon, probe.scenario.settings.simulation.warmup_fraction))
+            out.append(Case(f"{label} ×{n}", factory, horizon, probe.warmup_fraction))
     return out
 
 
@@ -106,8 +106,7 @@ def run_case(case: Case, strategies: list[str], seeds: list[int]) -> None:
     for name in strategies:
         t0 = time.perf_counter()
         try:
-            r = compare(case.factory, [name], seeds=seeds, horizon_s=case.horizon_s,
-                        warmup_fraction=case.warmup_fraction)
+            r = compare(case.factory, [name], seeds=seeds, horizon_s=case.horizon_s)
         except Exception as exc:  # a benchmark goes on; the table says what failed
             case.errors[name] = f"{type(exc).__name__}: {exc}".splitlines()[0]
             print(f"  {case.name}: {name} failed: {case.errors[name]}", file=sys.stderr)

@@ -7,9 +7,13 @@ import json
 import sys
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from colmas_app.errors import ColmasError, ScenarioError
+
+if TYPE_CHECKING:
+    from colmas_app.engine.space import EngineSettings, Space
+    from colmas_app.terrain import Terrain
 
 __all__ = ["main"]
 
@@ -20,24 +24,29 @@ def _is_graph(path: str) -> bool:
     return Path(path).suffix.lower() in GRAPH_SUFFIXES
 
 
-def open_space(path: str | None, *, uavs: int | None, seed: int | None, sim_time_s: float | None) -> Any:
-    """A Space for a scenario file or a benchmark graph (``--uavs`` sets the team size of a graph)."""
+def open_space(path: str | None, *, uavs: int | None, seed: int | None,
+               sim_time_s: float | None) -> tuple[Space, EngineSettings, Terrain | None]:
+    """The space, engine settings and terrain (None on a graph) of a scenario file or a benchmark graph
+    (``--uavs`` sets the team size of a graph)."""
+    from colmas_app.engine.space import EngineSettings
+
     if path is not None and _is_graph(path):
         from colmas_app.graphs import load_graph
-        from colmas_app.graphs.space import graph_scenario
+        from colmas_app.graphs.space import graph_settings, graph_space
 
         if uavs is None:
             uavs = 1
         if uavs < 1:
             raise ColmasError(f"--uavs must be at least 1, got {uavs}")
-        return graph_scenario(load_graph(path), uavs, seed=seed or 0,
-                              horizon_s=sim_time_s if sim_time_s is not None else None)
+        graph = load_graph(path)
+        return (graph_space(graph, uavs, seed=seed or 0),
+                graph_settings(graph, seed=seed or 0, horizon_s=sim_time_s), None)
     if uavs is not None:
         raise ColmasError("--uavs applies to benchmark graphs (.xml, .graph); a scenario file lists its UAVs")
     from colmas_app.world.load import open_scenario
 
-    _scenario, world = open_scenario(path, seed=seed)  # the seed drives moving targets too
-    return world
+    scenario, world = open_scenario(path, seed=seed)  # the seed drives moving targets too
+    return world, EngineSettings.from_scenario(scenario, seed=seed), world.terrain
 
 
 def cmd_validate(args: argparse.Namespace) -> int:
@@ -66,23 +75,21 @@ def _progress_bar(quiet: bool) -> Any:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from colmas_app.engine.headless import run_headless
+    from colmas_app.experiments.headless import run_headless
     from colmas_app.export.solution import solution_geojson, summary_dict, write_solution
     from colmas_app.policies.registry import make_policy
 
     out = Path(args.output)
     if out.parent and not out.parent.exists():
         raise ColmasError(f"-o {out}: the folder {out.parent} does not exist; create it or choose another path")
-    space = open_space(args.scenario, uavs=args.uavs, seed=args.seed, sim_time_s=args.sim_time)
-    settings = space.scenario.settings
+    space, settings, terrain = open_space(args.scenario, uavs=args.uavs, seed=args.seed, sim_time_s=args.sim_time)
     strategy = args.strategy or settings.learning.strategy
     policy = make_policy(strategy, settings.learning)
-    result = run_headless(space, policy, strategy=strategy, sim_time_s=args.sim_time,
+    result = run_headless(space, policy, strategy=strategy, settings=settings, sim_time_s=args.sim_time,
                           until_converged=args.until_converged, seed=args.seed,
                           progress=_progress_bar(args.json))
     if not args.json and sys.stderr.isatty():
         sys.stderr.write("\n")
-    terrain = getattr(space, "terrain", None)
     sol = solution_geojson(result.engine, terrain, strategy=strategy, plan=result.plan, run_time_s=result.wall_s)
     write_solution(str(out), sol)
     if args.json:
@@ -111,7 +118,7 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
-    from colmas_app.evaluation.compare import compare, format_table, plot, to_csv, to_json
+    from colmas_app.experiments.compare import compare, format_table, plot, to_csv, to_json
     from colmas_app.policies.registry import STRATEGIES, check_strategy
 
     names = [s.strip() for s in args.strategies.split(",")] if args.strategies else list(STRATEGIES)
@@ -119,14 +126,9 @@ def cmd_compare(args: argparse.Namespace) -> int:
         check_strategy(n)
     if args.seeds < 1:
         raise ColmasError(f"--seeds must be at least 1, got {args.seeds}")
-    probe = open_space(args.scenario, uavs=args.uavs, seed=0, sim_time_s=args.sim_time)
-    horizon = args.sim_time or probe.scenario.settings.simulation.horizon_s
-
-    def factory() -> Any:
-        return open_space(args.scenario, uavs=args.uavs, seed=0, sim_time_s=args.sim_time)
-
-    result = compare(factory, names, seeds=list(range(args.seeds)), horizon_s=horizon,
-                     warmup_fraction=probe.scenario.settings.simulation.warmup_fraction)
+    space, settings, _terrain = open_space(args.scenario, uavs=args.uavs, seed=0, sim_time_s=args.sim_time)
+    horizon = args.sim_time or settings.horizon_s
+    result = compare(lambda: space, names, seeds=list(range(args.seeds)), horizon_s=horizon, settings=settings)
     if args.plot:
         plot(result, args.plot)
     if args.csv:

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from colmas_app.engine.headless import run_headless
+from colmas_app.experiments.headless import run_headless
 from colmas_app.policies.registry import make_policy
 from colmas_app.world.load import DEFAULT_SCENARIO, open_scenario
 

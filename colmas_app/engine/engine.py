@@ -1,103 +1,101 @@
-"""The run loop: UAVs fly legs chosen by a policy through a space, and every visit feeds the ledger.
+"""The run loop as an environment: UAVs fly legs through a space, and each arrival is a decision point.
 
-While nothing moves the engine jumps from arrival to arrival with a heap (event-driven, exact
-arrival times). When targets move it steps in ``dt_s``, re-planning each leg toward its target's
-current place. Timed scenario events and live edits apply at their time in both modes: the world
-re-plans, legs in flight re-route from where the UAVs are, and the policy is told.
+:meth:`Engine.reset` starts a run from one root seed; :meth:`Engine.advance` simulates until a UAV
+must choose its next target and returns that :class:`~colmas_app.engine.legs.Decision` (observation:
+the context, the action mask, the reward of the transition that just ended); :meth:`Engine.act`
+applies the choice. :meth:`Engine.run` is the short driver that lets the engine's own policy make
+every choice. Rewards are computed here by a reward object chosen by name
+(:mod:`colmas_app.engine.rewards`) and handed to the policy in ``ctx.rewards``.
+
+While nothing moves the loop jumps from arrival to arrival with a heap (event-driven, exact arrival
+times). When targets move it steps in ``dt_s``, re-planning each leg toward its target's current
+place. Timed scenario events and live edits apply at their time in both modes: the space re-plans,
+legs in flight re-route from where the UAVs are, and the policy is told. A run works on a fork of
+the space it was given (:meth:`~colmas_app.engine.space.Space.fork`), which it never changes.
 """
 
 from __future__ import annotations
 
 import heapq
 import math
-from collections.abc import Callable
-from dataclasses import dataclass, replace
-from typing import TYPE_CHECKING, NamedTuple
+from collections.abc import Callable, Generator
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from colmas_app.engine.space import Space
+from colmas_app.engine.legs import Decision, Leg, Visit, constraints_of, moved
+from colmas_app.engine.rewards import Reward, Transition, make_reward
+from colmas_app.engine.space import EngineSettings, Space
+from colmas_app.errors import ColmasError
 from colmas_app.evaluation.idleness import IdlenessLedger
 from colmas_app.evaluation.patterns import PatternTracker
-from colmas_app.policies.base import PatrolContext, Policy, UavConstraints
-from colmas_app.scenario.model import Event, Scenario, Target, Uav, Zone
-from colmas_app.world.geometry import Path
+from colmas_app.policies.base import PatrolContext, Policy
+from colmas_app.scenario.model import Event, Scenario
 
 if TYPE_CHECKING:
     from colmas_app.engine.fast_forward import FastForward
 
-__all__ = ["Engine", "Leg", "Visit", "MIN_LEG_S"]
+__all__ = ["Decision", "Engine", "Leg", "Visit", "MIN_LEG_S"]
 
 PATTERN_CHECK_EVERY = 25
 """Patterns are re-extracted every this many decisions of a UAV (stability is judged on whole windows)."""
 MIN_LEG_S = 1.0
 """How long [s] a UAV told to stay at the target it has just reached loiters before deciding again."""
 
-
-@dataclass
-class Leg:
-    """One UAV's current flight toward a target."""
-
-    target: str
-    path: Path
-    depart_s: float
-    speed_mps: float
-    seq: int
-    goal_xy: np.ndarray
-
-    min_s: float = 0.0
-    """Shortest duration [s]: a UAV told to stay at the target it is at loiters this long."""
-
-    @property
-    def arrive_s(self) -> float:
-        return self.depart_s + max(self.path.length_m / self.speed_mps, self.min_s)
-
-    def flown_m(self, t_s: float) -> float:
-        return min(self.path.length_m, max(0.0, (t_s - self.depart_s) * self.speed_mps))
-
-    def position(self, t_s: float) -> np.ndarray:
-        return np.asarray(self.path.point_at(self.flown_m(t_s)), dtype=float)
+_APPLIED = object()
+"""What the loop yields once a choice is applied (the driver may stop there)."""
+Loop = Generator["Decision | object | None", "str | None", None]
 
 
-class Visit(NamedTuple):
-    """A UAV reached a target (a tuple: cheap to build by the million, outside the garbage collector's work)."""
-
-    time_s: float
-    uav: str
-    target: str
-
-
-def constraints_of(scenario: Scenario) -> dict[str, UavConstraints]:
-    out = {u.id: UavConstraints() for u in scenario.uavs}
-    for c in scenario.constraints:
-        uc = out.setdefault(c.uav, UavConstraints())
-        if c.kind == "no_flight_target" and c.target:
-            uc.no_targets.add(c.target)
-        elif c.kind == "no_flight_path" and c.from_target and c.to_target:
-            uc.no_paths.add((c.from_target, c.to_target))
-        elif c.kind == "desired_path" and c.from_target and c.to_target:
-            uc.desired.setdefault(c.from_target, []).append(c.to_target)
-    return out
+def run_seeds(seed: int) -> tuple[np.random.SeedSequence, np.random.SeedSequence]:
+    """(target motion, policy) seeds of a run: the root ``SeedSequence(seed)``'s first child, and
+    ``SeedSequence([seed, 1])``. The policy's is not the root's second child so that every seeded figure
+    published before the root existed stays the same bit for bit (the second child changes the
+    exploration draws: +25 % steady idleness on paper_25targets_5uavs at seed 3, a different pattern)."""
+    return np.random.SeedSequence(seed).spawn(1)[0], np.random.SeedSequence([seed, 1])
 
 
 class Engine:
-    """Runs one policy in one space. Not thread-safe: the runner serialises access."""
+    """Runs one space as a multi-agent environment. Not thread-safe: the runner serialises access.
 
-    def __init__(self, space: Space, policy: Policy, *, seed: int | None = None,
-                 on_visit: Callable[[Visit], None] | None = None, check_choices: bool = False) -> None:
-        self.space = space
+    ``policy`` makes the choices in :meth:`run` (an outside agent may make them with :meth:`advance` /
+    :meth:`act` instead; then it may be None). ``settings`` default to the space's scenario's.
+    The constructor makes no decision: the first UAV decides on the first :meth:`advance`.
+    """
+
+    def __init__(self, space: Space, policy: Policy | None = None, *, settings: EngineSettings | None = None,
+                 seed: int | None = None, on_visit: Callable[[Visit], None] | None = None,
+                 check_choices: bool = False) -> None:
+        self.given = space
+        """The space as given; runs use forks of it."""
         self.policy = policy
-        self.seed = space.seed if seed is None else seed
-        self.time_s = 0.0
+        if settings is None:
+            settings = EngineSettings.for_space(space)
+        if settings.events and space.scenario is None:
+            raise ColmasError("timed events need a space built from a scenario file")
+        self.settings = settings
         self.on_visit = on_visit
         self.check_choices = check_choices
         """Verify every choice against the constraints (tests; costs a numpy pass per decision)."""
         self.fast_forward = True
-        """Run static stretches in compiled batches when numba and the policy allow (same visits, faster)."""
-        self._fast: FastForward | None = None
-        sim = space.scenario.settings.simulation
-        learning = space.scenario.settings.learning
-        self.dt_s = sim.dt_s
+        """Let :meth:`run` do static stretches in compiled batches when numba and the policy allow (same visits)."""
+        self.seed = space.seed if seed is None else int(seed)
+        self.reset(advance=False)
+
+    # ------------------------------------------------------------------ environment
+    def reset(self, seed: int | None = None, *, advance: bool = True) -> Decision | None:
+        """Start afresh from ``seed`` (default: the last one) and return the first decision point.
+
+        Every generator comes from ``seed`` (:func:`run_seeds`): the space's target motion and the
+        policy's seed, whose children drive each UAV's exploration, so one seed reproduces the whole run.
+        """
+        self.seed = self.seed if seed is None else int(seed)
+        motion_seed, policy_seed = run_seeds(self.seed)
+        self.space: Space = self.given.fork(motion_seed)
+        space = self.space
+        learning = self.settings.learning
+        self.time_s = 0.0
+        self.dt_s = self.settings.dt_s
         self.ledger = IdlenessLedger(space.target_ids, t0_s=0.0)
         self.tracker = PatternTracker(window=learning.pattern_window, stable_decisions=learning.stable_decisions,
                                       check_every=PATTERN_CHECK_EVERY)
@@ -111,18 +109,67 @@ class Engine:
         self.distance_m = {u: 0.0 for u in space.uavs}
         self.danger_crossings = {u: 0 for u in space.uavs}
         self.visits: list[Visit] = []
-        self.events: list[Event] = list(space.scenario.settings.events)
+        self.events: list[Event] = list(self.settings.events)
         self._decisions_at_change: dict[str, int] = {}
+        self.reward: Reward = make_reward(self.settings.reward_name)
         self.ctx = self._make_context()
-        # every UAV's start costs before reset, so a policy can plan the whole team (partition's assignment)
+        self.reward.reset(self.ctx)
+        self.reward_state = _RewardState(self.ctx)
         starts = [(u, np.array(spec.start_xy, dtype=float)) for u, spec in space.uavs.items()]
-        many = getattr(space, "costs_from_many", None)
-        costs = many(starts) if many is not None else [space.costs_from(u, xy) for u, xy in starts]
-        for (u, _), c in zip(starts, costs, strict=True):
+        # every UAV's start costs before reset, so a policy can plan the whole team (partition's assignment)
+        for (u, _), c in zip(starts, space.costs_from_many(starts), strict=True):
             self.ctx.start_cost_m[u] = c
-        self.policy.reset(self.ctx, np.random.SeedSequence([self.seed, 1]))
-        for u in space.uavs:
-            self._decide(u, None, np.array(space.uavs[u].start_xy, dtype=float))
+        if self.policy is not None:
+            self.policy.reset(self.ctx, policy_seed)
+        self._fast: FastForward | None = None
+        self._until_s = self.settings.horizon_s
+        self._queue: list[tuple[str, np.ndarray]] = list(starts)
+        """UAVs that must decide away from any target before time goes on (starts, re-routes)."""
+        self._pending: Decision | None = None
+        self._inside = False
+        self._batch = False
+        self._loop: Loop = self._simulate()
+        return self.advance() if advance else None
+
+    @property
+    def pending(self) -> Decision | None:
+        """The decision point waiting for :meth:`act`, if any."""
+        return self._pending
+
+    def advance(self, until_s: float | None = None) -> Decision | None:
+        """Simulate until a UAV must choose (returned, and :attr:`pending` until :meth:`act`) or until
+        ``until_s`` (default: the previous bound, first the horizon) is reached (None)."""
+        if self._pending is not None:
+            return self._pending
+        if until_s is not None:
+            self._until_s = until_s
+        out = self._loop.send(None)
+        self._pending = out if isinstance(out, Decision) else None
+        return self._pending
+
+    def act(self, target: str) -> None:
+        """Apply the pending decision: the UAV leaves for ``target``."""
+        if self._pending is None:
+            raise RuntimeError("no decision is pending: call advance() first")
+        self._pending = None
+        assert self._loop.send(target) is _APPLIED
+
+    def run(self, until_s: float, *, stop: Callable[[], bool] | None = None) -> None:
+        """Let the engine's policy make every choice until ``until_s`` (or until ``stop()`` says so,
+        checked after each decision)."""
+        policy = self.policy
+        if policy is None:
+            raise RuntimeError("this engine has no policy: drive it with advance() and act()")
+        self._batch = stop is None and self.fast_forward
+        try:
+            decision = self.advance(until_s)
+            while decision is not None:
+                self.act(policy.choose(decision.uav, decision.at, self.ctx))
+                if stop is not None and stop():
+                    return
+                decision = self.advance(until_s)
+        finally:
+            self._batch = False
 
     # ------------------------------------------------------------------ context
     def _make_context(self) -> PatrolContext:
@@ -133,41 +180,64 @@ class Engine:
             last_visit_s=np.array([self.ledger.last_visit(t) for t in ids], dtype=float),
             uav_ids=list(s.uavs), speed_mps={u: spec.speed_mps for u, spec in s.uavs.items()},
             heading={u: (self.legs[u].target if u in self.legs else None) for u in s.uavs},
-            constraints=constraints_of(s.scenario), idleness_integral=self.ledger.integral(self.time_s),
-            horizon_s=s.scenario.settings.simulation.horizon_s, version=s.version,
-            perceive=self._perceive)
+            constraints=constraints_of(s.constraints, list(s.uavs)), idleness_integral=self.ledger.integral(self.time_s),
+            horizon_s=self.settings.horizon_s, version=s.version, perceive=self._perceive)
 
     def _perceive(self, uav: str) -> list[str]:
         return self.space.perceive(uav, self.position(uav))
 
-    def _sync_context(self) -> None:
-        self.ctx.time_s = self.time_s
-        self.ctx.idleness_integral = self.ledger.integral(self.time_s)
+    # ------------------------------------------------------------------ the loop
+    def _simulate(self) -> Loop:
+        while True:
+            yield from self._drain()
+            if self.time_s >= self._until_s:
+                yield None
+                continue
+            next_event = self.events[0].at_s if self.events else math.inf
+            t_end = min(self._until_s, next_event)
+            if self.space.moving():
+                yield from self._run_stepped(t_end)
+            else:
+                yield from self._run_events(t_end)
+            if self.events and self.events[0].at_s <= self.time_s + 1e-9:
+                self._inside = True
+                try:
+                    self.apply_event(self.events.pop(0))
+                finally:
+                    self._inside = False
 
-    # ------------------------------------------------------------------ legs
-    def position(self, uav: str) -> np.ndarray:
-        leg = self.legs.get(uav)
-        if leg is None:
-            return np.array(self.space.uavs[uav].start_xy, dtype=float)
-        return leg.position(self.time_s)
+    def _drain(self) -> Loop:
+        while self._queue:
+            uav, xy = self._queue.pop(0)
+            yield from self._decide(uav, None, xy)
 
-    def _decide(self, uav: str, at: str | None, xy: np.ndarray) -> None:
-        if not self.ctx.target_ids:
+    def _decide(self, uav: str, at: str | None, xy: np.ndarray) -> Loop:
+        ctx = self.ctx
+        if not ctx.target_ids:
             self.legs.pop(uav, None)
             return
-        self.ctx.heading[uav] = None
+        ctx.heading[uav] = None
         if self.space.moving():
-            self.ctx.cost_m = self.space.cost_matrix()
+            ctx.cost_m = self.space.cost_matrix()
         if at is None:
-            self.ctx.start_cost_m[uav] = self.space.costs_from(uav, xy)
-        self._sync_context()
-        target = self.policy.choose(uav, at, self.ctx)
-        if self.check_choices:
-            allowed = self.ctx.allowed_next(uav, at)
-            if target not in self.ctx.index or not allowed[self.ctx.index[target]]:
-                raise RuntimeError(f"policy {self.policy.name!r} chose {target!r} for {uav}, which is not allowed")
+            ctx.start_cost_m[uav] = self.space.costs_from(uav, xy)
+        ctx.time_s = self.time_s
+        ctx.idleness_integral = self.ledger.integral(self.time_s)
+        reward = self.reward_state.decide(uav, ctx.index.get(at) if at is not None else None, self.reward, ctx)
+        if reward is None:
+            ctx.rewards.pop(uav, None)
+        else:
+            ctx.rewards[uav] = reward
+        target = yield Decision(uav, at, self.time_s, reward, ctx)
+        if self.check_choices or target is None:
+            allowed = ctx.allowed_next(uav, at)
+            if target not in ctx.index or not allowed[ctx.index[target]]:
+                who = self.policy.name if self.policy is not None else "the agent"
+                raise RuntimeError(f"{who} chose {target!r} for {uav}, which is not allowed")
+        assert target is not None
         self.decisions += 1
-        self._fly(uav, target, xy, at, hold_s=max(0.0, float(self.ctx.hold_s.pop(uav, 0.0))))
+        self._fly(uav, target, xy, at, hold_s=max(0.0, float(ctx.hold_s.pop(uav, 0.0))))
+        yield _APPLIED
 
     def _fly(self, uav: str, target: str, xy: np.ndarray, at: str | None = None, *, hold_s: float = 0.0) -> None:
         goal = self.space.target_position(target)
@@ -180,7 +250,7 @@ class Engine:
         self.ctx.heading[uav] = target
         if not self.space.moving():
             heapq.heappush(self.heap, (leg.arrive_s, leg.seq, uav))
-            via = getattr(path, "via", ())
+            via = self.space.nodes_on(path)
             if len(via) > 2:  # nodes flown over on the way count as visits (SimPatrol's convention on graphs)
                 cum = path.cumulative_m
                 for k in range(1, len(via) - 1):
@@ -195,16 +265,16 @@ class Engine:
             self.danger_crossings[uav] += self.space.danger_crossings(leg.path)
             return np.asarray(leg.path.points[-1], dtype=float)
         if flown > 0:
-            self.danger_crossings[uav] += self.space.danger_crossings(_truncate(leg.path, flown))
+            self.danger_crossings[uav] += self.space.danger_crossings(leg.path, flown)
         return leg.position(t_s)
 
-    def _arrive(self, uav: str, t_s: float) -> None:
+    def _arrive(self, uav: str, t_s: float) -> Loop:
         leg = self.legs[uav]
         xy = self._close_leg(uav, t_s)
         self._visit(t_s, uav, leg.target)
         self.tracker.record(uav, leg.target)
         self.last_target[uav] = leg.target
-        self._decide(uav, leg.target, xy)
+        yield from self._decide(uav, leg.target, xy)
 
     def _visit(self, t_s: float, uav: str, target: str) -> None:
         self.ledger.visit(target, t_s, uav)
@@ -216,31 +286,14 @@ class Engine:
         if self.on_visit is not None:
             self.on_visit(visit)
 
-    # ------------------------------------------------------------------ time
-    def run(self, until_s: float, *, stop: Callable[[], bool] | None = None) -> None:
-        """Advance to ``until_s`` (or until ``stop()`` says so, checked after each decision)."""
-        while self.time_s < until_s:
-            next_event = self.events[0].at_s if self.events else math.inf
-            t_end = min(until_s, next_event)
-            if self.space.moving():
-                self._run_stepped(t_end, stop)
-            else:
-                self._run_events(t_end, stop)
-            if stop is not None and stop():
-                return
-            if self.events and self.events[0].at_s <= self.time_s + 1e-9:
-                self.apply_event(self.events.pop(0))
-            elif t_end >= until_s:
-                self.time_s = max(self.time_s, until_s)
-
-    def _run_events(self, t_end: float, stop: Callable[[], bool] | None) -> None:
-        if stop is None and self.fast_forward:  # optional compiled path; the loop below finishes the stretch
+    def _run_events(self, t_end: float) -> Loop:
+        if self._batch:  # optional compiled path; the loop below finishes the stretch
             if self._fast is None:
                 from colmas_app.engine.fast_forward import FastForward
 
                 self._fast = FastForward(self)
             self._fast.advance(t_end)
-        while self.heap and self.heap[0][0] <= t_end:
+        while self.heap and self.heap[0][0] <= min(t_end, self._until_s):
             if self.passes and self.passes[0][0] <= self.heap[0][0]:
                 self._pass()
                 continue
@@ -249,12 +302,12 @@ class Engine:
             if leg is None or leg.seq != seq:
                 continue
             self.time_s = t
-            self._arrive(uav, t)
-            if stop is not None and stop():
-                return
-        while self.passes and self.passes[0][0] <= t_end:
+            yield from self._arrive(uav, t)
+            yield from self._drain()
+        bound = min(t_end, self._until_s)
+        while self.passes and self.passes[0][0] <= bound:
             self._pass()
-        self.time_s = t_end
+        self.time_s = max(self.time_s, bound)
 
     def _pass(self) -> None:
         """A UAV flies over a node on the way to its target (graph spaces): a visit, not a decision."""
@@ -265,10 +318,10 @@ class Engine:
         self.time_s = t
         self._visit(t, uav, node)
 
-    def _run_stepped(self, t_end: float, stop: Callable[[], bool] | None) -> None:
+    def _run_stepped(self, t_end: float) -> Loop:
         radius = self.space.visit_radius_m
-        while self.time_s < t_end - 1e-9:
-            dt = min(self.dt_s, t_end - self.time_s)
+        while self.time_s < min(t_end, self._until_s) - 1e-9:
+            dt = min(self.dt_s, min(t_end, self._until_s) - self.time_s)
             self.space.advance_targets(dt)
             self.time_s += dt
             for uav in list(self.legs):
@@ -276,7 +329,7 @@ class Engine:
                 goal = self.space.target_position(leg.target)
                 pos = leg.position(self.time_s)
                 if np.hypot(*(pos - goal)) <= radius:
-                    self._arrive(uav, self.time_s)
+                    yield from self._arrive(uav, self.time_s)
                     continue
                 # re-plan toward a moving target when it has drifted by more than half the visit radius or
                 # a tenth of the way still to fly, whichever is larger (far away, small drifts do not matter)
@@ -284,22 +337,29 @@ class Engine:
                 if np.hypot(*(goal - leg.goal_xy)) > max(radius / 2, 0.1 * remaining):
                     xy = self._close_leg(uav, self.time_s)
                     self._fly(uav, leg.target, xy)
-            if stop is not None and stop():
-                return
+            yield from self._drain()
 
     # ------------------------------------------------------------------ edits
     def apply_event(self, ev: Event) -> None:
         s = self.space.scenario
+        if s is None:
+            raise ColmasError("timed events need a space built from a scenario file")
         if ev.add is not None:
             s = s.with_feature(ev.add)
         elif ev.remove is not None:
             s = s.without(ev.remove)
         elif ev.move is not None:
-            s = _moved(s, *ev.move)
+            s = moved(s, *ev.move)
         self.apply_scenario(s)
 
     def apply_scenario(self, scenario: Scenario) -> None:
-        """A live edit: the world re-plans, legs re-route from where the UAVs are, the policy adapts."""
+        """A live edit: the space re-plans, legs re-route from where the UAVs are, the policy adapts.
+
+        UAVs that lose their target decide again (away from any target) before time goes on; called
+        from outside the loop, the engine's policy makes those choices at once.
+        """
+        if self._pending is not None:
+            raise RuntimeError("a decision is pending: act() on it before editing the scenario")
         before = set(self.space.target_ids)
         self.space.update(scenario)
         after = set(self.space.target_ids)
@@ -311,8 +371,12 @@ class Engine:
         self.passes.clear()
         self._decisions_at_change = {u: self.tracker.decisions(u) for u in self.space.uavs}
         old_legs = dict(self.legs)
+        old_ids = self.ctx.target_ids
         self.ctx = self._make_context()
-        self.policy.world_changed(self.ctx)
+        self.reward_state.world_changed(self.ctx, old_ids)
+        self.reward.reset(self.ctx)
+        if self.policy is not None:
+            self.policy.world_changed(self.ctx)
         for u, leg in old_legs.items():
             if u not in self.space.uavs:  # the UAV was removed
                 del self.legs[u]
@@ -321,15 +385,33 @@ class Engine:
             if leg.target in after and np.isfinite(self.space.costs_from(u, xy)[self.ctx.index[leg.target]]):
                 self._fly(u, leg.target, xy)
             else:
-                self._decide(u, None, xy)
+                self._queue.append((u, xy))
         for u in self.space.uavs:
             if u not in old_legs:
                 self.last_target[u] = None
                 self.distance_m.setdefault(u, 0.0)
                 self.danger_crossings.setdefault(u, 0)
-                self._decide(u, None, np.array(self.space.uavs[u].start_xy, dtype=float))
+                self._queue.append((u, np.array(self.space.uavs[u].start_xy, dtype=float)))
+        if not self._inside and self.policy is not None:
+            self._decide_queued(self.policy)
+
+    def _decide_queued(self, policy: Policy) -> None:
+        """Let ``policy`` make the queued decisions now (a live edit from outside the loop)."""
+        while self._queue:
+            uav, xy = self._queue.pop(0)
+            steps = self._decide(uav, None, xy)
+            decision = next(steps, None)
+            if isinstance(decision, Decision):
+                steps.send(policy.choose(uav, None, self.ctx))
+                steps.close()
 
     # ------------------------------------------------------------------ reading
+    def position(self, uav: str) -> np.ndarray:
+        leg = self.legs.get(uav)
+        if leg is None:
+            return np.array(self.space.uavs[uav].start_xy, dtype=float)
+        return leg.position(self.time_s)
+
     def positions(self) -> dict[str, np.ndarray]:
         return {u: self.position(u) for u in self.space.uavs}
 
@@ -343,26 +425,48 @@ class Engine:
         ``stable_decisions`` decisions since the world last changed (a pattern must prove itself anew)."""
         if self.events or not self.tracker.converged():
             return False
-        need = self.space.scenario.settings.learning.stable_decisions
+        need = self.settings.learning.stable_decisions
         return all(self.tracker.decisions(u) - self._decisions_at_change.get(u, 0) >= need for u in self.space.uavs)
 
 
-def _moved(s: Scenario, fid: str, lonlat: tuple[float, float]) -> Scenario:
-    f = s.get(fid)
-    if isinstance(f, (Target, Uav)):
-        return s.with_feature(replace(f, position=lonlat))
-    if isinstance(f, Zone) and f.centre is not None:
-        return s.with_feature(replace(f, centre=lonlat))
-    return s
+class _RewardState:
+    """What the reward of a transition depends on, kept by the engine: per target the time of the last
+    visit that ended a leg, per UAV when it last ended a leg at each target, where its previous decision
+    was made and the idleness integral then; plus the leg costs as of the last world change."""
 
+    def __init__(self, ctx: PatrolContext) -> None:
+        self.seen = [float(v) for v in ctx.last_visit_s]
+        self.mine: dict[str, list[float]] = {u: [-math.inf] * len(self.seen) for u in ctx.uav_ids}
+        self.came_from: dict[str, int] = {}
+        """Target index of each UAV's previous decision (absent: away from a target, or the world changed since)."""
+        self.integral_at: dict[str, float] = {}
+        self.cost_m = np.array(ctx.cost_m, dtype=float)
 
-def _truncate(path: Path, length_m: float) -> Path:
-    """The first ``length_m`` metres of a path."""
-    if length_m >= path.length_m:
-        return path
-    pts = path.points
-    seg = np.hypot(*np.diff(pts, axis=0).T)
-    cum = np.concatenate([[0.0], np.cumsum(seg)])
-    k = int(np.searchsorted(cum, length_m, side="right"))
-    end = np.asarray(path.point_at(length_m), dtype=float)
-    return Path(np.vstack([pts[:k], end[None, :]]))
+    def decide(self, uav: str, at: int | None, reward: Reward, ctx: PatrolContext) -> float | None:
+        """Book-keep a decision of ``uav`` at target index ``at`` and return the reward of the leg it ends."""
+        value = None
+        integral = ctx.idleness_integral
+        if at is None:
+            self.came_from.pop(uav, None)
+        else:
+            t = ctx.time_s
+            mine = self.mine.setdefault(uav, [-math.inf] * len(self.seen))
+            found = t - self.seen[at]
+            own = mine[at] == self.seen[at]
+            self.seen[at] = t
+            mine[at] = t
+            prev = self.came_from.get(uav)
+            if prev is not None:
+                leg_s = float(self.cost_m[prev, at]) / max(ctx.speed_mps.get(uav, 1.0), 1e-9)
+                value = reward(Transition(uav, prev, at, t, found, own, leg_s, integral - self.integral_at[uav]), ctx)
+            self.came_from[uav] = at
+        self.integral_at[uav] = integral
+        return value
+
+    def world_changed(self, ctx: PatrolContext, old_ids: list[str]) -> None:
+        """Targets or costs changed: re-index by id, forget the legs in flight (their rewards are not given)."""
+        self.mine = {u: [dict(zip(old_ids, row, strict=True)).get(t, -math.inf) for t in ctx.target_ids]
+                     for u, row in self.mine.items()}
+        self.seen = [float(v) for v in ctx.last_visit_s]
+        self.came_from.clear()
+        self.cost_m = np.array(ctx.cost_m, dtype=float)

@@ -26,6 +26,7 @@ import numpy as np
 
 from colmas_app.engine.engine import MIN_LEG_S, Leg, Visit
 from colmas_app.engine.fast_kernel import CHUNK, FLOAT_STATE, INT_STATE, NUMBA, run_kernel
+from colmas_app.engine.rewards import ColmasReward, TeamReward
 from colmas_app.evaluation.patterns import Cycle, _Track
 from colmas_app.policies.exploration import BLOCK, Explorer
 
@@ -43,6 +44,10 @@ class FastPolicy(Protocol):
     def fast_kernel(self, ctx: Any) -> LearnerArrays | None: ...
 
     def fast_store(self, arrays: LearnerArrays) -> None: ...
+
+
+_NATIVE_REWARD = (ColmasReward, TeamReward)
+"""The reward the compiled mirror computes for each learner design (``LearnerArrays.design``)."""
 
 
 def available() -> bool:
@@ -172,7 +177,7 @@ class FastForward:
         e = self.engine
         space, ctx = e.space, e.ctx
         if (not NUMBA or not isinstance(e.policy, FastPolicy) or e.on_visit is not None or e.check_choices or space.moving()
-                or ctx.hold_s or not e.heap or e.passes or getattr(space, "passes_nodes", False)
+                or ctx.hold_s or not e.heap or e.passes or space.passes_nodes or e.pending is not None
                 or list(space.uavs) != list(ctx.uav_ids)):
             return None
         live = set(e.heap)
@@ -184,7 +189,7 @@ class FastForward:
         if set(e.ledger.target_ids) != set(ctx.target_ids) or len(e.ledger.target_ids) != len(ctx.target_ids):
             return None
         arrays = e.policy.fast_kernel(ctx)
-        if arrays is None or arrays.rule < 0:
+        if arrays is None or arrays.rule < 0 or type(e.reward) is not _NATIVE_REWARD[arrays.design]:
             return None
         return arrays if self._pairs_for(arrays).finite else None
 
@@ -264,7 +269,24 @@ class FastForward:
         self._store_tracker(out_i[:done], uavs, symbols, hist, tint, cyc, sup)
         self._store_engine(done, out_t[:done], out_i[:done], uavs, cur_tgt, cur_f, cur_i, dist, danger,
                            istate, fstate, ctx_last)
+        self._store_rewards(arrays, uavs, [leg.seq for leg in legs])
         return done
+
+    def _store_rewards(self, arrays: LearnerArrays, uavs: list[str], seq_before: list[int]) -> None:
+        """The engine's reward book-keeping as the decisions of the stretch left it (the compiled mirror
+        computed the same rewards from the learner's copy of it)."""
+        e = self.engine
+        state = e.reward_state
+        state.seen = arrays.last.tolist()
+        for u, uav in enumerate(uavs):
+            state.mine[uav] = arrays.mine[u].tolist()
+            at = int(arrays.prev[u, 0])
+            if at >= 0:
+                state.came_from[uav] = at
+            else:
+                state.came_from.pop(uav, None)
+            if e.legs[uav].seq != seq_before[u]:  # it decided in the stretch, last when its leg departed
+                state.integral_at[uav] = e.ledger.integral(e.legs[uav].depart_s)
 
     # ------------------------------------------------------------------ write-back
     def _store_ledger(self, times: np.ndarray, vals: np.ndarray, who: np.ndarray, uavs: list[str],

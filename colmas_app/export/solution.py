@@ -22,7 +22,7 @@ from colmas_app.engine.snapshot import pattern_view
 from colmas_app.evaluation.idleness import IdlenessSummary
 from colmas_app.scenario.geojson_io import write_json_atomic
 from colmas_app.terrain import Terrain
-from colmas_app.world.world import World, zone_geometry
+from colmas_app.world.world import zone_geometry
 
 __all__ = ["solution_geojson", "write_solution", "summary_dict", "SOLUTION_SCHEMA"]
 
@@ -86,12 +86,12 @@ def solution_geojson(engine: Engine, terrain: Terrain | None, *, strategy: str,
                      extra: dict[str, Any] | None = None) -> dict[str, Any]:
     """The solution of a run as a GeoJSON FeatureCollection (a dict, ready for ``json.dumps``)."""
     space = engine.space
-    sim = space.scenario.settings.simulation
     t_end = engine.time_s
-    steady_from = sim.warmup_fraction * t_end
+    steady_from = engine.settings.warmup_fraction * t_end
     summary = engine.ledger.summary(t_end, steady_from_s=steady_from) if t_end > 0 else None
     feats: list[dict[str, Any]] = []
-    geo = isinstance(space, World) and terrain is not None
+    scenario = space.scenario
+    geo = scenario is not None and terrain is not None
     if geo:
         assert terrain is not None
         feats += _pattern_features(engine, terrain)
@@ -108,8 +108,8 @@ def solution_geojson(engine: Engine, terrain: Terrain | None, *, strategy: str,
             geom = {"type": "Point", "coordinates": [round(lon, 7), round(lat, 7)]}
         feats.append({"type": "Feature", "id": tid, "geometry": geom, "properties": props})
     if geo:
-        assert terrain is not None
-        for z in space.scenario.zones:
+        assert terrain is not None and scenario is not None
+        for z in scenario.zones:
             ob = zone_geometry(z, terrain)
             poly = ob if not hasattr(ob, "radius_m") else Point(ob.x, ob.y).buffer(ob.radius_m, quad_segs=16)  # type: ignore[union-attr]
             ring = np.asarray(poly.exterior.coords)  # type: ignore[union-attr]
@@ -117,7 +117,7 @@ def solution_geojson(engine: Engine, terrain: Terrain | None, *, strategy: str,
                           "geometry": {"type": "Polygon", "coordinates": [_lonlat_line(terrain, ring)]},
                           "properties": {"kind": z.kind, **({"radius_m": z.radius_m} if z.radius_m else {})}})
     meta: dict[str, Any] = {
-        "solution_schema": SOLUTION_SCHEMA, "colmas_version": __version__, "scenario": space.scenario.settings.name,
+        "solution_schema": SOLUTION_SCHEMA, "colmas_version": __version__, "scenario": engine.settings.name,
         "strategy": strategy, "seed": engine.seed, "sim_time_s": _r(t_end), "decisions": engine.decisions,
         "converged": engine.converged(), "steady_from_s": _r(steady_from),
         "danger_crossings": int(sum(engine.danger_crossings.values())),

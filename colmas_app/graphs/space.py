@@ -15,23 +15,21 @@ here than in SimPatrol; the tour strategies, whose every leg ends at the next st
 
 from __future__ import annotations
 
+import copy
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
 
+from colmas_app.engine.space import EngineSettings, UavSpec
+from colmas_app.errors import ColmasError
 from colmas_app.graphs.graph import PatrolGraph
-from colmas_app.scenario.model import (
-    PALETTE,
-    LearningSettings,
-    Scenario,
-    Settings,
-    SimulationSettings,
-)
+from colmas_app.scenario.model import PALETTE, Constraint, LearningSettings, Scenario
 from colmas_app.world.geometry import Path
-from colmas_app.world.world import UavSpec
 
-__all__ = ["GraphPath", "GraphSpace", "graph_scenario", "spread_nodes", "GRAPH_SPEED", "LAPS_PER_HORIZON"]
+__all__ = ["GraphPath", "GraphSpace", "graph_settings", "graph_space", "spread_nodes", "GRAPH_SPEED",
+           "LAPS_PER_HORIZON"]
 
 GRAPH_SPEED = 1.0
 """UAV speed on a graph [length unit per s]: travel time equals graph distance."""
@@ -63,10 +61,14 @@ class GraphPath(Path):
 class GraphSpace:
     """A :class:`~colmas_app.engine.space.Space` over a patrol graph (see the module docstring)."""
 
-    def __init__(self, graph: PatrolGraph, scenario: Scenario, uavs: dict[str, UavSpec], *, seed: int = 0,
-                 start_nodes: dict[str, str] | None = None) -> None:
+    scenario: Scenario | None = None
+    """A graph is not built from a scenario (its settings come from :func:`graph_settings`)."""
+
+    def __init__(self, graph: PatrolGraph, uavs: dict[str, UavSpec], *, seed: int = 0,
+                 start_nodes: dict[str, str] | None = None, constraints: tuple[Constraint, ...] = ()) -> None:
         self.graph = graph
-        self.scenario = scenario
+        self.constraints = constraints
+        """Per-UAV constraints on the nodes (no-flight targets and paths, desired paths)."""
         self.seed = seed
         self.version = 1
         self.visit_radius_m = VISIT_RADIUS
@@ -79,20 +81,18 @@ class GraphSpace:
         self._dist = np.asarray(graph.distance_matrix(), dtype=float)
         self._paths: dict[tuple[int, int], GraphPath] = {}
         """Shortest paths already drawn, by (from node, to node)."""
-        self._node_of: dict[str, int] = {}
-        """Per UAV, the node its latest leg ends at (where it is when it plans the next leg)."""
+        self._start_of: dict[str, int] = {}
         for u, spec in self.uavs.items():
             given = (start_nodes or {}).get(u)
-            self._node_of[u] = graph.index(given) if given is not None else self._nearest_node(
+            self._start_of[u] = graph.index(given) if given is not None else self._nearest_node(
                 np.asarray(spec.start_xy, dtype=float))
+        self._node_of = dict(self._start_of)
+        """Per UAV, the node its latest leg ends at (where it is when it plans the next leg)."""
 
     # ------------------------------------------------------------------ Space protocol
     @property
     def target_ids(self) -> list[str]:
         return list(self._ids)
-
-    def node_position(self, node: str) -> np.ndarray:
-        return self._xy[self.graph.index(node)]
 
     def target_position(self, target: str) -> np.ndarray:
         return self._xy[self.graph.index(target)].copy()
@@ -102,6 +102,9 @@ class GraphSpace:
 
     def costs_from(self, uav: str, xy: np.ndarray) -> np.ndarray:
         return self._dist[self._where(uav, xy)].copy()
+
+    def costs_from_many(self, queries: Sequence[tuple[str, np.ndarray]]) -> list[np.ndarray]:
+        return [self.costs_from(u, xy) for u, xy in queries]
 
     def plan(self, uav: str, xy: np.ndarray, target: str, *, from_target: str | None = None) -> Path:
         src = self.graph.index(from_target) if from_target is not None else self._where(uav, xy)
@@ -120,16 +123,23 @@ class GraphSpace:
     def advance_targets(self, dt_s: float) -> None:
         """Nodes never move."""
 
-    def danger_crossings(self, path: Path) -> int:
+    def nodes_on(self, path: Path) -> tuple[str, ...]:
+        return path.via if isinstance(path, GraphPath) else ()
+
+    def danger_crossings(self, path: Path, flown_m: float | None = None) -> int:
         return 0
 
     def perceive(self, uav: str, xy: np.ndarray) -> list[str]:
         return []
 
     def update(self, scenario: Scenario) -> None:
-        """Only the settings can change on a graph (no features to add or remove)."""
-        self.scenario = scenario
-        self.version += 1
+        raise ColmasError("a benchmark graph has no features to edit: timed events and live edits need a scenario file")
+
+    def fork(self, seed: np.random.SeedSequence) -> GraphSpace:
+        """This graph with every UAV back at its start node (nothing moves, so ``seed`` is not needed)."""
+        twin = copy.copy(self)
+        twin._node_of = dict(self._start_of)
+        return twin
 
     # ------------------------------------------------------------------ helpers
     def _nearest_node(self, xy: np.ndarray) -> int:
@@ -157,28 +167,25 @@ def spread_nodes(dist: np.ndarray, count: int, rng: np.random.Generator) -> list
     return [chosen[k % len(chosen)] for k in range(count)]
 
 
-def graph_scenario(graph: PatrolGraph, n_uavs: int, *, seed: int = 0, horizon_s: float | None = None,
-                   learning: LearningSettings | None = None, warmup_fraction: float = 0.5) -> GraphSpace:
-    """A graph space with ``n_uavs`` UAVs (``u-1``...) starting at nodes spread over the graph.
-
-    The starts depend on ``seed`` only. ``horizon_s`` defaults to :data:`LAPS_PER_HORIZON` times a
-    lower bound of one UAV's tour (M x the mean shortest leg out of a node). The returned space's
-    ``scenario`` has no features (the graph supplies targets and UAVs) and carries the settings the
-    engine reads.
-    """
-    if n_uavs < 1:
-        raise ValueError(f"a patrol needs at least one UAV, got {n_uavs}")
-    dist = np.asarray(graph.distance_matrix(), dtype=float)
-    m = dist.shape[0]
+def graph_settings(graph: PatrolGraph, *, seed: int = 0, horizon_s: float | None = None,
+                   learning: LearningSettings | None = None, warmup_fraction: float = 0.5) -> EngineSettings:
+    """The engine settings of a run on ``graph``: ``horizon_s`` defaults to :data:`LAPS_PER_HORIZON` times a
+    lower bound of one UAV's tour (M x the mean shortest leg out of a node)."""
     if horizon_s is None:
+        dist = np.asarray(graph.distance_matrix(), dtype=float)
+        m = dist.shape[0]
         off = np.where(np.eye(m, dtype=bool), np.inf, dist)
         shortest = off.min(axis=1) if m > 1 else np.ones(1)
         horizon_s = LAPS_PER_HORIZON * float(np.sum(shortest[np.isfinite(shortest)]))
-    sim = SimulationSettings(seed=seed, horizon_s=float(horizon_s), visit_radius_m=VISIT_RADIUS,
-                             warmup_fraction=warmup_fraction)
-    settings = Settings(name=graph.name, description=f"benchmark graph {graph.name!r} with {n_uavs} UAVs",
-                        simulation=sim, learning=learning if learning is not None else LearningSettings())
-    scenario = Scenario(settings=settings)
+    return EngineSettings(name=graph.name, seed=seed, horizon_s=float(horizon_s), warmup_fraction=warmup_fraction,
+                          learning=learning if learning is not None else LearningSettings())
+
+
+def graph_space(graph: PatrolGraph, n_uavs: int, *, seed: int = 0) -> GraphSpace:
+    """A graph space with ``n_uavs`` UAVs (``u-1``...) starting at nodes spread over the graph (by ``seed``)."""
+    if n_uavs < 1:
+        raise ValueError(f"a patrol needs at least one UAV, got {n_uavs}")
+    dist = np.asarray(graph.distance_matrix(), dtype=float)
     layout = graph.layout()
     starts = spread_nodes(dist, n_uavs, np.random.default_rng(np.random.SeedSequence(seed)))
     uavs: dict[str, UavSpec] = {}
@@ -188,4 +195,4 @@ def graph_scenario(graph: PatrolGraph, n_uavs: int, *, seed: int = 0, horizon_s:
         start_nodes[uid] = graph.node_ids[node]
         x, y = layout[graph.node_ids[node]]
         uavs[uid] = UavSpec(uid, (float(x), float(y)), GRAPH_SPEED, 0.0, 0.0, PALETTE[k % len(PALETTE)])
-    return GraphSpace(graph, scenario, uavs, seed=seed, start_nodes=start_nodes)
+    return GraphSpace(graph, uavs, seed=seed, start_nodes=start_nodes)

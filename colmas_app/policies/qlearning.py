@@ -248,14 +248,10 @@ class _CandidatePolicy:
         if ctx.version != self._version or len(ctx.target_ids) != len(self._ids):
             self.world_changed(ctx)
 
-    def _arrive(self, agent: _Agent, i: int, t: float) -> tuple[float, bool]:
-        """Record a visit of target i at t: (idleness found, whether this UAV was its last visitor)."""
-        last = self._last
-        found = t - last[i]
-        own = agent.mine_list[i] == last[i]
-        last[i] = t
+    def _arrive(self, agent: _Agent, i: int, t: float) -> None:
+        """Record a visit of target i at t in the learner's memory (last visits, and this UAV's own)."""
+        self._last[i] = t
         agent.mine_list[i] = t
-        return found, own
 
     def _choose_away(self, uav: str, ctx: PatrolContext) -> str:
         """Away from any target (start, re-routed leg): the most idle of the k nearest allowed targets
@@ -351,27 +347,26 @@ class QLearningPolicy(_CandidatePolicy):
             return self._choose_away(uav, ctx)
         agent = self.agents[uav]
         t = ctx.time_s
-        found, own = self._arrive(agent, i, t)
+        self._arrive(agent, i, t)
         key = (self._ids[i],)
         q = agent.q.get(key)
         if q is None:
             q = agent.q[key] = [self.q0] * len(agent.cands[i])
         s = self.settings
         if self.learner == "paper":
-            integral = ctx.idleness_integral
-            if agent.prev_q is not None:
-                r = -((integral - agent.prev_integral) / ctx.horizon_s) / self._paper_scale
+            r = ctx.rewards.get(uav)
+            if agent.prev_q is not None and r is not None:
                 pq, pa = agent.prev_q, agent.prev_a
                 pq[pa] = (1.0 - s.alpha) * pq[pa] + s.alpha * (r + s.gamma * max(q))
-            agent.prev_integral = integral
+            agent.prev_integral = ctx.idleness_integral  # the compiled mirror computes the team reward from it
             a = agent.explorer.select(q)
         else:
-            a = self._choose_colmas(agent, i, t, q, found, own, ctx)
+            a = self._choose_colmas(agent, i, t, q, ctx.rewards.get(uav), ctx)
         agent.prev_q = q
         agent.prev_a = a
         return agent.cand_ids[i][a]
 
-    def _choose_colmas(self, agent: _Agent, i: int, t: float, q: list[float], found: float, own: bool,
+    def _choose_colmas(self, agent: _Agent, i: int, t: float, q: list[float], r: float | None,
                        ctx: PatrolContext) -> int:
         last = self._last
         mine = agent.mine_list
@@ -386,16 +381,13 @@ class QLearningPolicy(_CandidatePolicy):
             h = ((idle + bonus * idle if mine[j] == seen else idle) - travel) * inv
             prior.append(h)
             total.append(h + q[p] - BUSY_PENALTY if tid in heads else h + q[p])
-        if agent.prev_q is not None:
-            leg = agent.prev_leg_s
-            gain = found - leg
-            r = ((gain + bonus * gain if own else gain) - self._travel * leg) * inv
+        if agent.prev_q is not None and r is not None:
             pq, pa = agent.prev_q, agent.prev_a
             s = self.settings
             pq[pa] += s.alpha * (r + s.gamma * max(total) - agent.prev_h - pq[pa])
         a = agent.explorer.select(total)
         agent.prev_h = prior[a]
-        agent.prev_leg_s = agent.legs_s[i][a]
+        agent.prev_leg_s = agent.legs_s[i][a]  # the compiled mirror computes the reward from it
         return a
 
     def _carry_over(self, agent: _Agent, old_cands: tuple[tuple[str, ...], ...], old_ids: list[str]) -> None:

@@ -8,16 +8,17 @@ Edits (a zone that appears, a target that moves) go through :meth:`World.update`
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Sequence
-from dataclasses import dataclass
 
 import numpy as np
 import shapely
 import shapely.ops
 from shapely.geometry import Point, Polygon
 
+from colmas_app.engine.space import UavSpec
 from colmas_app.errors import Problem
-from colmas_app.scenario.model import Scenario, Target, Uav, Zone
+from colmas_app.scenario.model import Constraint, Scenario, Target, Uav, Zone
 from colmas_app.terrain import Terrain
 from colmas_app.world.geometry import Circle, NoPathError, Obstacle, Path, crossings, inside_any
 from colmas_app.world.motion import LoopMotion, RandomWaypointMotion, StaticMotion, TargetMotion
@@ -32,18 +33,6 @@ PERCEPTION_EYE_M = 2.0
 """Height [m] above ground of the point a UAV must see for a target to count as visible."""
 ESCAPE_MARGIN_M = 5.0
 """How far [m] beyond a zone's edge a UAV caught inside a new zone flies before re-planning."""
-
-
-@dataclass(frozen=True)
-class UavSpec:
-    """A UAV's fixed properties in the local frame."""
-
-    id: str
-    start_xy: tuple[float, float]
-    speed_mps: float
-    altitude_m: float
-    perception_radius_m: float
-    colour: str
 
 
 def zone_geometry(zone: Zone, terrain: Terrain) -> Obstacle:
@@ -76,6 +65,7 @@ class World:
         self._seeds = np.random.SeedSequence(self.seed)
         self._motion_seed = self._seeds.spawn(1)[0]
         self.version = 0
+        self.passes_nodes = False
         self.target_xy: dict[str, np.ndarray] = {}
         self.motions: dict[str, TargetMotion] = {}
         self._high_ground_cache: dict[float, tuple[Polygon, ...]] = {}
@@ -142,6 +132,10 @@ class World:
         self._load(scenario, first=False)
 
     # ------------------------------------------------------------------ queries
+    @property
+    def constraints(self) -> tuple[Constraint, ...]:
+        return self.scenario.constraints
+
     @property
     def target_ids(self) -> list[str]:
         return list(self.target_xy)
@@ -253,8 +247,31 @@ class World:
             cached = self._paths[key] = self.path(self.target_xy[from_target], self.target_xy[target], altitude_m=alt)
         return cached
 
-    def danger_crossings(self, path: Path) -> int:
-        return crossings(self.danger, path) if self.danger else 0
+    def danger_crossings(self, path: Path, flown_m: float | None = None) -> int:
+        if not self.danger:
+            return 0
+        return crossings(self.danger, path if flown_m is None else truncated(path, flown_m))
+
+    def nodes_on(self, path: Path) -> tuple[str, ...]:
+        """Flying over a target on the way does not count as a visit here."""
+        return ()
+
+    def fork(self, seed: np.random.SeedSequence) -> World:
+        """This world as its scenario places it, with target motion drawn from ``seed``; terrain, zones and
+        planners are shared, caches copied (see :meth:`colmas_app.engine.space.Space.fork`)."""
+        twin = copy.copy(self)
+        twin._motion_seed = seed
+        twin._cost = dict(self._cost)
+        twin._paths = dict(self._paths)
+        twin._from_cache = dict(self._from_cache)
+        twin.target_xy, twin.motions = {}, {}
+        for t in self.scenario.targets:
+            xy = np.array(self.terrain.to_xy(t.position[0], t.position[1]), dtype=float)
+            twin.target_xy[t.id] = xy
+            twin.motions[t.id] = twin._motion_for(t, xy)
+        if any(m.moving for m in self.motions.values()):  # the original's targets may have moved: re-plan
+            twin._cost, twin._from_cache = {}, {}
+        return twin
 
     def perceive(self, uav_id: str, xy: np.ndarray) -> list[str]:
         """Targets within the UAV's perception radius and in line of sight over the DEM, nearest first."""
@@ -368,3 +385,14 @@ def terrain_bounds_lonlat(t: Terrain) -> tuple[float, float, float, float]:
     ys = np.array([0.0, 0.0, t.height_m, t.height_m])
     lon, lat = t.to_lonlat(xs, ys)
     return float(np.min(lon)), float(np.min(lat)), float(np.max(lon)), float(np.max(lat))
+
+
+def truncated(path: Path, length_m: float) -> Path:
+    """The first ``length_m`` metres of a path."""
+    if length_m >= path.length_m:
+        return path
+    pts = path.points
+    cum = path.cumulative_m
+    k = int(np.searchsorted(cum, length_m, side="right"))
+    end = np.asarray(path.point_at(length_m), dtype=float)
+    return Path(np.vstack([pts[:k], end[None, :]]))

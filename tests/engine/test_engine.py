@@ -113,9 +113,10 @@ def test_zone_appearing_replans_legs(small_doc):
     w2 = build_world(s, t)
     e = Engine(w2, Seeded())
     e.run(4_999)
-    assert len(w2.no_flight) == 1
+    assert len(e.space.no_flight) == 1  # type: ignore[attr-defined]
     e.run(5_001)
-    assert len(w2.no_flight) == 2
+    assert len(e.space.no_flight) == 2  # type: ignore[attr-defined]
+    assert len(w2.no_flight) == 1, "a run never changes the world it was given"
     x, y = t.to_xy(*lonlat(2000, 0))
     new = [Circle(float(x), float(y), 600.0)]
     e.run(30_000)
@@ -159,7 +160,8 @@ def test_moving_targets_are_pursued(small_doc):
     start = w.target_xy["t-3"].copy()
     e = Engine(w, RoundRobin())
     e.run(8_000)
-    assert not np.allclose(w.target_xy["t-3"], start)
+    assert not np.allclose(e.space.target_xy["t-3"], start)  # type: ignore[attr-defined]
+    assert np.allclose(w.target_xy["t-3"], start), "the given world stays as it was"
     got = {v.target for v in e.visits}
     assert {"t-3", "t-4"} <= got
     for v in e.visits[-5:]:
@@ -167,7 +169,7 @@ def test_moving_targets_are_pursued(small_doc):
 
 
 def test_core_never_imports_viser():
-    code = ("import sys, colmas_app.cli, colmas_app.engine.runner, colmas_app.engine.headless, "
+    code = ("import sys, colmas_app.cli, colmas_app.engine.runner, colmas_app.experiments.headless, "
             "colmas_app.export.solution, colmas_app.world.load, colmas_app.policies.base, colmas_app.evaluation; "
             "print('viser' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)

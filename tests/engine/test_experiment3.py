@@ -25,11 +25,11 @@ def test_patterns_restabilise_around_the_new_zone(capsys):
     engine.run(event.at_s - 1)
     before = {u: engine.tracker.pattern(u) for u in world.uavs}
     idle_before = engine.ledger.summary(engine.time_s, steady_from_s=0.5 * engine.time_s).steady
-    assert len(world.no_flight) == 0
+    assert len(engine.space.no_flight) == 0
 
     engine.run(scenario.settings.simulation.horizon_s)
-    assert len(world.no_flight) == 1
-    zone = world.no_flight
+    assert len(engine.space.no_flight) == 1
+    zone = engine.space.no_flight
     after = {u: engine.tracker.pattern(u) for u in world.uavs}
     idle_after = engine.ledger.summary(engine.time_s, steady_from_s=event.at_s + 0.5 * (engine.time_s - event.at_s)).steady
     assert idle_before is not None and idle_after is not None
@@ -47,7 +47,7 @@ def test_patterns_restabilise_around_the_new_zone(capsys):
         assert c is not None
         for a, b in zip(c.targets, (*c.targets[1:], c.targets[0]), strict=True):
             if a != b:
-                path = world.plan(u, world.target_xy[a], b, from_target=a)
+                path = engine.space.plan(u, engine.space.target_position(a), b, from_target=a)
                 assert not inside_any(zone, dense(path.points)).any()
     # the zone sits on the southern leg: paths there got longer, so idleness can only get worse or equal
     assert idle_after.average_idleness_s >= 0.95 * idle_before.average_idleness_s

@@ -12,8 +12,9 @@ import pytest
 
 from colmas_app.engine import fast_forward
 from colmas_app.engine.engine import Engine
+from colmas_app.engine.space import EngineSettings
 from colmas_app.graphs import build_graph
-from colmas_app.graphs.space import graph_scenario
+from colmas_app.graphs.space import graph_settings, graph_space
 from colmas_app.policies import exploration
 from colmas_app.policies.qlearning import MostIdleCandidatePolicy, QLearningPolicy
 from colmas_app.world.load import open_scenario
@@ -52,6 +53,7 @@ def state_of(e: Engine) -> dict[str, Any]:
         "engine": (e.time_s, e.decisions, e._seq, e.distance_m, e.danger_crossings, e.last_target, sorted(e.heap),
                    legs),
         "context": (e.ctx.time_s, e.ctx.idleness_integral, e.ctx.last_visit_s.tolist(), e.ctx.heading),
+        "rewards": (e.reward_state.seen, e.reward_state.mine, e.reward_state.came_from, e.reward_state.integral_at),
     }
 
 
@@ -63,7 +65,8 @@ def engine_for(path: Path | None, *, fast: bool, learner: str | None = None, rul
         settings = dataclasses.replace(settings, learner=learner)
     if rule is not None:
         settings = dataclasses.replace(settings, exploration=dataclasses.replace(settings.exploration, rule=rule))
-    e = Engine(world, policy if policy is not None else QLearningPolicy(settings))
+    e = Engine(world, policy if policy is not None else QLearningPolicy(settings),
+               settings=dataclasses.replace(EngineSettings.from_scenario(scenario), learning=settings))
     e.fast_forward = fast
     return e
 
@@ -139,10 +142,10 @@ def test_a_patrolling_graph_stays_on_the_plain_loop() -> None:
     graph = build_graph("grid", ids, edges, positions={t: (float(t[2]), float(t[1])) for t in ids})
     pair = []
     for flag in (False, True):
-        space = graph_scenario(graph, 3, seed=1)
-        e = Engine(space, QLearningPolicy(space.scenario.settings.learning))
+        settings = graph_settings(graph, seed=1)
+        e = Engine(graph_space(graph, 3, seed=1), QLearningPolicy(settings.learning), settings=settings)
         e.fast_forward = flag
-        e.run(space.scenario.settings.simulation.horizon_s / 4)
+        e.run(settings.horizon_s / 4)
         pair.append((state_of(e), fast_decisions(e)))
         if flag:
             assert fast_forward.FastForward(e)._arrays() is None

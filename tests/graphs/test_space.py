@@ -6,9 +6,11 @@ import numpy as np
 import pytest
 
 from colmas_app.engine.engine import Engine
+from colmas_app.errors import ColmasError
 from colmas_app.graphs import PatrolGraph, build_graph
-from colmas_app.graphs.space import GraphPath, GraphSpace, graph_scenario, spread_nodes
+from colmas_app.graphs.space import GraphPath, GraphSpace, graph_settings, graph_space, spread_nodes
 from colmas_app.policies.baselines import NearestPolicy
+from colmas_app.scenario.model import Scenario
 from colmas_app.world.geometry import Path
 
 
@@ -35,7 +37,7 @@ def test_graph_path_is_measured_in_graph_distance() -> None:
 
 def test_legs_follow_shortest_paths_with_graph_lengths() -> None:
     g = distorted()
-    space = graph_scenario(g, 1, seed=0)
+    space = graph_space(g, 1, seed=0)
     xy = space.target_position("a")
     path = space.plan("u-1", xy, "c", from_target="a")
     assert path.length_m == pytest.approx(2.0)  # through b, not the 10-long edge
@@ -47,8 +49,8 @@ def test_legs_follow_shortest_paths_with_graph_lengths() -> None:
 
 def test_engine_travel_times_are_graph_distances() -> None:
     g = distorted()
-    space = graph_scenario(g, 1, seed=0, horizon_s=50.0)
-    engine = Engine(space, NearestPolicy())
+    space = graph_space(g, 1, seed=0)
+    engine = Engine(space, NearestPolicy(), settings=graph_settings(g, horizon_s=50.0))
     engine.run(50.0)
     times = [v.time_s for v in engine.visits]
     gaps = np.diff(times)
@@ -56,12 +58,11 @@ def test_engine_travel_times_are_graph_distances() -> None:
     assert engine.distance_m["u-1"] == pytest.approx(50.0)
 
 
-def test_graph_scenario_spreads_uavs_and_carries_settings() -> None:
+def test_graph_space_spreads_uavs_and_needs_no_scenario() -> None:
     g = ring(12)
-    space = graph_scenario(g, 3, seed=4, horizon_s=123.0)
-    sim = space.scenario.settings.simulation
-    assert sim.horizon_s == 123.0 and sim.visit_radius_m < 1e-3
-    assert space.scenario.targets == () and space.scenario.uavs == ()
+    space = graph_space(g, 3, seed=4)
+    assert graph_settings(g, horizon_s=123.0).horizon_s == 123.0 and space.visit_radius_m < 1e-3
+    assert space.scenario is None
     assert space.target_ids == list(g.node_ids)
     starts = [space._node_of[u] for u in space.uavs]
     assert len(set(starts)) == 3
@@ -70,7 +71,7 @@ def test_graph_scenario_spreads_uavs_and_carries_settings() -> None:
     for u, spec in space.uavs.items():
         assert spec.speed_mps == 1.0
         assert np.allclose(spec.start_xy, space.target_position(g.node_ids[space._node_of[u]]))
-    again = graph_scenario(g, 3, seed=4, horizon_s=123.0)
+    again = graph_space(g, 3, seed=4)
     assert [s.start_xy for s in again.uavs.values()] == [s.start_xy for s in space.uavs.values()]
 
 
@@ -80,30 +81,29 @@ def test_more_uavs_than_nodes_share_nodes() -> None:
     chosen = spread_nodes(d, 7, rng)
     assert len(chosen) == 7 and set(chosen) == {0, 1, 2}
     with pytest.raises(ValueError):
-        graph_scenario(ring(3), 0)
+        graph_space(ring(3), 0)
 
 
 def test_default_horizon_scales_with_the_graph() -> None:
-    small = graph_scenario(ring(6), 1).scenario.settings.simulation.horizon_s
-    large = graph_scenario(ring(6, 10.0), 1).scenario.settings.simulation.horizon_s
+    small = graph_settings(ring(6)).horizon_s
+    large = graph_settings(ring(6, 10.0)).horizon_s
     assert large == pytest.approx(10 * small) and small > 0
 
 
 def test_nothing_moves_no_zones_no_perception() -> None:
-    space = graph_scenario(ring(5), 2, seed=1)
+    space = graph_space(ring(5), 2, seed=1)
     assert not space.moving()
     space.advance_targets(10.0)
     path = space.plan("u-1", np.array(space.uavs["u-1"].start_xy), "n3")
     assert space.danger_crossings(path) == 0
     assert space.perceive("u-1", np.zeros(2)) == []
-    version = space.version
-    space.update(space.scenario)
-    assert space.version == version + 1
+    with pytest.raises(ColmasError, match="no features to edit"):
+        space.update(Scenario())
 
 
 def test_position_lookup_without_a_hint() -> None:
     g = ring(8)
-    space = GraphSpace(g, graph_scenario(g, 1).scenario, {})
+    space = GraphSpace(g, {})
     xy = space.target_position("n5") + 1e-3
     assert space.costs_from("nobody", xy)[5] == 0.0
 
@@ -112,7 +112,7 @@ def test_nodes_flown_over_count_as_visits() -> None:
     """SimPatrol's convention: a UAV passing through a node on its shortest path visits it."""
     from colmas_app.engine.engine import Engine
     from colmas_app.graphs.graph import build_graph
-    from colmas_app.graphs.space import graph_scenario
+    from colmas_app.graphs.space import graph_space
     from colmas_app.policies.base import PatrolContext
 
     line = build_graph("line", ["a", "b", "c", "d"], [("a", "b", 1.0), ("b", "c", 1.0), ("c", "d", 1.0)])
@@ -129,7 +129,7 @@ def test_nodes_flown_over_count_as_visits() -> None:
         def choose(self, uav: str, at: str | None, ctx: PatrolContext) -> str:
             return "a" if at == "d" else "d"
 
-    space = graph_scenario(line, 1, seed=0)
+    space = graph_space(line, 1, seed=0)
     e = Engine(space, EndToEnd())
     e.run(20.0)
     seen = [v.target for v in e.visits]

@@ -13,7 +13,7 @@ from colmas_app.engine.engine import Engine, Visit
 from colmas_app.errors import ColmasError
 from colmas_app.evaluation.idleness import IdlenessSummary
 from colmas_app.graphs import PatrolGraph, build_graph, load_graph
-from colmas_app.graphs.space import GraphSpace, graph_scenario
+from colmas_app.graphs.space import GraphSpace, graph_space
 from colmas_app.policies.base import PatrolContext, UavConstraints
 from colmas_app.policies.baselines import (
     CyclicPolicy,
@@ -24,7 +24,7 @@ from colmas_app.policies.baselines import (
 )
 from colmas_app.policies.registry import BASELINES, STRATEGIES, check_strategy, make_policy
 from colmas_app.policies.tours import Tour, TourFollower, split_tour
-from colmas_app.scenario.model import Constraint, Scenario, Settings, SimulationSettings
+from colmas_app.scenario.model import Constraint
 from colmas_app.world.world import UavSpec
 
 MAP_A = Path(__file__).resolve().parents[3] / "shared" / "benchmarks" / "simpatrol" / "map_a.xml"
@@ -38,9 +38,8 @@ def euclidean_space(points: list[tuple[float, float]], starts: list[int], *, spe
     edges = [(ids[i], ids[j], math.dist(points[i], points[j])) for i, j in itertools.combinations(range(len(ids)), 2)]
     graph = build_graph("points", ids, edges, positions=dict(zip(ids, points, strict=True)))
     uavs = {f"u-{k + 1}": UavSpec(f"u-{k + 1}", points[s], speed, 0.0, 0.0, "#000000") for k, s in enumerate(starts)}
-    scenario = Scenario(settings=Settings(simulation=SimulationSettings(horizon_s=1e5, visit_radius_m=1e-6)),
-                        constraints=constraints)
-    return GraphSpace(graph, scenario, uavs, start_nodes={u: ids[s] for u, s in zip(uavs, starts, strict=True)})
+    return GraphSpace(graph, uavs, start_nodes={u: ids[s] for u, s in zip(uavs, starts, strict=True)},
+                      constraints=constraints)
 
 
 def run(space: GraphSpace, strategy: str, horizon_s: float, *, seed: int = 0) -> Engine:
@@ -136,12 +135,11 @@ def test_cyclic_on_ring_is_exactly_l_over_n(n: int) -> None:
     """
     lengths = [1.0, 2.0, 3.0] * 4
     graph = ring_graph(lengths)
-    base = graph_scenario(graph, 1, horizon_s=1008.0)
     layout = graph.layout()
     total = sum(lengths)
     for start in ("n0", "n5"):
         uavs = {f"u-{k}": UavSpec(f"u-{k}", layout[start], 1.0, 0.0, 0.0, "#000000") for k in range(n)}
-        space = GraphSpace(graph, base.scenario, uavs, start_nodes={u: start for u in uavs})
+        space = GraphSpace(graph, uavs, start_nodes={u: start for u in uavs})
         s = steady(run(space, "cyclic", 1008.0))  # 42 laps: the steady window holds whole periods
         assert s.worst_idleness_s == pytest.approx(total / n, rel=1e-6)
         assert s.average_idleness_s == pytest.approx(total / n / 2, rel=1e-6)
@@ -150,7 +148,7 @@ def test_cyclic_on_ring_is_exactly_l_over_n(n: int) -> None:
 @pytest.mark.skipif(not MAP_A.exists(), reason="SimPatrol Map A not present in ../shared/benchmarks")
 @pytest.mark.parametrize("n", [1, 5, 10])
 def test_cyclic_on_simpatrol_map_a(n: int) -> None:
-    space = graph_scenario(load_graph(MAP_A), n, seed=0, horizon_s=3000.0)
+    space = graph_space(load_graph(MAP_A), n, seed=0)
     s = steady(run(space, "cyclic", 3000.0))
     assert s.worst_idleness_s == pytest.approx(304.3 / n, rel=0.02)
 

@@ -11,7 +11,13 @@ import numpy as np
 import pytest
 
 from colmas_app.engine.engine import Engine
-from colmas_app.evaluation.plans import FixedCyclePolicy, cover_targets, cyclic_reference_s, evaluate_patterns
+from colmas_app.engine.rewards import ColmasReward, TeamReward, Transition
+from colmas_app.experiments.plans import (
+    FixedCyclePolicy,
+    cover_targets,
+    cyclic_reference_s,
+    evaluate_patterns,
+)
 from colmas_app.graphs import build_graph
 from colmas_app.graphs.space import GraphSpace
 from colmas_app.policies.base import PatrolContext, Policy, UavConstraints
@@ -27,9 +33,6 @@ from colmas_app.scenario import scenario_from_dict
 from colmas_app.scenario.model import (
     ExplorationSettings,
     LearningSettings,
-    Scenario,
-    Settings,
-    SimulationSettings,
 )
 from colmas_app.terrain import default_terrain
 from colmas_app.world.load import build_world
@@ -130,10 +133,14 @@ def test_paper_update_is_the_formula() -> None:
     first = policy.choose("u0", "t0", ctx)
     assert first == "t1"  # greedy ties go to the nearest candidate
     ctx.time_s, ctx.idleness_integral = 80.0, 4920.0
-    policy.choose("u0", first, ctx)
     idle_s, leg_s = reward_scales(ctx)
     scale = 3 * 0.5 * idle_s * leg_s / ctx.horizon_s
     r = -((4920.0 - 120.0) / ctx.horizon_s) / scale
+    team = TeamReward()
+    team.reset(ctx)  # the environment's reward object computes the paper's formula
+    ctx.rewards["u0"] = team(Transition("u0", 0, 1, 80.0, 80.0, False, 40.0, 4920.0 - 120.0), ctx)
+    assert ctx.rewards["u0"] == pytest.approx(r)
+    policy.choose("u0", first, ctx)
     q0 = q_init / (1 - gamma)
     expected = (1 - alpha) * q0 + alpha * (r + gamma * q0)
     assert policy.table("u0")[("t0",)] == pytest.approx([expected, q0])
@@ -153,8 +160,12 @@ def test_colmas_update_is_the_formula() -> None:
     assert policy.choose("u0", "t0", ctx) == "t1"  # h(t1) = 100 − k·40 beats h(t2) = 100 − k·80 (never visited: weight 1)
     h_prev = (100.0 - k * legs[0, 1]) * inv
     ctx.time_s = 140.0
-    assert policy.choose("u0", "t1", ctx) == "t0"  # t0 is now this UAV's own: weight 1 + b
     r = (140.0 - legs[0, 1] - k * legs[0, 1]) * inv  # found 140 s, not own
+    colmas = ColmasReward()
+    colmas.reset(ctx)
+    ctx.rewards["u0"] = colmas(Transition("u0", 0, 1, 140.0, 140.0, False, float(legs[0, 1]), 0.0), ctx)
+    assert ctx.rewards["u0"] == pytest.approx(r)
+    assert policy.choose("u0", "t1", ctx) == "t0"  # t0 is now this UAV's own: weight 1 + b
     h_t0 = ((1 + b) * (140.0 - 100.0) - k * legs[1, 0]) * inv
     h_t2 = (140.0 - k * legs[1, 2]) * inv
     expected = alpha * (r + gamma * max(h_t0, h_t2) - h_prev)
@@ -226,8 +237,7 @@ def square_space(side_m: float = 1000.0, speed_mps: float = 10.0, uavs: int = 1)
     edges = [(ids[i], ids[j], math.dist(pts[i], pts[j])) for i, j in itertools.combinations(range(4), 2)]
     graph = build_graph("square", ids, edges, positions=dict(zip(ids, pts, strict=True)))
     specs = {f"u-{k + 1}": UavSpec(f"u-{k + 1}", pts[k], speed_mps, 0.0, 0.0, "#000000") for k in range(uavs)}
-    scenario = Scenario(settings=Settings(simulation=SimulationSettings(horizon_s=1e5, visit_radius_m=1e-6)))
-    return GraphSpace(graph, scenario, specs, start_nodes={u: ids[k] for k, u in enumerate(specs)})
+    return GraphSpace(graph, specs, start_nodes={u: ids[k] for k, u in enumerate(specs)})
 
 
 def run_until_converged(engine: Engine, limit_s: float) -> None:

@@ -32,7 +32,7 @@ from typing import Any
 import numpy as np
 
 from colmas_app.engine.engine import Engine
-from colmas_app.engine.space import Space
+from colmas_app.engine.space import EngineSettings, Space
 from colmas_app.errors import ColmasError
 from colmas_app.evaluation.idleness import IdlenessSummary, idleness_series
 from colmas_app.policies.registry import check_strategy, make_policy
@@ -145,8 +145,10 @@ def _figures(seed: int, engine: Engine, whole: IdlenessSummary, wall_s: float) -
 
 
 def compare(space_factory: Callable[[], Space], strategies: list[str], *, seeds: list[int], horizon_s: float,
-            warmup_fraction: float) -> CompareResult:
-    """Run every strategy for every seed on a fresh space each time (see the module docstring)."""
+            settings: EngineSettings | None = None) -> CompareResult:
+    """Run every strategy for every seed on a fresh space each time (see the module docstring).
+
+    ``settings`` default to the first space's own (its scenario's, or the defaults on a graph)."""
     names = [check_strategy(s) for s in strategies]
     if not names:
         raise ColmasError("compare needs at least one strategy")
@@ -154,18 +156,20 @@ def compare(space_factory: Callable[[], Space], strategies: list[str], *, seeds:
         raise ColmasError("compare needs at least one seed")
     if not (math.isfinite(horizon_s) and horizon_s > 0):
         raise ColmasError(f"horizon_s must be a positive number of seconds, got {horizon_s}")
+    if settings is None:
+        settings = EngineSettings.for_space(space_factory())
+    warmup_fraction = settings.warmup_fraction
     if not 0.0 <= warmup_fraction < 1.0:
         raise ColmasError(f"warmup_fraction must lie in [0, 1), got {warmup_fraction}")
     times = np.linspace(0.0, horizon_s, SERIES_POINTS)
-    result = CompareResult({}, list(seeds), float(horizon_s), float(warmup_fraction))
+    result = CompareResult({}, list(seeds), float(horizon_s), float(warmup_fraction), space_name=settings.name)
     for name in names:
         entry = StrategyResult(name, series_t_s=times)
         series = []
         for seed in seeds:
             space = space_factory()
-            result.space_name = result.space_name or space.scenario.settings.name
             t0 = time.perf_counter()
-            engine = Engine(space, make_policy(name, space.scenario.settings.learning), seed=seed)
+            engine = Engine(space, make_policy(name, settings.learning), settings=settings, seed=seed)
             engine.run(horizon_s)
             wall = time.perf_counter() - t0
             whole = engine.ledger.summary(engine.time_s, steady_from_s=warmup_fraction * engine.time_s)

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from colmas_app.engine.engine import Engine
-from colmas_app.engine.space import Space
+from colmas_app.engine.space import EngineSettings, Space
 from colmas_app.evaluation.idleness import IdlenessSummary
 
 __all__ = ["RunResult", "run_headless"]
@@ -45,14 +45,15 @@ class RunResult:
         return rows
 
 
-def run_headless(space: Space, policy: Any, *, strategy: str, sim_time_s: float | None = None,
+def run_headless(space: Space, policy: Any, *, strategy: str, settings: EngineSettings | None = None,
+                 sim_time_s: float | None = None,
                  until_converged: bool = False, seed: int | None = None,
                  progress: Callable[[float, float, Engine], None] | None = None,
                  evaluate_plan: bool = True) -> RunResult:
-    """Run until ``sim_time_s`` (default: the scenario's horizon), stopping early on convergence if asked."""
-    horizon = sim_time_s if sim_time_s is not None else space.scenario.settings.simulation.horizon_s
+    """Run until ``sim_time_s`` (default: the settings' horizon), stopping early on convergence if asked."""
     t0 = time.perf_counter()
-    engine = Engine(space, policy, seed=seed)
+    engine = Engine(space, policy, settings=settings, seed=seed)
+    horizon = sim_time_s if sim_time_s is not None else engine.settings.horizon_s
     chunks = 200
     for k in range(1, chunks + 1):
         engine.run(horizon * k / chunks)
@@ -61,7 +62,7 @@ def run_headless(space: Space, policy: Any, *, strategy: str, sim_time_s: float 
         if until_converged and engine.converged():
             break
     wall = time.perf_counter() - t0
-    warm = space.scenario.settings.simulation.warmup_fraction
+    warm = engine.settings.warmup_fraction
     online = engine.ledger.summary(engine.time_s, steady_from_s=warm * engine.time_s)
     cycles: dict[str, list[str]] = {}
     for u in space.uavs:
@@ -70,7 +71,7 @@ def run_headless(space: Space, policy: Any, *, strategy: str, sim_time_s: float 
             cycles[u] = list(c.targets)
     plan = None
     if evaluate_plan and cycles:
-        from colmas_app.evaluation.plans import evaluate_patterns
+        from colmas_app.experiments.plans import evaluate_patterns
 
         plan = evaluate_patterns(engine, cycles)
     return RunResult(engine, strategy, wall, engine.converged(), online, plan, cycles)

@@ -13,13 +13,14 @@ idleness per target is L/(2·n·v) (:func:`cyclic_reference_s`).
 
 from __future__ import annotations
 
-import copy
 from collections.abc import Callable, Mapping, Sequence
+from dataclasses import replace
 
 import numpy as np
 
 from colmas_app.engine.engine import Engine
-from colmas_app.engine.space import Space
+from colmas_app.engine.legs import constraints_of
+from colmas_app.engine.space import EngineSettings, Space
 from colmas_app.evaluation.idleness import IdlenessSummary
 from colmas_app.policies.base import PatrolContext
 from colmas_app.policies.tsp import solve_tour, tour_length
@@ -77,27 +78,26 @@ def evaluate_patterns(source: Engine | Callable[[], Space], cycles: Mapping[str,
                       cover: bool = True) -> IdlenessSummary:
     """Idleness of the cycles flown as fixed plans from the UAVs' starts, steady state in ``.steady``.
 
-    ``source`` is an engine (its space is reused as it is now, without its remaining timed events; a
-    space whose targets move is copied first, so the engine it came from is left untouched) or a
-    factory of fresh spaces. ``horizon_s`` defaults to 50 periods of the longest cycle (at most the
+    ``source`` is an engine (its space is reused as it is now, without its remaining timed events; the
+    run forks it, so the engine it came from is left untouched) or a factory of fresh spaces. ``horizon_s`` defaults to 50 periods of the longest cycle (at most the
     scenario's horizon); the steady-state window skips the scenario's warm-up fraction. With ``cover``,
     targets no cycle visits (a 100-action window can miss a target a learner visits rarely) are first
     inserted where they lengthen a cycle least (:func:`cover_targets`); otherwise they stay unvisited.
     """
     if isinstance(source, Engine):
-        space = copy.deepcopy(source.space) if source.space.moving() else source.space
+        space = source.space
+        settings = replace(source.settings, events=())
         seed = source.seed if seed is None else seed
     else:
         space = source()
-    sim = space.scenario.settings.simulation
+        settings = EngineSettings.for_space(space)
     if horizon_s is None:
-        horizon_s = min(sim.horizon_s, PERIODS * max(_longest_period_s(space, cycles), 1.0))
+        horizon_s = min(settings.horizon_s, PERIODS * max(_longest_period_s(space, cycles), 1.0))
     if cover:
         cycles = cover_targets(cycles, space.cost_matrix(), space.target_ids, _banned(space))
-    engine = Engine(space, FixedCyclePolicy(cycles), seed=seed)
-    engine.events = []
+    engine = Engine(space, FixedCyclePolicy(cycles), settings=settings, seed=seed)
     engine.run(horizon_s)
-    return engine.ledger.summary(engine.time_s, steady_from_s=sim.warmup_fraction * engine.time_s)
+    return engine.ledger.summary(engine.time_s, steady_from_s=settings.warmup_fraction * engine.time_s)
 
 
 def cover_targets(cycles: Mapping[str, Sequence[str]], cost_m: np.ndarray, target_ids: Sequence[str],
@@ -135,11 +135,7 @@ def cover_targets(cycles: Mapping[str, Sequence[str]], cost_m: np.ndarray, targe
 
 
 def _banned(space: Space) -> dict[str, set[str]]:
-    banned: dict[str, set[str]] = {}
-    for c in space.scenario.constraints:
-        if c.kind == "no_flight_target" and c.target:
-            banned.setdefault(c.uav, set()).add(c.target)
-    return banned
+    return {u: set(c.no_targets) for u, c in constraints_of(space.constraints, list(space.uavs)).items() if c.no_targets}
 
 
 def _longest_period_s(space: Space, cycles: Mapping[str, Sequence[str]]) -> float:

@@ -9,10 +9,19 @@ from pathlib import Path
 
 import pytest
 
+from colmas_app.engine.space import EngineSettings
 from colmas_app.errors import ColmasError
-from colmas_app.evaluation.compare import FIGURES, CompareResult, compare, format_table, plot, to_csv, to_json
+from colmas_app.experiments.compare import (
+    FIGURES,
+    CompareResult,
+    compare,
+    format_table,
+    plot,
+    to_csv,
+    to_json,
+)
 from colmas_app.graphs import build_graph
-from colmas_app.graphs.space import GraphSpace, graph_scenario
+from colmas_app.graphs.space import GraphSpace, graph_space
 
 M = 8
 HORIZON = 800.0  # 100 laps of the 8-ring
@@ -21,13 +30,13 @@ HORIZON = 800.0  # 100 laps of the 8-ring
 def ring_space() -> GraphSpace:
     ids = [f"n{i}" for i in range(M)]
     graph = build_graph("ring8", ids, [(ids[i], ids[(i + 1) % M], 1.0) for i in range(M)])
-    return graph_scenario(graph, 2, seed=0, horizon_s=HORIZON)
+    return graph_space(graph, 2, seed=0)
 
 
 @pytest.fixture(scope="module")
 def result() -> CompareResult:
     return compare(ring_space, ["cyclic", "nearest", "random"], seeds=[0, 1], horizon_s=HORIZON,
-                   warmup_fraction=0.5)
+                   settings=EngineSettings(name="ring", horizon_s=HORIZON))
 
 
 def test_figures_follow_their_conventions(result: CompareResult) -> None:
@@ -86,10 +95,10 @@ def test_plot_writes_a_png(result: CompareResult, tmp_path: Path) -> None:
 
 def test_bad_arguments() -> None:
     with pytest.raises(ColmasError, match="cyclic"):
-        compare(ring_space, ["cyclc"], seeds=[0], horizon_s=10.0, warmup_fraction=0.5)
+        compare(ring_space, ["cyclc"], seeds=[0], horizon_s=10.0, settings=EngineSettings())
     with pytest.raises(ColmasError, match="seed"):
-        compare(ring_space, ["cyclic"], seeds=[], horizon_s=10.0, warmup_fraction=0.5)
+        compare(ring_space, ["cyclic"], seeds=[], horizon_s=10.0, settings=EngineSettings())
     with pytest.raises(ColmasError, match="warmup"):
-        compare(ring_space, ["cyclic"], seeds=[0], horizon_s=10.0, warmup_fraction=1.0)
+        compare(ring_space, ["cyclic"], seeds=[0], horizon_s=10.0, settings=EngineSettings(warmup_fraction=1.0))
     with pytest.raises(ColmasError, match="horizon"):
-        compare(ring_space, ["cyclic"], seeds=[0], horizon_s=0.0, warmup_fraction=0.5)
+        compare(ring_space, ["cyclic"], seeds=[0], horizon_s=0.0, settings=EngineSettings())

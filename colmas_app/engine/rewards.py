@@ -1,0 +1,120 @@
+"""Reward objects: what a UAV's last transition was worth, computed by the environment at each decision.
+
+When UAV u reaches target ``at`` and must choose again, the engine describes the transition it has
+just completed (:class:`Transition`: where it came from, the idleness it found, whether it was the
+target's last visitor, the planned leg time, the team's idleness integral over the leg) and asks the
+run's reward object for its value. The value reaches the policy in ``ctx.rewards[u]`` and an
+environment's agent as its reward; learners never compute rewards themselves.
+
+Rewards are chosen by name (``EngineSettings.reward``) from :data:`REWARDS`. To add one (a weighted
+objective, a learned preference), write a class with ``reset`` and ``__call__`` and register it::
+
+    @register_reward("worst")
+    class WorstReward:
+        def reset(self, ctx): ...
+        def __call__(self, t, ctx): return ...
+
+Shipped: ``team`` (the paper's r = −I(t_k)·Δt_k/T, exactly the growth of ∫I dt over the UAV's leg,
+over T) and ``colmas`` (the default design's "what the prior predicted, as it turned out":
+r = [(1 + b·own)·(g − leg) − κ·leg] / S). Both are divided by their size under a random walk so
+temperatures mean the same on every scenario (:func:`colmas_app.policies.qlearning.reward_scales`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Protocol, TypeVar
+
+from colmas_app.policies.base import PatrolContext
+from colmas_app.policies.qlearning import TERRITORY_WEIGHT, TRAVEL_WEIGHT, reward_scales
+
+__all__ = ["REWARDS", "ColmasReward", "Reward", "TeamReward", "Transition", "make_reward", "register_reward"]
+
+
+@dataclass(frozen=True, slots=True)
+class Transition:
+    """UAV ``uav``'s leg from target ``came_from`` to target ``at`` (indices in ``ctx.target_ids``)."""
+
+    uav: str
+    came_from: int
+    at: int
+    time_s: float
+    """Arrival time [s]."""
+    found_s: float
+    """Idleness of ``at`` just before this visit [s] (less than the leg when another UAV got there first)."""
+    own: bool
+    """This UAV was the last to visit ``at`` before."""
+    leg_s: float
+    """The leg's planned duration [s] (cost at the last world change ÷ speed)."""
+    integral_delta: float
+    """Growth of the team's ∫I dt since this UAV's previous decision [target·s²]."""
+
+
+class Reward(Protocol):
+    """A reward design (see the module docstring)."""
+
+    def reset(self, ctx: PatrolContext) -> None:
+        """Derive scales from the context; called at the start and whenever the world changes."""
+
+    def __call__(self, t: Transition, ctx: PatrolContext) -> float:
+        """The value of transition ``t``."""
+        ...
+
+
+REWARDS: dict[str, Callable[[], Reward]] = {}
+"""Reward designs by name."""
+
+_R = TypeVar("_R")
+
+
+def register_reward(name: str) -> Callable[[_R], _R]:
+    """Class decorator: make a reward design available as ``EngineSettings(reward=name)``."""
+
+    def add(cls: _R) -> _R:
+        REWARDS[name] = cls  # type: ignore[assignment]
+        return cls
+
+    return add
+
+
+def make_reward(name: str) -> Reward:
+    try:
+        factory = REWARDS[name]
+    except KeyError:
+        raise ValueError(f"unknown reward {name!r}: expected one of {', '.join(sorted(REWARDS))}") from None
+    return factory()
+
+
+@register_reward("team")
+class TeamReward:
+    """The paper's team reward r = −(∫ I dt over the leg) / T, ÷ its size under a random walk."""
+
+    def __init__(self) -> None:
+        self.scale = 1.0
+
+    def reset(self, ctx: PatrolContext) -> None:
+        idle_s, leg_s = reward_scales(ctx)
+        # ∫I dt over one leg under a random walk: M targets at mean idleness S/2 during one leg, over T.
+        self.scale = len(ctx.target_ids) * 0.5 * idle_s * leg_s / max(ctx.horizon_s, 1e-9)
+
+    def __call__(self, t: Transition, ctx: PatrolContext) -> float:
+        return -(t.integral_delta / ctx.horizon_s) / self.scale
+
+
+@register_reward("colmas")
+class ColmasReward:
+    """r = [(1 + b·own)·(g − leg) − κ·leg] / S: the idleness found net of the leg, double-counted on the
+    UAV's own targets, minus the price of its flight time (b = ``TERRITORY_WEIGHT``, κ = ``TRAVEL_WEIGHT``·M/n)."""
+
+    def __init__(self) -> None:
+        self.inv_scale = 1.0
+        self.travel = 0.0
+
+    def reset(self, ctx: PatrolContext) -> None:
+        self.inv_scale = 1.0 / reward_scales(ctx)[0]
+        self.travel = TRAVEL_WEIGHT * len(ctx.target_ids) / max(1, len(ctx.uav_ids))
+
+    def __call__(self, t: Transition, ctx: PatrolContext) -> float:
+        gain = t.found_s - t.leg_s
+        return ((gain + TERRITORY_WEIGHT * gain if t.own else gain) - self.travel * t.leg_s) * self.inv_scale
