@@ -7,47 +7,11 @@ import json
 import sys
 from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 from colmas_app.errors import ColmasError, ScenarioError
 
-if TYPE_CHECKING:
-    from colmas_app.engine.space import EngineSettings, Space
-    from colmas_app.terrain import Terrain
-
 __all__ = ["main"]
-
-GRAPH_SUFFIXES = (".xml", ".graph")
-
-
-def _is_graph(path: str) -> bool:
-    return Path(path).suffix.lower() in GRAPH_SUFFIXES
-
-
-def open_space(path: str | None, *, uavs: int | None, seed: int | None,
-               sim_time_s: float | None) -> tuple[Space, EngineSettings, Terrain | None]:
-    """The space, engine settings and terrain (None on a graph) of a scenario file or a benchmark graph
-    (``--uavs`` sets the team size of a graph)."""
-    from colmas_app.engine.space import EngineSettings
-
-    if path is not None and _is_graph(path):
-        from colmas_app.graphs import load_graph
-        from colmas_app.graphs.space import graph_settings, graph_space
-
-        if uavs is None:
-            uavs = 1
-        if uavs < 1:
-            raise ColmasError(f"--uavs must be at least 1, got {uavs}")
-        graph = load_graph(path)
-        return (graph_space(graph, uavs, seed=seed or 0),
-                graph_settings(graph, seed=seed or 0, horizon_s=sim_time_s), None)
-    if uavs is not None:
-        raise ColmasError("--uavs applies to benchmark graphs (.xml, .graph); a scenario file lists its UAVs")
-    from colmas_app.world.load import open_scenario
-
-    scenario, world = open_scenario(path, seed=seed)  # the seed drives moving targets too
-    return world, EngineSettings.from_scenario(scenario, seed=seed), world.terrain
-
 
 def cmd_validate(args: argparse.Namespace) -> int:
     from colmas_app.world.load import open_scenario
@@ -76,6 +40,7 @@ def _progress_bar(quiet: bool) -> Any:
 
 def cmd_run(args: argparse.Namespace) -> int:
     from colmas_app.experiments.headless import run_headless
+    from colmas_app.experiments.spaces import open_space
     from colmas_app.export.solution import solution_geojson, summary_dict, write_solution
     from colmas_app.policies.registry import make_policy
 
@@ -119,6 +84,7 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 def cmd_compare(args: argparse.Namespace) -> int:
     from colmas_app.experiments.compare import compare, format_table, plot, to_csv, to_json
+    from colmas_app.experiments.spaces import open_space
     from colmas_app.policies.registry import STRATEGIES, check_strategy
 
     names = [s.strip() for s in args.strategies.split(",")] if args.strategies else list(STRATEGIES)

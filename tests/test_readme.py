@@ -30,3 +30,19 @@ def test_python_api_example_runs(capsys):
         os.chdir(cwd)
     out = capsys.readouterr().out
     assert "Visit(" in out
+
+
+def test_pettingzoo_example_runs_the_learner_and_a_random_agent(capsys):
+    block = re.search(r"## Reinforcement learning \(PettingZoo\).*?```python\n(.*?)```", README, re.S)
+    assert block is not None
+    assert len(block.group(1).strip().splitlines()) <= 20
+    cwd = os.getcwd()
+    os.chdir(ROOT)
+    try:
+        exec(compile(block.group(1), "README.md", "exec"), {})
+    finally:
+        os.chdir(cwd)
+    out = capsys.readouterr().out
+    got = dict(re.findall(r"^(learner|random): steady average idleness (\d+) s$", out, re.M))
+    assert set(got) == {"learner", "random"}
+    assert int(got["learner"]) < int(got["random"]), out  # learning beats choosing at random
