@@ -11,15 +11,16 @@ import threading
 import time
 import traceback
 from collections.abc import Callable
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
 from colmas_app.engine.engine import Engine
 from colmas_app.engine.snapshot import PatternView, Snapshot, Trails, pattern_view, take_snapshot
 from colmas_app.scenario.model import Scenario
-from colmas_app.terrain import Terrain
-from colmas_app.world.world import World
+
+if TYPE_CHECKING:
+    from colmas_app.terrain import Terrain
 
 __all__ = ["SimulationRunner", "Status"]
 
@@ -61,6 +62,8 @@ class SimulationRunner:
 
     # ------------------------------------------------------------------ commands
     def _build(self) -> None:
+        from colmas_app.world.world import World  # the engine package never imports the world at import time
+
         world = World(self.scenario, self.terrain)
         self.engine = Engine(world, self.policy_factory(self.strategy, self.scenario))
         self.trails.clear()

@@ -181,11 +181,6 @@ class IdlenessLedger:
     # -- queries --------------------------------------------------------------------------------
 
     @property
-    def now_s(self) -> float:
-        """Time of the latest event."""
-        return self._now
-
-    @property
     def target_ids(self) -> tuple[str, ...]:
         """Targets that exist now (after the latest event)."""
         return tuple(self._last)

@@ -24,21 +24,10 @@ target at a visit, c̄ the mean travel cost; the paper's reward by M·(S/2)·(c�
 mean the same on every scenario and horizon. Initial values: Q₀ = initial_q / (1 − γ) (optimistic) for
 ``paper``, Q̃₀ = 0 for ``colmas``.
 
-Measured (lab event loop, straight flight at 25 m/s, 25 targets / 5 UAVs in a 10 km square, 8 random
-layouts, 10⁶ s, steady idleness ÷ L/(2nv), median [max]): the notes' design (state = last target, most
-idle candidate, headings; reward = idleness found) 1.41 at best over a 24-point grid, 2.4-2.9 at the
-default settings, no better with tour links; the paper's reward 23-130; a difference reward
-(g_before·g_after, a visit's exact marginal value) 1.5-2.5 or abandoned targets; a habit bonus
-(repeat the last action) worse; the rule "most idle candidate no one heads to" 1.21 [1.30] on
-3-nearest, 1.30 with tour links; adding the territory bias (b = 2) 1.14 [1.20]; adding travel cost
-κ = 6 (b = 1) 1.06 [1.14], κ ≥ 10 worse. A fixed κ over-weights travel where legs are long against
-idleness (Experiment 3: hub-and-spoke patterns that never settled), hence κ ∝ M/n. This design
-(b = 1.5, κ = 1.2·M/n, tour links): 25×5 1.07 [1.15] and 1.04 [1.12] on two layout sets, 1×4 1.00,
-2×4 0.82, 3×10 1.02, 100×10 1.19 (the rule: 1.00, 1.15, 1.14, 2.2); Experiment 3 settles on the
-partition optimum after the zone appears; ``scenarios/paper_25targets_5uavs.geojson`` through the
-engine converges after 1.4·10⁵ simulated s, at 1.02 online and 1.01 as extracted plans. Territories
-(each UAV keeping "its" targets) cut the interference that caps the reactive rules, and make the
-patterns clean cycles (extracted plan ≈ online figure). The learned Q̃ adds little on average.
+Why this design, and what else was measured (the paper's reward, difference rewards, habit bonuses,
+the reactive rules, the territory and travel weights): ``docs/learning.md``. The reward of each
+transition is computed by the environment (:mod:`colmas_app.engine.rewards`) and read from
+``ctx.rewards``; the learner never computes it.
 """
 
 from __future__ import annotations
