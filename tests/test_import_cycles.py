@@ -43,10 +43,8 @@ def package_graph() -> dict[str, set[str]]:
     graph: dict[str, set[str]] = {}
     for path in ROOT.rglob("*.py"):
         rel = path.relative_to(ROOT).parts
-        if len(rel) == 1:  # colmas_app/cli.py, errors.py, __init__.py: modules of the top package
-            src = rel[0].removesuffix(".py")
-        else:
-            src = rel[0]
+        # colmas_app/cli.py, errors.py, __init__.py are modules of the top package, each its own node
+        src = rel[0].removesuffix(".py") if len(rel) == 1 else rel[0]
         deps = graph.setdefault(src, set())
         for mod in _top_level_imports(ast.parse(path.read_text())):
             pkg = _package(mod)
