@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import heapq
 import math
+from collections import deque
 from collections.abc import Callable, Generator
 from typing import TYPE_CHECKING
 
@@ -41,6 +42,9 @@ PATTERN_CHECK_EVERY = 25
 """Patterns are re-extracted every this many decisions of a UAV (stability is judged on whole windows)."""
 MIN_LEG_S = 1.0
 """How long [s] a UAV told to stay at the target it has just reached loiters before deciding again."""
+
+VISIT_LOG = 100_000
+"""How many of the latest visits :attr:`Engine.visits` keeps (memory stays flat however long the run)."""
 
 _APPLIED = object()
 """What the loop yields once a choice is applied (the driver may stop there)."""
@@ -108,7 +112,10 @@ class Engine:
         self.decisions = 0
         self.distance_m = {u: 0.0 for u in space.uavs}
         self.danger_crossings = {u: 0 for u in space.uavs}
-        self.visits: list[Visit] = []
+        self.visits: deque[Visit] = deque(maxlen=VISIT_LOG)
+        """The latest visits (at most :data:`VISIT_LOG`; the ledger keeps every figure of all of them)."""
+        self.visit_count = 0
+        """Visits made so far."""
         self.events: list[Event] = list(self.settings.events)
         self._decisions_at_change: dict[str, int] = {}
         self.reward: Reward = make_reward(self.settings.reward_name)
@@ -283,6 +290,7 @@ class Engine:
             self.ctx.last_visit_s[i] = t_s
         visit = Visit(t_s, uav, target)
         self.visits.append(visit)
+        self.visit_count += 1
         if self.on_visit is not None:
             self.on_visit(visit)
 

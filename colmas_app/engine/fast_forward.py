@@ -337,8 +337,10 @@ class FastForward:
         collecting = gc.isenabled()
         gc.disable()
         try:
-            e.visits.extend(map(Visit, times.tolist(), map(uavs.__getitem__, who[:, 0].tolist()),
-                                map(ids.__getitem__, who[:, 1].tolist())))
+            keep = -e.visits.maxlen if e.visits.maxlen is not None else 0  # only the latest are kept anyway
+            e.visits.extend(map(Visit, times[keep:].tolist(), map(uavs.__getitem__, who[keep:, 0].tolist()),
+                                map(ids.__getitem__, who[keep:, 1].tolist())))
+            e.visit_count += done
         finally:
             if collecting:
                 gc.enable()

@@ -17,7 +17,7 @@ objective, a learned preference), write a class with ``reset`` and ``__call__`` 
 Shipped: ``team`` (the paper's r = −I(t_k)·Δt_k/T, exactly the growth of ∫I dt over the UAV's leg,
 over T) and ``colmas`` (the default design's "what the prior predicted, as it turned out":
 r = [(1 + b·own)·(g − leg) − κ·leg] / S). Both are divided by their size under a random walk so
-temperatures mean the same on every scenario (:func:`colmas_app.policies.qlearning.reward_scales`).
+temperatures mean the same on every scenario (:func:`colmas_app.policies.scales.reward_scales`).
 """
 
 from __future__ import annotations
@@ -27,7 +27,7 @@ from dataclasses import dataclass
 from typing import Protocol, TypeVar
 
 from colmas_app.policies.base import PatrolContext
-from colmas_app.policies.qlearning import TERRITORY_WEIGHT, TRAVEL_WEIGHT, reward_scales
+from colmas_app.policies.scales import TERRITORY_WEIGHT, TRAVEL_WEIGHT, reward_scales
 
 __all__ = ["REWARDS", "ColmasReward", "Reward", "TeamReward", "Transition", "make_reward", "register_reward"]
 

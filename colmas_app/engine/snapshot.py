@@ -136,5 +136,5 @@ def take_snapshot(engine: Engine, *, status: str, strategy: str, trails: Trails,
         trails=trails.get(), target_ids=tids, target_xy=txy, target_idleness_s=idle, patterns=patterns,
         global_idleness_s=float(idle.sum()), average_global_idleness_s=float(integral / t) if t > 0 else 0.0,
         series_t_s=series[0], series_avg_idleness_s=series[1], converged=engine.converged(),
-        version=space.version, message=message, visits=len(engine.visits),
+        version=space.version, message=message, visits=engine.visit_count,
         danger_crossings=int(sum(engine.danger_crossings.values())), distance_m=float(sum(engine.flown_m().values())))

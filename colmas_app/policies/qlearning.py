@@ -39,6 +39,7 @@ import numpy as np
 from colmas_app.policies.base import PatrolContext
 from colmas_app.policies.candidates import CandidateMode, CandidateSets, build_candidates
 from colmas_app.policies.exploration import Explorer
+from colmas_app.policies.scales import TERRITORY_WEIGHT, TRAVEL_WEIGHT, reward_scales
 from colmas_app.scenario.model import LearningSettings
 
 __all__ = [
@@ -53,12 +54,6 @@ __all__ = [
     "shared_tour",
 ]
 
-TERRITORY_WEIGHT = 1.5
-"""b: a candidate this UAV visited last counts (1 + b) times its idleness."""
-TRAVEL_WEIGHT = 1.2
-"""κ = this × M/n: seconds of idleness one second of flight is worth giving up. A UAV collects about M/n
-seconds of idleness per second of flight (each of its visits finds ≈ M·leg/n), so M/n is the price of
-its time (the average-reward correction r − ρ·Δt); 1.2 measured best (κ = 6 on 25 targets / 5 UAVs)."""
 BUSY_PENALTY = 1e6
 """Subtracted from candidates another UAV is heading to (they are chosen only when all are)."""
 COLMAS_TEMPERATURE_UNIT = 0.1
@@ -79,18 +74,6 @@ def shared_tour(cost_m: np.ndarray) -> list[int]:
     finite = np.isfinite(cost_m)
     big = 10.0 * float(cost_m[finite].max()) if finite.any() else 1.0
     return [int(i) for i in solve_tour(np.where(finite, cost_m, big))]
-
-
-def reward_scales(ctx: PatrolContext) -> tuple[float, float]:
-    """(S, mean leg time): a target's idleness at a visit and one leg's duration under a random walk [s]."""
-    m = len(ctx.target_ids)
-    n = max(1, len(ctx.uav_ids))
-    off = ~np.eye(m, dtype=bool) & np.isfinite(ctx.cost_m)
-    mean_cost = float(ctx.cost_m[off].mean()) if off.any() else 1.0
-    speeds = [v for v in ctx.speed_mps.values() if v > 0]
-    speed = float(np.mean(speeds)) if speeds else 1.0
-    leg_s = max(mean_cost / speed, 1e-9)
-    return max(m * leg_s / n, 1e-9), leg_s
 
 
 @dataclass(slots=True)

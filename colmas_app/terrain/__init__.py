@@ -3,12 +3,32 @@
 Import from here::
 
     from colmas_app.terrain import default_terrain, load_dem
+
+Only :class:`Terrain` is imported with the package; the DEM reader (rasterio), the obstacle map and
+the shading (matplotlib) are imported on first use, so a command that reads no DEM never loads them.
 """
 
-from colmas_app.terrain.dem import DEFAULT_DEM, default_terrain, load_dem
-from colmas_app.terrain.obstacle_map import ObstacleMap, build_obstacle_map
-from colmas_app.terrain.shading import elevation_colours, hillshade
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
 from colmas_app.terrain.surface import Terrain
+
+if TYPE_CHECKING:
+    from colmas_app.terrain.dem import DEFAULT_DEM, default_terrain, load_dem
+    from colmas_app.terrain.obstacle_map import ObstacleMap, build_obstacle_map
+    from colmas_app.terrain.shading import elevation_colours, hillshade
+
+_LAZY = {
+    "DEFAULT_DEM": "colmas_app.terrain.dem",
+    "default_terrain": "colmas_app.terrain.dem",
+    "load_dem": "colmas_app.terrain.dem",
+    "ObstacleMap": "colmas_app.terrain.obstacle_map",
+    "build_obstacle_map": "colmas_app.terrain.obstacle_map",
+    "elevation_colours": "colmas_app.terrain.shading",
+    "hillshade": "colmas_app.terrain.shading",
+}
 
 __all__ = [
     "DEFAULT_DEM",
@@ -20,3 +40,12 @@ __all__ = [
     "hillshade",
     "load_dem",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module 'colmas_app.terrain' has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value

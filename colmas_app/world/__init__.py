@@ -1,4 +1,11 @@
-"""The geosimulator: zones and exact paths around them, reactive avoidance, target motion, the World."""
+"""The geosimulator: zones and exact paths around them, reactive avoidance, target motion, the World.
+
+The grid planner (raster obstacles only) is imported on first use of :func:`grid_path`.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
 
 from colmas_app.world.geometry import (
     INSIDE_TOL_M,
@@ -12,11 +19,21 @@ from colmas_app.world.geometry import (
     segment_blocked,
     segments_blocked,
 )
-from colmas_app.world.grid_planner import grid_path
 from colmas_app.world.planner import PathTable, Planner
 from colmas_app.world.reactive import navigate, reactive_path
+
+if TYPE_CHECKING:
+    from colmas_app.world.grid_planner import grid_path
 
 __all__ = [
     "INSIDE_TOL_M", "Circle", "NoPathError", "Obstacle", "Path", "PathTable", "Planner", "ZoneSet", "crossings",
     "grid_path", "inside_any", "navigate", "reactive_path", "segment_blocked", "segments_blocked",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    if name != "grid_path":
+        raise AttributeError(f"module 'colmas_app.world' has no attribute {name!r}")
+    from colmas_app.world.grid_planner import grid_path
+
+    return grid_path

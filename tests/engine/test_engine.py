@@ -144,7 +144,7 @@ def test_stepped_mode_matches_event_mode_for_static_targets(small_doc):
     n = min(len(a), len(b)) - 2
     assert n > 10 and a[:n] == b[:n]
     # stepping visits within the visit radius, so it runs slightly ahead; never more than radius/speed a visit
-    for k, (v1, v2) in enumerate(zip(e1.visits[:n], e2.visits[:n], strict=True)):
+    for k, (v1, v2) in enumerate(zip(list(e1.visits)[:n], list(e2.visits)[:n], strict=True)):
         assert v2.time_s <= v1.time_s + 1.0 + 1e-6
         assert v2.time_s >= v1.time_s - (k + 1) * (w_step.visit_radius_m / 20.0 + 1.0)
 
@@ -164,7 +164,7 @@ def test_moving_targets_are_pursued(small_doc):
     assert np.allclose(w.target_xy["t-3"], start), "the given world stays as it was"
     got = {v.target for v in e.visits}
     assert {"t-3", "t-4"} <= got
-    for v in e.visits[-5:]:
+    for v in list(e.visits)[-5:]:
         assert v.time_s <= 8_000
 
 

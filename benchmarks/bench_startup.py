@@ -1,0 +1,81 @@
+"""Start-up and memory of the ``colmas`` command, measured as a user runs it (fresh processes).
+
+For ``colmas --help``, ``colmas validate`` and ``colmas run`` on the 5-UAV / 25-target scenario for
+2·10⁵ simulated s it prints the wall time (median of ``--repeat`` runs) and the share of it spent
+importing modules (``python -X importtime``, top-level imports summed). Then it prints the peak
+memory (max RSS) of the same run for 2·10⁵ s and for 2·10⁷ s, and their ratio.
+
+Goals on a 2-core machine: ``--help`` ≤ 0.3 s, the 2·10⁵ s run ≤ 1.0 s in all, memory at 2·10⁷ s ≤ 1.2 ×
+memory at 2·10⁵ s. On a shared machine the wall times are upper bounds: the load average is printed.
+
+    python benchmarks/bench_startup.py [--repeat 3] [--long-s 2e7]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import re
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+SCENARIO = ROOT / "scenarios" / "paper_25targets_5uavs.geojson"
+
+
+def _cli(*args: str) -> list[str]:
+    return [sys.executable, "-m", "colmas_app.cli", *args]
+
+
+def run_once(argv: list[str], *, importtime: bool = False) -> tuple[float, float, int]:
+    """(wall [s], import time [s], peak RSS [KB]) of one fresh process."""
+    cmd = [argv[0], "-X", "importtime", *argv[1:]] if importtime else argv
+    t0 = time.perf_counter()
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, cwd=ROOT)
+    _stderr = proc.stderr.read() if proc.stderr is not None else ""
+    _pid, status, usage = os.wait4(proc.pid, 0)
+    wall = time.perf_counter() - t0
+    proc.returncode = os.waitstatus_to_exitcode(status)
+    if proc.returncode != 0:
+        raise SystemExit(f"{' '.join(argv)} failed ({proc.returncode}):\n{_stderr}")
+    imports_us = 0
+    for line in _stderr.splitlines():
+        m = re.match(r"import time:\s+\d+ \|\s+(\d+) \| ( *)(\S+)", line)
+        if m and not m.group(2):  # a top-level import: its cumulative time holds its children
+            imports_us += int(m.group(1))
+    return wall, imports_us / 1e6, int(usage.ru_maxrss)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--short-s", type=float, default=2e5)
+    ap.add_argument("--long-s", type=float, default=2e7)
+    args = ap.parse_args()
+    with tempfile.TemporaryDirectory() as tmp:
+        out = str(Path(tmp) / "solution.geojson")
+        commands = {
+            "colmas --help": _cli("--help"),
+            "colmas validate (5×25)": _cli("validate", str(SCENARIO)),
+            f"colmas run (5×25, {args.short_s:.0e} s)": _cli("run", str(SCENARIO), "-o", out, "--sim-time",
+                                                            str(args.short_s), "--json"),
+        }
+        print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs (figures are upper bounds when loaded)")
+        print(f"{'command':34s} {'wall s':>8s} {'imports s':>10s} {'import share':>13s}")
+        for name, argv in commands.items():
+            walls = [run_once(argv)[0] for _ in range(args.repeat)]
+            _, imports, _ = run_once(argv, importtime=True)
+            wall = statistics.median(walls)
+            print(f"{name:34s} {wall:8.2f} {imports:10.2f} {min(1.0, imports / wall):12.0%}")
+        short = run_once(_cli("run", str(SCENARIO), "-o", out, "--sim-time", str(args.short_s), "--json"))
+        long = run_once(_cli("run", str(SCENARIO), "-o", out, "--sim-time", str(args.long_s), "--json"))
+        print(f"peak memory: {short[2] / 1024:.0f} MB at {args.short_s:.0e} s, {long[2] / 1024:.0f} MB at "
+              f"{args.long_s:.0e} s ({long[0]:.1f} s wall): ratio {long[2] / short[2]:.2f} (goal ≤ 1.2)")
+
+
+if __name__ == "__main__":
+    main()
