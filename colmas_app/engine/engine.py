@@ -20,7 +20,7 @@ import heapq
 import math
 from collections import deque
 from collections.abc import Callable, Generator
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 
@@ -43,6 +43,10 @@ PATTERN_CHECK_EVERY = 25
 MIN_LEG_S = 1.0
 """How long [s] a UAV told to stay at the target it has just reached loiters before deciding again."""
 
+AUTO_FAST_AFTER = 25_000
+"""With ``fast_forward="auto"`` the compiled path starts after this many decisions: importing numba and
+loading its compiled code take about as long as this many decisions on the plain loop, so short runs
+(and the start of every run) stay on the plain loop. Both paths give the same visits bit for bit."""
 VISIT_LOG = 100_000
 """How many of the latest visits :attr:`Engine.visits` keeps (memory stays flat however long the run)."""
 
@@ -81,8 +85,9 @@ class Engine:
         self.on_visit = on_visit
         self.check_choices = check_choices
         """Verify every choice against the constraints (tests; costs a numpy pass per decision)."""
-        self.fast_forward = True
-        """Let :meth:`run` do static stretches in compiled batches when numba and the policy allow (same visits)."""
+        self.fast_forward: bool | Literal["auto"] = "auto"
+        """Let :meth:`run` do static stretches in compiled batches when numba and the policy allow (same visits):
+        True always, False never, ``"auto"`` once :data:`AUTO_FAST_AFTER` decisions are made."""
         self.seed = space.seed if seed is None else int(seed)
         self.reset(advance=False)
 
@@ -167,7 +172,7 @@ class Engine:
         policy = self.policy
         if policy is None:
             raise RuntimeError("this engine has no policy: drive it with advance() and act()")
-        self._batch = stop is None and self.fast_forward
+        self._batch = stop is None and self.fast_forward is not False
         try:
             decision = self.advance(until_s)
             while decision is not None:
@@ -294,13 +299,21 @@ class Engine:
         if self.on_visit is not None:
             self.on_visit(visit)
 
-    def _run_events(self, t_end: float) -> Loop:
-        if self._batch:  # optional compiled path; the loop below finishes the stretch
-            if self._fast is None:
-                from colmas_app.engine.fast_forward import FastForward
+    def _fast_advance(self, t_end: float) -> None:
+        """The optional compiled path: as many arrivals as it can take up to ``t_end`` (maybe none)."""
+        if self._fast is None:
+            from colmas_app.engine.fast_forward import FastForward
 
-                self._fast = FastForward(self)
-            self._fast.advance(t_end)
+            self._fast = FastForward(self)
+        self._fast.advance(t_end)
+
+    def _run_events(self, t_end: float) -> Loop:
+        switch_at = None
+        if self._batch:  # the loop below finishes what the compiled path leaves
+            if self.fast_forward is True or self.decisions >= AUTO_FAST_AFTER:
+                self._fast_advance(t_end)
+            else:
+                switch_at = AUTO_FAST_AFTER
         while self.heap and self.heap[0][0] <= min(t_end, self._until_s):
             if self.passes and self.passes[0][0] <= self.heap[0][0]:
                 self._pass()
@@ -312,6 +325,9 @@ class Engine:
             self.time_s = t
             yield from self._arrive(uav, t)
             yield from self._drain()
+            if switch_at is not None and self.decisions >= switch_at:
+                switch_at = None
+                self._fast_advance(t_end)
         bound = min(t_end, self._until_s)
         while self.passes and self.passes[0][0] <= bound:
             self._pass()

@@ -187,3 +187,23 @@ def test_the_engine_runs_without_numba() -> None:
             "print(repr([(v.time_s, v.uav, v.target) for v in e.visits]))\n")
     out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, check=True)
     assert out.stdout.strip() == repr([(v.time_s, v.uav, v.target) for v in reference.visits])
+
+
+@needs_numba
+def test_auto_switches_to_the_compiled_path_mid_run_with_the_same_result() -> None:
+    """``fast_forward="auto"`` (the default) starts on the plain loop and hands over after AUTO_FAST_AFTER
+    decisions, inside one ``run`` call; the run is the plain loop's bit for bit."""
+    from colmas_app.engine.engine import AUTO_FAST_AFTER
+
+    plain = engine_for(STATIC["exp5"], fast=False)
+    auto = engine_for(STATIC["exp5"], fast=False)
+    auto.fast_forward = "auto"
+    plain.run(6e5)
+    auto.run(6e5)
+    assert auto.decisions > AUTO_FAST_AFTER
+    assert 0 < fast_decisions(auto) <= auto.decisions - AUTO_FAST_AFTER
+    assert state_of(plain) == state_of(auto)
+    short = engine_for(STATIC["exp2"], fast=False)
+    short.fast_forward = "auto"
+    short.run(1e5)
+    assert short.decisions < AUTO_FAST_AFTER and short._fast is None  # a short run never loads numba
