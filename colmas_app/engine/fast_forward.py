@@ -27,7 +27,7 @@ import numpy as np
 from colmas_app.engine.engine import MIN_LEG_S, Leg, Visit
 from colmas_app.engine.fast_kernel import CHUNK, FLOAT_STATE, INT_STATE, NUMBA, run_kernel
 from colmas_app.engine.rewards import ColmasReward, TeamReward
-from colmas_app.evaluation.patterns import Cycle, _Track
+from colmas_app.evaluation.patterns import Cycle, Track
 from colmas_app.policies.exploration import BLOCK, Explorer
 
 if TYPE_CHECKING:
@@ -93,14 +93,14 @@ class _Uniforms:
         self.first: list[np.ndarray] = []
         for e in explorers:
             hit = cached.get(id(e))
-            if hit is None or hit[0] is not e._buf:
-                hit = cached[id(e)] = (e._buf, np.array(e._buf, dtype=float))
+            if hit is None or hit[0] is not e.block:
+                hit = cached[id(e)] = (e.block, np.array(e.block, dtype=float))
             self.first.append(hit[1])
         self.cached = cached
         self.blocks: list[list[np.ndarray]] = [[] for _ in explorers]
         self.states: list[list[Mapping[str, Any]]] = [[] for _ in explorers]
         self.start: list[Mapping[str, Any] | None] = [None] * len(explorers)
-        self.pos = np.array([e._pos for e in explorers], dtype=np.int64)
+        self.pos = np.array([e.used for e in explorers], dtype=np.int64)
         self._pack()
 
     def _pack(self) -> None:
@@ -111,7 +111,7 @@ class _Uniforms:
             self.buf[u, : r.size] = r
 
     def grow(self, u: int) -> None:
-        rng = self.explorers[u]._rng
+        rng = self.explorers[u].rng
         if self.start[u] is None:
             self.start[u] = rng.bit_generator.state
         self.blocks[u].append(rng.random(BLOCK))
@@ -124,15 +124,15 @@ class _Uniforms:
             used = int(self.pos[u])
             start = self.start[u]
             if used <= first:
-                e._pos = used
+                e.used = used
                 if start is not None:
-                    e._rng.bit_generator.state = start
+                    e.rng.bit_generator.state = start
                 continue
             b = -(-(used - first) // BLOCK) - 1
-            e._buf = self.blocks[u][b].tolist()
-            e._pos = used - first - b * BLOCK
-            e._rng.bit_generator.state = self.states[u][b]
-            self.cached[id(e)] = (e._buf, self.blocks[u][b])
+            e.block = self.blocks[u][b].tolist()
+            e.used = used - first - b * BLOCK
+            e.rng.bit_generator.state = self.states[u][b]
+            self.cached[id(e)] = (e.block, self.blocks[u][b])
 
 
 class _Symbols:
@@ -217,20 +217,20 @@ class FastForward:
         istate = np.zeros(INT_STATE, dtype=np.int64)
         istate[0] = e._seq
         fstate = np.zeros(FLOAT_STATE)
-        fstate[:4] = (ledger._now, ledger._value, ledger._area, float(len(ledger.target_ids)))
+        fstate[:4] = (*ledger.running(), float(len(ledger.target_ids)))
         ctx_last = np.array(ctx.last_visit_s, dtype=float)
 
-        extra = set().union(*(track.history for track in tracker._tracks.values()),
-                            *(track.current.targets for track in tracker._tracks.values() if track.current))
+        extra = set().union(*(track.history for track in tracker.tracks.values()),
+                            *(track.current.targets for track in tracker.tracks.values() if track.current))
         symbols = _Symbols(list(ctx.target_ids), extra)
         window = tracker.window
-        width = max([window, *(len(t.current.targets) for t in tracker._tracks.values() if t.current)])
+        width = max([window, *(len(t.current.targets) for t in tracker.tracks.values() if t.current)])
         hist = np.zeros((n, window), dtype=np.int64)
         tint = np.zeros((n, 6), dtype=np.int64)  # history length, decisions, checked_at, since, cycle length, head
         cyc = np.zeros((n, width), dtype=np.int64)
         sup = np.zeros(n)
         for u, uav in enumerate(uavs):
-            track = tracker._tracks.get(uav)
+            track = tracker.tracks.get(uav)
             if track is None:
                 tint[u, 2] = -1
                 continue
@@ -265,7 +265,7 @@ class FastForward:
         uniforms.store()
         assert isinstance(e.policy, FastPolicy)
         e.policy.fast_store(arrays)
-        self._store_ledger(out_t[:done], out_f[:done], out_i[:done], uavs, led_last, fstate)
+        self._store_ledger(out_t[:done], out_f[:done], out_i[:done], uavs, fstate)
         self._store_tracker(out_i[:done], uavs, symbols, hist, tint, cyc, sup)
         self._store_engine(done, out_t[:done], out_i[:done], uavs, cur_tgt, cur_f, cur_i, dist, danger,
                            istate, fstate, ctx_last)
@@ -290,22 +290,10 @@ class FastForward:
 
     # ------------------------------------------------------------------ write-back
     def _store_ledger(self, times: np.ndarray, vals: np.ndarray, who: np.ndarray, uavs: list[str],
-                      led_last: np.ndarray, fstate: np.ndarray) -> None:
+                      fstate: np.ndarray) -> None:
         ledger = self.engine.ledger
-        ids = self.engine.ctx.target_ids
-        order = np.argsort(who[:, 1], kind="stable")
-        cuts = np.searchsorted(who[order, 1], np.arange(len(ids) + 1))
-        for i in np.flatnonzero(np.diff(cuts)).tolist():
-            tid = ids[i]
-            ledger._visits[tid].frombytes(times[order[cuts[i]:cuts[i + 1]]].tobytes())
-            ledger._last[tid] = float(led_last[i])
-        ledger._visit_uav.extend(map(uavs.__getitem__, who[:, 0].tolist()))
-        ledger._visit_t.frombytes(times.tobytes())
-        ledger._ev_t.frombytes(times.tobytes())
-        ledger._ev_value.frombytes(np.ascontiguousarray(vals[:, 0]).tobytes())
-        ledger._ev_area.frombytes(np.ascontiguousarray(vals[:, 1]).tobytes())
-        ledger._ev_count.frombytes(np.full(times.size, float(len(ids))).tobytes())
-        ledger._now, ledger._value, ledger._area = (float(x) for x in fstate[:3])
+        ledger.extend_visits(times, who[:, 1], self.engine.ctx.target_ids, who[:, 0], uavs, vals[:, 0], vals[:, 1])
+        assert ledger.running() == tuple(float(x) for x in fstate[:3]), "the compiled ledger state differs"
 
     def _store_tracker(self, who: np.ndarray, uavs: list[str], symbols: _Symbols, hist: np.ndarray,
                        tint: np.ndarray, cyc: np.ndarray, sup: np.ndarray) -> None:
@@ -314,9 +302,9 @@ class FastForward:
         firsts = np.unique(who[:, 0], return_index=True)[1]
         for u in who[np.sort(firsts), 0].tolist():  # new tracks in the order of their first record
             uav = uavs[u]
-            track = tracker._tracks.get(uav)
+            track = tracker.tracks.get(uav)
             if track is None:
-                track = tracker._tracks[uav] = _Track(deque(maxlen=window))
+                track = tracker.tracks[uav] = Track(deque(maxlen=window))
             length, decisions, checked, since, clen, head = (int(x) for x in tint[u])
             names = symbols.names
             ring = hist[u, (head + np.arange(length)) % window].tolist()

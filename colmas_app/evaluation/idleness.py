@@ -157,6 +157,39 @@ class IdlenessLedger:
         self._lives[target_id][-1][1] = t
         self._log()
 
+    def running(self) -> tuple[float, float, float]:
+        """(time of the latest event, I then, ∫I dt up to then): what a batch of visits continues from."""
+        return self._now, self._value, self._area
+
+    def extend_visits(self, times: NDArray[np.float64], targets: NDArray[np.int64], target_ids: Sequence[str],
+                      uavs: NDArray[np.int64], uav_ids: Sequence[str], values: NDArray[np.float64],
+                      areas: NDArray[np.float64]) -> None:
+        """Record a batch of visits made elsewhere (a compiled loop), continuing from :meth:`running`:
+        visit k of ``target_ids[targets[k]]`` by ``uav_ids[uavs[k]]`` at ``times[k]``, after which I(t)
+        was ``values[k]`` and ∫I dt ``areas[k]``. The caller guarantees what :meth:`visit` checks (times
+        in order, existing targets, the same arithmetic); the ledger is then as after the same visits
+        recorded one by one."""
+        n = len(times)
+        if not n:
+            return
+        t = np.ascontiguousarray(times, dtype=np.float64)
+        order = np.argsort(targets, kind="stable")  # each target's visits stay in time order
+        cuts = np.searchsorted(targets[order], np.arange(len(target_ids) + 1))
+        for i in np.flatnonzero(np.diff(cuts)).tolist():
+            tid = target_ids[i]
+            if tid not in self._last:
+                raise ValueError(f"visit of target {tid!r}, which does not exist now")
+            picked = t[order[cuts[i]:cuts[i + 1]]]
+            self._visits[tid].frombytes(picked.tobytes())
+            self._last[tid] = float(picked[-1])
+        self._visit_uav.extend(map(uav_ids.__getitem__, uavs.tolist()))
+        self._visit_t.frombytes(t.tobytes())
+        self._ev_t.frombytes(t.tobytes())
+        self._ev_value.frombytes(np.ascontiguousarray(values, dtype=np.float64).tobytes())
+        self._ev_area.frombytes(np.ascontiguousarray(areas, dtype=np.float64).tobytes())
+        self._ev_count.frombytes(np.full(n, float(len(self._last))).tobytes())
+        self._now, self._value, self._area = float(t[-1]), float(values[-1]), float(areas[-1])
+
     def _appear(self, target_id: str, t: float) -> None:
         self._last[target_id] = t
         self._visits.setdefault(target_id, array("d"))

@@ -35,6 +35,7 @@ __all__ = [
     "Cycle",
     "CyclicPlan",
     "PatternTracker",
+    "Track",
     "canonical_cycle",
     "cycle_schedule",
     "evaluate_cyclic_plans",
@@ -139,12 +140,18 @@ def _frequent_loop(recent: list[str], min_repeats: int) -> Cycle | None:
 
 
 @dataclass
-class _Track:
+class Track:
+    """One UAV's record in a :class:`PatternTracker` (public so a compiled driver can read and restore it)."""
+
     history: deque[str]
+    """Its last ``window`` targets."""
     decisions: int = 0
     checked_at: int = -1
+    """``decisions`` at the latest pattern check."""
     current: Cycle | None = None
+    """The periodic cycle found at the latest check."""
     since: int = 0
+    """``decisions`` when ``current`` was first found (stability is judged from there)."""
     fallback_at: int = -1
     fallback: Cycle | None = None
 
@@ -174,18 +181,19 @@ class PatternTracker:
         self.check_every = check_every
         self.min_repeats = min_repeats
         self.threshold = threshold
-        self._tracks: dict[str, _Track] = {}
+        self.tracks: dict[str, Track] = {}
+        """Each UAV's record, in the order of their first decisions."""
 
     @property
     def uav_ids(self) -> tuple[str, ...]:
         """UAVs that have recorded at least one decision."""
-        return tuple(self._tracks)
+        return tuple(self.tracks)
 
     def record(self, uav_id: str, target_id: str) -> None:
         """The UAV decided to fly to ``target_id`` (or reached it: record one of the two, consistently)."""
-        track = self._tracks.get(uav_id)
+        track = self.tracks.get(uav_id)
         if track is None:
-            track = self._tracks[uav_id] = _Track(deque(maxlen=self.window))
+            track = self.tracks[uav_id] = Track(deque(maxlen=self.window))
         track.history.append(target_id)
         track.decisions += 1
         if track.decisions % self.check_every == 0:
@@ -193,17 +201,17 @@ class PatternTracker:
 
     def history(self, uav_id: str) -> tuple[str, ...]:
         """The last ``window`` actions of the UAV, oldest first."""
-        track = self._tracks.get(uav_id)
+        track = self.tracks.get(uav_id)
         return tuple(track.history) if track else ()
 
     def decisions(self, uav_id: str) -> int:
         """How many decisions the UAV has recorded."""
-        track = self._tracks.get(uav_id)
+        track = self.tracks.get(uav_id)
         return track.decisions if track else 0
 
     def pattern(self, uav_id: str) -> Cycle | None:
         """The UAV's current pattern: periodic if possible, else the most frequent loop, else None."""
-        track = self._tracks.get(uav_id)
+        track = self.tracks.get(uav_id)
         if track is None:
             return None
         self._check(track)
@@ -218,7 +226,7 @@ class PatternTracker:
 
     def stable(self, uav_id: str) -> bool:
         """True when the same periodic cycle has held for the last ``stable_decisions`` decisions."""
-        track = self._tracks.get(uav_id)
+        track = self.tracks.get(uav_id)
         if track is None:
             return False
         self._check(track)
@@ -226,9 +234,9 @@ class PatternTracker:
 
     def converged(self) -> bool:
         """Every UAV seen so far has a stable pattern (False before any decision)."""
-        return bool(self._tracks) and all(self.stable(uav_id) for uav_id in self._tracks)
+        return bool(self.tracks) and all(self.stable(uav_id) for uav_id in self.tracks)
 
-    def _check(self, track: _Track) -> None:
+    def _check(self, track: Track) -> None:
         if track.checked_at == track.decisions:
             return
         track.checked_at = track.decisions

@@ -35,7 +35,7 @@ def softmax_probabilities(values: Sequence[float], temperature: float) -> list[f
 class Explorer:
     """Picks an action index from a list of action values, then decays its exploration level."""
 
-    __slots__ = ("rule", "level", "start", "floor", "decay", "value_scale", "_rng", "_buf", "_pos")
+    __slots__ = ("rule", "level", "start", "floor", "decay", "value_scale", "rng", "block", "used")
 
     def __init__(self, settings: ExplorationSettings, rng: np.random.Generator, *,
                  value_scale: float = 1.0) -> None:
@@ -60,16 +60,18 @@ class Explorer:
         self.decay = float(settings.decay)
         self.value_scale = float(value_scale)
         """Action values are divided by this before the softmax (the learner's value unit)."""
-        self._rng = rng
-        self._buf: list[float] = []
-        self._pos = 0
+        self.rng = rng
+        """The generator uniforms are drawn from, :data:`BLOCK` at a time."""
+        self.block: list[float] = []
+        """The current block of uniforms; ``block[used:]`` are the next draws."""
+        self.used = 0
 
     def _uniform(self) -> float:
-        if self._pos >= len(self._buf):
-            self._buf = self._rng.random(BLOCK).tolist()
-            self._pos = 0
-        u = self._buf[self._pos]
-        self._pos += 1
+        if self.used >= len(self.block):
+            self.block = self.rng.random(BLOCK).tolist()
+            self.used = 0
+        u = self.block[self.used]
+        self.used += 1
         return u
 
     def select(self, values: Sequence[float]) -> int:

@@ -37,10 +37,10 @@ def state_of(e: Engine) -> dict[str, Any]:
     led, tracker, pol = e.ledger, e.tracker, e.policy
     assert isinstance(pol, QLearningPolicy)
     agents = {u: (a.q, list(a.q), a.mine_list, a.prev_q, a.prev_a, a.prev_h, a.prev_leg_s, a.prev_integral,
-                  a.explorer.level, a.explorer._buf[a.explorer._pos:], str(a.explorer._rng.bit_generator.state))
+                  a.explorer.level, a.explorer.block[a.explorer.used:], str(a.explorer.rng.bit_generator.state))
               for u, a in pol.agents.items()}
     tracks = {u: (list(t.history), t.decisions, t.checked_at, t.current, t.since, t.fallback_at, t.fallback)
-              for u, t in tracker._tracks.items()}
+              for u, t in tracker.tracks.items()}
     legs = {u: (leg.target, leg.depart_s, leg.arrive_s, leg.seq, leg.min_s, leg.path.length_m, tuple(leg.goal_xy))
             for u, leg in e.legs.items()}
     return {
@@ -48,7 +48,7 @@ def state_of(e: Engine) -> dict[str, Any]:
         "ledger": (led._last, {t: list(v) for t, v in led._visits.items()}, led._visit_uav, list(led._visit_t),
                    led._now, led._value, led._area, list(led._ev_t), list(led._ev_value), list(led._ev_area),
                    list(led._ev_count), led._lives),
-        "tracker": (list(tracker._tracks), tracks),
+        "tracker": (list(tracker.tracks), tracks),
         "learner": (list(pol.agents), agents, pol._last),
         "engine": (e.time_s, e.decisions, e._seq, e.distance_m, e.danger_crossings, e.last_target, sorted(e.heap),
                    legs),

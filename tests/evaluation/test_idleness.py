@@ -165,3 +165,28 @@ def test_time_must_not_go_back() -> None:
 def test_series_from_visit_mapping() -> None:
     series = idleness_series({"a": [2.0, 4.0], "b": [3.0]}, np.arange(0.0, 6.0))
     assert series.tolist() == [0.0, 2.0, 2.0, 1.0, 1.0, 3.0]
+
+
+def test_a_batch_of_visits_is_the_same_as_one_by_one() -> None:
+    """``extend_visits`` (what the compiled loop hands over) leaves the ledger as ``visit`` does."""
+    ids = ["a", "b", "c"]
+    rng = np.random.default_rng(3)
+    times = np.cumsum(rng.uniform(0.5, 5.0, 40))
+    targets = rng.integers(0, 3, 40)
+    uavs = rng.integers(0, 2, 40)
+    one = IdlenessLedger(ids)
+    one.visit("a", 0.25, "u0")
+    batch = IdlenessLedger(ids)
+    batch.visit("a", 0.25, "u0")
+    values, areas = [], []
+    for t, m, u in zip(times.tolist(), targets.tolist(), uavs.tolist(), strict=True):
+        one.visit(ids[m], t, f"u{u}")
+        _now, value, area = one.running()
+        values.append(value)
+        areas.append(area)
+    batch.extend_visits(times, targets, ids, uavs, ["u0", "u1"], np.array(values), np.array(areas))
+    end = float(times[-1]) + 3.0
+    assert batch.running() == one.running()
+    assert batch.summary(end, steady_from_s=end / 2) == one.summary(end, steady_from_s=end / 2)
+    assert [batch.last_visit(t) for t in ids] == [one.last_visit(t) for t in ids]
+    assert batch.integral(times[10]) == one.integral(times[10])
