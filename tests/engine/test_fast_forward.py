@@ -8,11 +8,13 @@ import sys
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 
 from colmas_app.engine import fast_forward
 from colmas_app.engine.engine import Engine
 from colmas_app.engine.space import EngineSettings
+from colmas_app.evaluation.idleness import idleness_series
 from colmas_app.graphs import build_graph
 from colmas_app.graphs.space import graph_settings, graph_space
 from colmas_app.policies import exploration
@@ -33,7 +35,8 @@ STATIC = {
 
 
 def state_of(e: Engine) -> dict[str, Any]:
-    """Everything a run leaves behind: visits, ledger internals, tracker, learner tables and draws, engine."""
+    """Everything a run leaves behind: visits, the ledger's figures (summary with per-target and per-UAV
+    statistics, I(t) and ∫I dt at the visits), tracker, learner tables and draws, engine."""
     led, tracker, pol = e.ledger, e.tracker, e.policy
     assert isinstance(pol, QLearningPolicy)
     agents = {u: (a.q, list(a.q), a.mine_list, a.prev_q, a.prev_a, a.prev_h, a.prev_leg_s, a.prev_integral,
@@ -45,9 +48,10 @@ def state_of(e: Engine) -> dict[str, Any]:
             for u, leg in e.legs.items()}
     return {
         "visits": [(v.time_s, v.uav, v.target) for v in e.visits],
-        "ledger": (led._last, {t: list(v) for t, v in led._visits.items()}, led._visit_uav, list(led._visit_t),
-                   led._now, led._value, led._area, list(led._ev_t), list(led._ev_value), list(led._ev_area),
-                   list(led._ev_count), led._lives),
+        "ledger": (led.running(), {t: led.last_visit(t) for t in led.target_ids},
+                   led.summary(led.running()[0], steady_from_s=led.running()[0] / 3),
+                   idleness_series(led, np.array([v.time_s for v in e.visits], dtype=float)).tolist(),
+                   [led.integral(v.time_s) for v in list(e.visits)[::7]]),
         "tracker": (list(tracker.tracks), tracks),
         "learner": (list(pol.agents), agents, pol._last),
         "engine": (e.time_s, e.decisions, e._seq, e.distance_m, e.danger_crossings, e.last_target, sorted(e.heap),
