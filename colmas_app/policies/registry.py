@@ -2,7 +2,7 @@
 ``colmas compare --strategies`` accept.
 
 ``qlearning`` is the learner (:class:`colmas_app.policies.qlearning.QLearningPolicy`, imported only
-when asked for); the others are the baselines of :mod:`colmas_app.policies.baselines`.
+when asked for); the others are the baselines of :mod:`colmas_app.policies.baselines` (imported when one is asked for).
 """
 
 from __future__ import annotations
@@ -12,14 +12,6 @@ from collections.abc import Callable
 
 from colmas_app.errors import ColmasError
 from colmas_app.policies.base import Policy
-from colmas_app.policies.baselines import (
-    CyclicPolicy,
-    HpccPolicy,
-    NearestPolicy,
-    PartitionPolicy,
-    RandomPolicy,
-    ReactivePolicy,
-)
 from colmas_app.scenario.model import LearningSettings
 
 __all__ = ["BASELINES", "STRATEGIES", "check_strategy", "make_policy"]
@@ -31,14 +23,24 @@ def _qlearning(settings: LearningSettings) -> Policy:
     return QLearningPolicy(settings)
 
 
+def _baseline(name: str) -> Callable[[LearningSettings], Policy]:
+    """A maker that imports the baselines (and their solvers) only when one is asked for."""
+
+    def make(settings: LearningSettings) -> Policy:
+        from colmas_app.policies import baselines as b
+
+        makers: dict[str, Callable[[], Policy]] = {
+            "cyclic": b.CyclicPolicy, "partition": b.PartitionPolicy, "nearest": b.NearestPolicy,
+            "reactive": lambda: b.ReactivePolicy(settings.actions), "hpcc": b.HpccPolicy, "random": b.RandomPolicy,
+        }
+        return makers[name]()
+
+    return make
+
+
 _MAKERS: dict[str, Callable[[LearningSettings], Policy]] = {
     "qlearning": _qlearning,
-    "cyclic": lambda s: CyclicPolicy(),
-    "partition": lambda s: PartitionPolicy(),
-    "nearest": lambda s: NearestPolicy(),
-    "reactive": lambda s: ReactivePolicy(s.actions),
-    "hpcc": lambda s: HpccPolicy(),
-    "random": lambda s: RandomPolicy(),
+    **{name: _baseline(name) for name in ("cyclic", "partition", "nearest", "reactive", "hpcc", "random")},
 }
 
 STRATEGIES: tuple[str, ...] = tuple(_MAKERS)
