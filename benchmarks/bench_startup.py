@@ -32,10 +32,12 @@ def _cli(*args: str) -> list[str]:
 
 
 def run_once(argv: list[str], *, importtime: bool = False) -> tuple[float, float, int]:
-    """(wall [s], import time [s], peak RSS [KB]) of one fresh process."""
+    """(wall [s], import time [s], peak RSS [KB]) of one fresh process (run outside the source tree, so
+    ``PYTHONPATH`` decides which checkout is measured)."""
     cmd = [argv[0], "-X", "importtime", *argv[1:]] if importtime else argv
     t0 = time.perf_counter()
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, cwd=ROOT)
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                            cwd=tempfile.gettempdir())
     _stderr = proc.stderr.read() if proc.stderr is not None else ""
     _pid, status, usage = os.wait4(proc.pid, 0)
     wall = time.perf_counter() - t0
@@ -64,6 +66,9 @@ def main() -> None:
             f"colmas run (5×25, {args.short_s:.0e} s)": _cli("run", str(SCENARIO), "-o", out, "--sim-time",
                                                             str(args.short_s), "--json"),
         }
+        import colmas_app
+
+        print(f"measuring {Path(colmas_app.__file__).parent}")
         print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs (figures are upper bounds when loaded)")
         print(f"{'command':34s} {'wall s':>8s} {'imports s':>10s} {'import share':>13s}")
         for name, argv in commands.items():
