@@ -173,13 +173,16 @@ class Engine:
         if policy is None:
             raise RuntimeError("this engine has no policy: drive it with advance() and act()")
         self._batch = stop is None and self.fast_forward is not False
+        loop = self._loop
         try:
             decision = self.advance(until_s)
-            while decision is not None:
-                self.act(policy.choose(decision.uav, decision.at, self.ctx))
+            while decision is not None:  # advance() and act(), inlined: this is the plain loop's hot path
+                self._pending = None
+                loop.send(policy.choose(decision.uav, decision.at, self.ctx))
                 if stop is not None and stop():
                     return
-                decision = self.advance(until_s)
+                out = loop.send(None)
+                decision = self._pending = out if out.__class__ is Decision else None  # type: ignore[assignment]
         finally:
             self._batch = False
 
@@ -324,7 +327,8 @@ class Engine:
                 continue
             self.time_s = t
             yield from self._arrive(uav, t)
-            yield from self._drain()
+            if self._queue:
+                yield from self._drain()
             if switch_at is not None and self.decisions >= switch_at:
                 switch_at = None
                 self._fast_advance(t_end)
@@ -464,7 +468,12 @@ class _RewardState:
         self.came_from: dict[str, int] = {}
         """Target index of each UAV's previous decision (absent: away from a target, or the world changed since)."""
         self.integral_at: dict[str, float] = {}
-        self.cost_m = np.array(ctx.cost_m, dtype=float)
+        self._legs(ctx)
+
+    def _legs(self, ctx: PatrolContext) -> None:
+        """Leg costs [m] as of this world change (nested lists: indexed at every decision) and speeds."""
+        self.cost_m: list[list[float]] = np.asarray(ctx.cost_m, dtype=float).tolist()
+        self.speed_mps = {u: max(ctx.speed_mps.get(u, 1.0), 1e-9) for u in ctx.uav_ids}
 
     def decide(self, uav: str, at: int | None, reward: Reward, ctx: PatrolContext) -> float | None:
         """Book-keep a decision of ``uav`` at target index ``at`` and return the reward of the leg it ends."""
@@ -474,14 +483,17 @@ class _RewardState:
             self.came_from.pop(uav, None)
         else:
             t = ctx.time_s
-            mine = self.mine.setdefault(uav, [-math.inf] * len(self.seen))
-            found = t - self.seen[at]
-            own = mine[at] == self.seen[at]
-            self.seen[at] = t
+            mine = self.mine.get(uav)
+            if mine is None:
+                mine = self.mine[uav] = [-math.inf] * len(self.seen)
+            seen = self.seen
+            found = t - seen[at]
+            own = mine[at] == seen[at]
+            seen[at] = t
             mine[at] = t
             prev = self.came_from.get(uav)
             if prev is not None:
-                leg_s = float(self.cost_m[prev, at]) / max(ctx.speed_mps.get(uav, 1.0), 1e-9)
+                leg_s = self.cost_m[prev][at] / self.speed_mps.get(uav, 1.0)
                 value = reward(Transition(uav, prev, at, t, found, own, leg_s, integral - self.integral_at[uav]), ctx)
             self.came_from[uav] = at
         self.integral_at[uav] = integral
@@ -493,4 +505,4 @@ class _RewardState:
                      for u, row in self.mine.items()}
         self.seen = [float(v) for v in ctx.last_visit_s]
         self.came_from.clear()
-        self.cost_m = np.array(ctx.cost_m, dtype=float)
+        self._legs(ctx)

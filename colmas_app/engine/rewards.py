@@ -23,8 +23,7 @@ temperatures mean the same on every scenario (:func:`colmas_app.policies.scales.
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
-from typing import Protocol, TypeVar
+from typing import NamedTuple, Protocol, TypeVar
 
 from colmas_app.policies.base import PatrolContext
 from colmas_app.policies.scales import TERRITORY_WEIGHT, TRAVEL_WEIGHT, reward_scales
@@ -32,9 +31,9 @@ from colmas_app.policies.scales import TERRITORY_WEIGHT, TRAVEL_WEIGHT, reward_s
 __all__ = ["REWARDS", "ColmasReward", "Reward", "TeamReward", "Transition", "make_reward", "register_reward"]
 
 
-@dataclass(frozen=True, slots=True)
-class Transition:
-    """UAV ``uav``'s leg from target ``came_from`` to target ``at`` (indices in ``ctx.target_ids``)."""
+class Transition(NamedTuple):
+    """UAV ``uav``'s leg from target ``came_from`` to target ``at`` (indices in ``ctx.target_ids``; a tuple:
+    one is built at every decision)."""
 
     uav: str
     came_from: int
