@@ -25,7 +25,7 @@ from typing import TYPE_CHECKING, Literal
 import numpy as np
 
 from colmas_app.engine.legs import Decision, Leg, Visit, constraints_of, moved
-from colmas_app.engine.rewards import Reward, Transition, make_reward
+from colmas_app.engine.rewards import Reward, RewardBook, make_reward
 from colmas_app.engine.space import EngineSettings, Space
 from colmas_app.errors import ColmasError
 from colmas_app.evaluation.idleness import IdlenessLedger
@@ -126,7 +126,7 @@ class Engine:
         self.reward: Reward = make_reward(self.settings.reward_name)
         self.ctx = self._make_context()
         self.reward.reset(self.ctx)
-        self.reward_state = _RewardState(self.ctx)
+        self.reward_state = RewardBook(self.ctx)
         starts = [(u, np.array(spec.start_xy, dtype=float)) for u, spec in space.uavs.items()]
         # every UAV's start costs before reset, so a policy can plan the whole team (partition's assignment)
         for (u, _), c in zip(starts, space.costs_from_many(starts), strict=True):
@@ -455,54 +455,3 @@ class Engine:
             return False
         need = self.settings.learning.stable_decisions
         return all(self.tracker.decisions(u) - self._decisions_at_change.get(u, 0) >= need for u in self.space.uavs)
-
-
-class _RewardState:
-    """What the reward of a transition depends on, kept by the engine: per target the time of the last
-    visit that ended a leg, per UAV when it last ended a leg at each target, where its previous decision
-    was made and the idleness integral then; plus the leg costs as of the last world change."""
-
-    def __init__(self, ctx: PatrolContext) -> None:
-        self.seen = [float(v) for v in ctx.last_visit_s]
-        self.mine: dict[str, list[float]] = {u: [-math.inf] * len(self.seen) for u in ctx.uav_ids}
-        self.came_from: dict[str, int] = {}
-        """Target index of each UAV's previous decision (absent: away from a target, or the world changed since)."""
-        self.integral_at: dict[str, float] = {}
-        self._legs(ctx)
-
-    def _legs(self, ctx: PatrolContext) -> None:
-        """Leg costs [m] as of this world change (nested lists: indexed at every decision) and speeds."""
-        self.cost_m: list[list[float]] = np.asarray(ctx.cost_m, dtype=float).tolist()
-        self.speed_mps = {u: max(ctx.speed_mps.get(u, 1.0), 1e-9) for u in ctx.uav_ids}
-
-    def decide(self, uav: str, at: int | None, reward: Reward, ctx: PatrolContext) -> float | None:
-        """Book-keep a decision of ``uav`` at target index ``at`` and return the reward of the leg it ends."""
-        value = None
-        integral = ctx.idleness_integral
-        if at is None:
-            self.came_from.pop(uav, None)
-        else:
-            t = ctx.time_s
-            mine = self.mine.get(uav)
-            if mine is None:
-                mine = self.mine[uav] = [-math.inf] * len(self.seen)
-            seen = self.seen
-            found = t - seen[at]
-            own = mine[at] == seen[at]
-            seen[at] = t
-            mine[at] = t
-            prev = self.came_from.get(uav)
-            if prev is not None:
-                leg_s = self.cost_m[prev][at] / self.speed_mps.get(uav, 1.0)
-                value = reward(Transition(uav, prev, at, t, found, own, leg_s, integral - self.integral_at[uav]), ctx)
-            self.came_from[uav] = at
-        self.integral_at[uav] = integral
-        return value
-
-    def world_changed(self, ctx: PatrolContext, old_ids: list[str]) -> None:
-        """Targets or costs changed: re-index by id, forget the legs in flight (their rewards are not given)."""
-        self.mine = {u: [dict(zip(old_ids, row, strict=True)).get(t, -math.inf) for t in ctx.target_ids]
-                     for u, row in self.mine.items()}
-        self.seen = [float(v) for v in ctx.last_visit_s]
-        self.came_from.clear()
-        self._legs(ctx)
