@@ -16,29 +16,6 @@ from colmas_app.errors import ColmasError, ScenarioError
 
 __all__ = ["main"]
 
-def open_space(path: str | None, *, uavs: int | None, seed: int | None, sim_time_s: float | None) -> Any:
-    """A Space for a scenario file, a benchmark graph file or a classic map name (``--uavs``: a graph's team size)."""
-    from colmas_app.graphs.maps import is_graph_ref
-
-    if is_graph_ref(path):
-        from colmas_app.graphs.maps import load_map
-        from colmas_app.graphs.space import graph_scenario
-
-        if uavs is None:
-            uavs = 1
-        if uavs < 1:
-            raise ColmasError(f"--uavs must be at least 1, got {uavs}")
-        return graph_scenario(load_map(str(path)), uavs, seed=seed or 0,
-                              horizon_s=sim_time_s if sim_time_s is not None else None)
-    if uavs is not None:
-        raise ColmasError("--uavs applies to benchmark graphs (.xml, .graph, classic map names); "
-                         "a scenario file lists its UAVs")
-    from colmas_app.world.load import open_scenario
-
-    _scenario, world = open_scenario(path, seed=seed)  # the seed drives moving targets too
-    return world
-
-
 def cmd_validate(args: argparse.Namespace) -> int:
     from colmas_app.world.load import open_scenario
 
@@ -77,6 +54,8 @@ def _check_run_options(args: argparse.Namespace) -> None:
 def _inputs(space: Any, scenario_path: str) -> list[str]:
     """The files a run reads: the scenario and its DEM."""
     files = [scenario_path]
+    if space.scenario is None:  # a benchmark graph
+        return files
     dem = space.scenario.settings.terrain.dem
     base = space.scenario.base_dir
     if dem is not None:
@@ -85,7 +64,8 @@ def _inputs(space: Any, scenario_path: str) -> list[str]:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from colmas_app.engine.headless import run_headless
+    from colmas_app.experiments.headless import run_headless
+    from colmas_app.experiments.spaces import open_space
     from colmas_app.export.solution import solution_geojson, summary_dict, write_solution
     from colmas_app.policies.registry import check_strategy, make_policy
     from colmas_app.scenario.atomic import check_output_path
@@ -96,19 +76,17 @@ def cmd_run(args: argparse.Namespace) -> int:
         if value and not Path(value).parent.exists():
             raise ColmasError(f"{flag} {value}: the folder {Path(value).parent} does not exist; create it or choose "
                               "another path")
-    space = open_space(args.scenario, uavs=args.uavs, seed=args.seed, sim_time_s=args.sim_time)
+    space, settings, terrain = open_space(args.scenario, uavs=args.uavs, seed=args.seed, sim_time_s=args.sim_time)
     out = check_output_path(args.output, inputs=_inputs(space, args.scenario))
-    if (args.plan or args.kml) and getattr(space, "terrain", None) is None:
+    if (args.plan or args.kml) and terrain is None:
         raise ColmasError("--plan/--kml need a geographic scenario (GeoJSON on a terrain), not a benchmark graph")
-    settings = space.scenario.settings
     strategy = check_strategy(args.strategy or settings.learning.strategy)
     policy = make_policy(strategy, settings.learning)
-    result = run_headless(space, policy, strategy=strategy, sim_time_s=args.sim_time,
+    result = run_headless(space, policy, strategy=strategy, settings=settings, sim_time_s=args.sim_time,
                           until_converged=args.until_converged, seed=args.seed,
                           progress=_progress_bar(args.json))
     if not args.json and sys.stderr.isatty():
         sys.stderr.write("\n")
-    terrain = getattr(space, "terrain", None)
     sol = solution_geojson(result.engine, terrain, strategy=strategy, plan=result.plan, run_time_s=result.wall_s)
     write_solution(args.output, sol)
     if terrain is not None and (args.plan or args.kml):
@@ -148,7 +126,8 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
-    from colmas_app.evaluation.compare import compare, format_table, plot, to_csv, to_json
+    from colmas_app.experiments.compare import compare, format_table, plot, to_csv, to_json
+    from colmas_app.experiments.spaces import open_space
     from colmas_app.policies.registry import STRATEGIES, check_strategy
 
     names = [s.strip() for s in args.strategies.split(",")] if args.strategies else list(STRATEGIES)
@@ -156,14 +135,9 @@ def cmd_compare(args: argparse.Namespace) -> int:
         check_strategy(n)
     if args.seeds < 1:
         raise ColmasError(f"--seeds must be at least 1, got {args.seeds}")
-    probe = open_space(args.scenario, uavs=args.uavs, seed=0, sim_time_s=args.sim_time)
-    horizon = args.sim_time or probe.scenario.settings.simulation.horizon_s
-
-    def factory() -> Any:
-        return open_space(args.scenario, uavs=args.uavs, seed=0, sim_time_s=args.sim_time)
-
-    result = compare(factory, names, seeds=list(range(args.seeds)), horizon_s=horizon,
-                     warmup_fraction=probe.scenario.settings.simulation.warmup_fraction)
+    space, settings, _terrain = open_space(args.scenario, uavs=args.uavs, seed=0, sim_time_s=args.sim_time)
+    horizon = args.sim_time or settings.horizon_s
+    result = compare(lambda: space, names, seeds=list(range(args.seeds)), horizon_s=horizon, settings=settings)
     if args.plot:
         plot(result, args.plot)
     if args.csv:

@@ -15,13 +15,12 @@ the oldest of them (figures of a long run cover that window), so memory stays fl
 from __future__ import annotations
 
 import contextlib
-import dataclasses
 import math
 import threading
 import time
 import traceback
 from collections.abc import Callable, Iterator
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
@@ -30,8 +29,9 @@ from colmas_app.engine.snapshot import PatternView, Snapshot, Trails, pattern_vi
 from colmas_app.errors import ColmasError
 from colmas_app.limits import MAX_LIVE_VISITS_KEPT, WATCHDOG_DECISIONS
 from colmas_app.scenario.model import Scenario
-from colmas_app.terrain import Terrain
-from colmas_app.world.world import World
+
+if TYPE_CHECKING:
+    from colmas_app.terrain import Terrain
 
 __all__ = ["SimulationRunner", "Status", "StalledError"]
 
@@ -68,7 +68,6 @@ class SimulationRunner:
         self.policy_factory = policy_factory
         self.watchdog_decisions = watchdog_decisions
         self.visits_kept = visits_kept
-        self.visits_dropped = 0
         """Visits counted but no longer kept (the oldest)."""
         self._waiting = 0
         """Commands waiting for the lock: while any, the engine stops at its next decision."""
@@ -90,13 +89,14 @@ class SimulationRunner:
 
     # ------------------------------------------------------------------ commands
     def _build(self) -> None:
+        from colmas_app.world.world import World  # the engine package never imports the world at import time
+
         world = World(self.scenario, self.terrain)
         self.engine = Engine(world, self.policy_factory(self.strategy, self.scenario))
         self.trails.clear()
         self._series_t.clear()
         self._series_v.clear()
         self._pattern_cache.clear()
-        self.visits_dropped = 0
         self._stalled_at = (-1.0, 0)
 
     @property
@@ -229,10 +229,9 @@ class SimulationRunner:
                 if view is not None:
                     patterns[u] = PatternView(view.uav, view.targets, view.polyline, view.length_m, view.period_s,
                                               e.tracker.stable(u))
-            snap = take_snapshot(e, status=self.status, strategy=self.strategy, trails=self.trails,
+            return take_snapshot(e, status=self.status, strategy=self.strategy, trails=self.trails,
                                  series=(np.array(self._series_t), np.array(self._series_v)),
                                  patterns=patterns, message=self.message)
-            return dataclasses.replace(snap, visits=snap.visits + self.visits_dropped)
 
     def solution(self) -> dict[str, Any]:
         """The current solution as GeoJSON (same format as ``colmas run``)."""
@@ -263,10 +262,10 @@ class SimulationRunner:
     def _record(self) -> None:
         e = self.engine
         excess = len(e.visits) - self.visits_kept
-        if excess > self.visits_kept // 4:  # trimmed in batches: deleting from a list's head is O(n)
+        if excess > self.visits_kept // 4:  # trimmed in batches (the ledger's cut is O(n))
             e.ledger.forget_before(e.visits[excess].time_s)  # the idleness history goes with the visits
-            del e.visits[:excess]
-            self.visits_dropped += excess
+            for _ in range(excess):
+                e.visits.popleft()
         t = e.time_s
         self.trails.record(t, e.positions())
         if t > 0 and (not self._series_t or t > self._series_t[-1]):

@@ -1,1 +1,5 @@
-"""Experiments over many runs: studies swept over a dask cluster (:mod:`colmas_app.experiments.sweep`)."""
+"""Experiments on top of the engine: headless runs, fixed-plan evaluation, strategy comparisons, and
+studies swept over a dask cluster (:mod:`colmas_app.experiments.sweep`).
+
+The engine never imports this package; it imports the engine.
+"""

@@ -19,7 +19,7 @@ Relative paths are read from the study file's folder. Every problem of the file 
 A :class:`Cell` is one run: its :attr:`Cell.key` hashes what determines the result (the scenario's
 *content*, strategy, team size, parameters, seed, horizon), so a rerun recognises finished cells even
 when the study file is moved or reordered. :func:`run_cell` runs one cell through
-:func:`colmas_app.evaluation.compare.compare` (the same figures as ``colmas compare``) and returns its
+:func:`colmas_app.experiments.compare.compare` (the same figures as ``colmas compare``) and returns its
 result row; it never raises: a failing cell comes back with ``status = "failed"`` and the error.
 """
 
@@ -277,21 +277,27 @@ def _graph(path: str, digest: str) -> Any:
     return load_graph(path)
 
 
-def build_space(cell: Cell) -> Any:
-    """The engine space of one cell, with its team size and parameters applied."""
+def build_space(cell: Cell) -> tuple[Any, Any]:
+    """The engine space of one cell and its engine settings, with its team size and parameters applied."""
+    from colmas_app.engine.space import EngineSettings
+
     params = dict(cell.params)
     speed = params.pop(SPEED, None)
     if cell.is_graph:
-        from colmas_app.graphs.space import graph_scenario
+        from colmas_app.graphs.space import graph_settings, graph_space
+        from colmas_app.scenario.model import Settings
 
         assert cell.uavs is not None  # read_study requires team sizes with graphs
         # a classic map is found in this worker's own installation when its paths differ from the client's
         path = cell.path if Path(cell.path).is_file() else str(resolve_map(cell.scenario))
-        space = graph_scenario(_graph(path, cell.digest), cell.uavs, seed=0, horizon_s=cell.horizon_s)
-        space.scenario = dataclasses.replace(space.scenario, settings=_with_settings(space.scenario.settings, params))
+        graph = _graph(path, cell.digest)
+        space = graph_space(graph, cell.uavs, seed=0)
+        base = _with_settings(Settings(), params)  # a graph has no scenario: the defaults, with the cell's parameters
+        settings = graph_settings(graph, seed=0, horizon_s=cell.horizon_s, learning=base.learning,
+                                  warmup_fraction=base.simulation.warmup_fraction)
         if speed is not None:  # the graph space reads speeds when it prices a leg
             space.uavs = {u: dataclasses.replace(spec, speed_mps=float(speed)) for u, spec in space.uavs.items()}
-        return space
+        return space, settings
     from colmas_app.scenario import read_scenario
     from colmas_app.world.load import build_world
 
@@ -304,19 +310,16 @@ def build_space(cell: Cell) -> Any:
         team = team[: cell.uavs]
     if speed is not None:
         team = tuple(dataclasses.replace(u, speed_mps=float(speed)) for u in team)
-    settings = _with_settings(scenario.settings, params)
-    if cell.horizon_s is not None:
-        settings = dataclasses.replace(settings, simulation=dataclasses.replace(settings.simulation,
-                                                                                horizon_s=cell.horizon_s))
     keep = {u.id for u in team}
-    scenario = dataclasses.replace(scenario, settings=settings, uavs=team,
+    scenario = dataclasses.replace(scenario, settings=_with_settings(scenario.settings, params), uavs=team,
                                    constraints=tuple(c for c in scenario.constraints if c.uav in keep))
-    return build_world(scenario, seed=0)  # like `colmas compare`: the seed varies the run, not the layout
+    # like `colmas compare`: the seed varies the run, not the layout
+    return build_world(scenario, seed=0), EngineSettings.from_scenario(scenario, horizon_s=cell.horizon_s)
 
 
 def row_columns() -> list[tuple[str, str]]:
     """(column, pyarrow type name) of a result row, in order."""
-    from colmas_app.evaluation.compare import FIGURES
+    from colmas_app.experiments.compare import FIGURES
 
     head = [("cell", "string"), ("scenario", "string"), ("scenario_name", "string"), ("strategy", "string"),
             ("uavs", "int64"), ("params", "string"), ("seed", "int64"), ("horizon_s", "float64"),
@@ -339,15 +342,13 @@ def cell_row(cell: Cell, **values: Any) -> dict[str, Any]:
 
 def run_cell(cell: Cell) -> dict[str, Any]:
     """Run one cell and return its row; any error is caught and recorded in the row (``status = failed``)."""
-    from colmas_app.evaluation.compare import FIGURES, compare
+    from colmas_app.experiments.compare import FIGURES, compare
 
     t0, cpu0 = time.perf_counter(), time.process_time()
     try:
-        space = build_space(cell)
-        settings = space.scenario.settings
-        horizon = cell.horizon_s if cell.horizon_s is not None else settings.simulation.horizon_s
-        result = compare(lambda: space, [cell.strategy], seeds=[cell.seed], horizon_s=horizon,
-                         warmup_fraction=settings.simulation.warmup_fraction)
+        space, settings = build_space(cell)
+        horizon = settings.horizon_s
+        result = compare(lambda: space, [cell.strategy], seeds=[cell.seed], horizon_s=horizon, settings=settings)
         run = result.strategies[cell.strategy].runs[0]
         return cell_row(cell, status="ok", scenario_name=result.space_name or Path(cell.scenario).stem,
                         uavs=len(space.uavs), horizon_s=float(horizon),

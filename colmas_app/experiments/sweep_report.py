@@ -1,7 +1,7 @@
 """``colmas sweep report RESULTS``: a Markdown table and PNG plots of a study's results folder.
 
 Rows are grouped by scenario, parameters, strategy and team size; each group shows the steady-state
-figures of :mod:`colmas_app.evaluation.compare` as mean ± sample standard deviation over its seeds
+figures of :mod:`colmas_app.experiments.compare` as mean ± sample standard deviation over its seeds
 (the P/2 convention for ``average idleness``). One plot per scenario and parameter combination:
 average idleness against team size, one line per strategy (mean over seeds, error bar = standard
 deviation, shaded band = min-max). Failed cells are listed with their errors.

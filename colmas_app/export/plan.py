@@ -102,7 +102,8 @@ def _geofence(engine: Engine, terrain: Terrain) -> dict[str, Any]:
     from colmas_app.world.world import zone_geometry
 
     circles, polygons = [], []
-    for z in engine.space.scenario.zones:
+    scenario = engine.space.scenario
+    for z in scenario.zones if scenario is not None else ():
         if z.kind != "no_flight_zone":
             continue
         if z.centre is not None and z.radius_m is not None:

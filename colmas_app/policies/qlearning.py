@@ -24,21 +24,10 @@ target at a visit, c̄ the mean travel cost; the paper's reward by M·(S/2)·(c�
 mean the same on every scenario and horizon. Initial values: Q₀ = initial_q / (1 − γ) (optimistic) for
 ``paper``, Q̃₀ = 0 for ``colmas``.
 
-Measured (lab event loop, straight flight at 25 m/s, 25 targets / 5 UAVs in a 10 km square, 8 random
-layouts, 10⁶ s, steady idleness ÷ L/(2nv), median [max]): the notes' design (state = last target, most
-idle candidate, headings; reward = idleness found) 1.41 at best over a 24-point grid, 2.4-2.9 at the
-default settings, no better with tour links; the paper's reward 23-130; a difference reward
-(g_before·g_after, a visit's exact marginal value) 1.5-2.5 or abandoned targets; a habit bonus
-(repeat the last action) worse; the rule "most idle candidate no one heads to" 1.21 [1.30] on
-3-nearest, 1.30 with tour links; adding the territory bias (b = 2) 1.14 [1.20]; adding travel cost
-κ = 6 (b = 1) 1.06 [1.14], κ ≥ 10 worse. A fixed κ over-weights travel where legs are long against
-idleness (Experiment 3: hub-and-spoke patterns that never settled), hence κ ∝ M/n. This design
-(b = 1.5, κ = 1.2·M/n, tour links): 25×5 1.07 [1.15] and 1.04 [1.12] on two layout sets, 1×4 1.00,
-2×4 0.82, 3×10 1.02, 100×10 1.19 (the rule: 1.00, 1.15, 1.14, 2.2); Experiment 3 settles on the
-partition optimum after the zone appears; ``scenarios/paper_25targets_5uavs.geojson`` through the
-engine converges after 1.4·10⁵ simulated s, at 1.02 online and 1.01 as extracted plans. Territories
-(each UAV keeping "its" targets) cut the interference that caps the reactive rules, and make the
-patterns clean cycles (extracted plan ≈ online figure). The learned Q̃ adds little on average.
+Why this design, and what else was measured (the paper's reward, difference rewards, habit bonuses,
+the reactive rules, the territory and travel weights): ``docs/learning.md``. The reward of each
+transition is computed by the environment (:mod:`colmas_app.engine.rewards`) and read from
+``ctx.rewards``; the learner never computes it.
 """
 
 from __future__ import annotations
@@ -51,6 +40,7 @@ import numpy as np
 from colmas_app.policies.base import PatrolContext
 from colmas_app.policies.candidates import CandidateMode, CandidateSets, build_candidates
 from colmas_app.policies.exploration import Explorer
+from colmas_app.policies.scales import TERRITORY_WEIGHT, TRAVEL_WEIGHT, reward_scales
 from colmas_app.scenario.model import LearnerDesign, LearningSettings
 
 __all__ = [
@@ -65,12 +55,6 @@ __all__ = [
     "shared_tour",
 ]
 
-TERRITORY_WEIGHT = 1.5
-"""b: a candidate this UAV visited last counts (1 + b) times its idleness."""
-TRAVEL_WEIGHT = 1.2
-"""κ = this × M/n: seconds of idleness one second of flight is worth giving up. A UAV collects about M/n
-seconds of idleness per second of flight (each of its visits finds ≈ M·leg/n), so M/n is the price of
-its time (the average-reward correction r − ρ·Δt); 1.2 measured best (κ = 6 on 25 targets / 5 UAVs)."""
 BUSY_PENALTY = 1e6
 """Subtracted from candidates another UAV is heading to (they are chosen only when all are)."""
 COLMAS_TEMPERATURE_UNIT = 0.1
@@ -91,18 +75,6 @@ def shared_tour(cost_m: np.ndarray) -> list[int]:
     finite = np.isfinite(cost_m)
     big = 10.0 * float(cost_m[finite].max()) if finite.any() else 1.0
     return [int(i) for i in solve_tour(np.where(finite, cost_m, big))]
-
-
-def reward_scales(ctx: PatrolContext) -> tuple[float, float]:
-    """(S, mean leg time): a target's idleness at a visit and one leg's duration under a random walk [s]."""
-    m = len(ctx.target_ids)
-    n = max(1, len(ctx.uav_ids))
-    off = ~np.eye(m, dtype=bool) & np.isfinite(ctx.cost_m)
-    mean_cost = float(ctx.cost_m[off].mean()) if off.any() else 1.0
-    speeds = [v for v in ctx.speed_mps.values() if v > 0]
-    speed = float(np.mean(speeds)) if speeds else 1.0
-    leg_s = max(mean_cost / speed, 1e-9)
-    return max(m * leg_s / n, 1e-9), leg_s
 
 
 @dataclass(slots=True)
@@ -249,14 +221,10 @@ class _CandidatePolicy:
         if ctx.version != self._version or len(ctx.target_ids) != len(self._ids):
             self.world_changed(ctx)
 
-    def _arrive(self, agent: _Agent, i: int, t: float) -> tuple[float, bool]:
-        """Record a visit of target i at t: (idleness found, whether this UAV was its last visitor)."""
-        last = self._last
-        found = t - last[i]
-        own = agent.mine_list[i] == last[i]
-        last[i] = t
+    def _arrive(self, agent: _Agent, i: int, t: float) -> None:
+        """Record a visit of target i at t in the learner's memory (last visits, and this UAV's own)."""
+        self._last[i] = t
         agent.mine_list[i] = t
-        return found, own
 
     def _choose_away(self, uav: str, ctx: PatrolContext) -> str:
         """Away from any target (start, re-routed leg): the most idle of the k nearest allowed targets
@@ -350,27 +318,26 @@ class QLearningPolicy(_CandidatePolicy):
             return self._choose_away(uav, ctx)
         agent = self.agents[uav]
         t = ctx.time_s
-        found, own = self._arrive(agent, i, t)
+        self._arrive(agent, i, t)
         key = (self._ids[i],)
         q = agent.q.get(key)
         if q is None:
             q = agent.q[key] = [self.q0] * len(agent.cands[i])
         s = self.settings
         if self.learner == "paper":
-            integral = ctx.idleness_integral
-            if agent.prev_q is not None:
-                r = -((integral - agent.prev_integral) / ctx.horizon_s) / self._paper_scale
+            r = ctx.rewards.get(uav)
+            if agent.prev_q is not None and r is not None:
                 pq, pa = agent.prev_q, agent.prev_a
                 pq[pa] = (1.0 - s.alpha) * pq[pa] + s.alpha * (r + s.gamma * max(q))
-            agent.prev_integral = integral
+            agent.prev_integral = ctx.idleness_integral  # the compiled mirror computes the team reward from it
             a = agent.explorer.select(q)
         else:
-            a = self._choose_colmas(agent, i, t, q, found, own, ctx)
+            a = self._choose_colmas(agent, i, t, q, ctx.rewards.get(uav), ctx)
         agent.prev_q = q
         agent.prev_a = a
         return agent.cand_ids[i][a]
 
-    def _choose_colmas(self, agent: _Agent, i: int, t: float, q: list[float], found: float, own: bool,
+    def _choose_colmas(self, agent: _Agent, i: int, t: float, q: list[float], r: float | None,
                        ctx: PatrolContext) -> int:
         last = self._last
         mine = agent.mine_list
@@ -385,16 +352,13 @@ class QLearningPolicy(_CandidatePolicy):
             h = ((idle + bonus * idle if mine[j] == seen else idle) - travel) * inv
             prior.append(h)
             total.append(h + q[p] - BUSY_PENALTY if tid in heads else h + q[p])
-        if agent.prev_q is not None:
-            leg = agent.prev_leg_s
-            gain = found - leg
-            r = ((gain + bonus * gain if own else gain) - self._travel * leg) * inv
+        if agent.prev_q is not None and r is not None:
             pq, pa = agent.prev_q, agent.prev_a
             s = self.settings
             pq[pa] += s.alpha * (r + s.gamma * max(total) - agent.prev_h - pq[pa])
         a = agent.explorer.select(total)
         agent.prev_h = prior[a]
-        agent.prev_leg_s = agent.legs_s[i][a]
+        agent.prev_leg_s = agent.legs_s[i][a]  # the compiled mirror computes the reward from it
         return a
 
     def _carry_over(self, agent: _Agent, old_cands: tuple[tuple[str, ...], ...], old_ids: list[str]) -> None:

@@ -86,8 +86,8 @@ class PreferenceContext:
 
     def learner(self, sim_time_s: float, *, seed: int = 0) -> Candidate:
         """The Q-learner's extracted patterns after a headless run (targets it missed inserted cheaply)."""
-        from colmas_app.engine.headless import run_headless
-        from colmas_app.evaluation.plans import cover_targets
+        from colmas_app.experiments.headless import run_headless
+        from colmas_app.experiments.plans import cover_targets
         from colmas_app.policies.registry import make_policy
 
         result = run_headless(self.world, make_policy("qlearning", self.world.scenario.settings.learning),

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pytest
 
-import colmas_app.engine.headless as headless
+import colmas_app.experiments.headless as headless
 from colmas_app.cli import main
 from colmas_app.errors import ColmasError
 from colmas_app.scenario import atomic

@@ -8,12 +8,15 @@ import sys
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 
 from colmas_app.engine import fast_forward
 from colmas_app.engine.engine import Engine
+from colmas_app.engine.space import EngineSettings
+from colmas_app.evaluation.idleness import idleness_series
 from colmas_app.graphs import build_graph
-from colmas_app.graphs.space import graph_scenario
+from colmas_app.graphs.space import graph_settings, graph_space
 from colmas_app.policies import exploration
 from colmas_app.policies.qlearning import MostIdleCandidatePolicy, QLearningPolicy
 from colmas_app.world.load import open_scenario
@@ -32,26 +35,29 @@ STATIC = {
 
 
 def state_of(e: Engine) -> dict[str, Any]:
-    """Everything a run leaves behind: visits, ledger internals, tracker, learner tables and draws, engine."""
+    """Everything a run leaves behind: visits, the ledger's figures (summary with per-target and per-UAV
+    statistics, I(t) and ∫I dt at the visits), tracker, learner tables and draws, engine."""
     led, tracker, pol = e.ledger, e.tracker, e.policy
     assert isinstance(pol, QLearningPolicy)
     agents = {u: (a.q, list(a.q), a.mine_list, a.prev_q, a.prev_a, a.prev_h, a.prev_leg_s, a.prev_integral,
-                  a.explorer.level, a.explorer._buf[a.explorer._pos:], str(a.explorer._rng.bit_generator.state))
+                  a.explorer.level, a.explorer.block[a.explorer.used:], str(a.explorer.rng.bit_generator.state))
               for u, a in pol.agents.items()}
     tracks = {u: (list(t.history), t.decisions, t.checked_at, t.current, t.since, t.fallback_at, t.fallback)
-              for u, t in tracker._tracks.items()}
+              for u, t in tracker.tracks.items()}
     legs = {u: (leg.target, leg.depart_s, leg.arrive_s, leg.seq, leg.min_s, leg.path.length_m, tuple(leg.goal_xy))
             for u, leg in e.legs.items()}
     return {
         "visits": [(v.time_s, v.uav, v.target) for v in e.visits],
-        "ledger": (led._last, {t: list(v) for t, v in led._visits.items()}, led._visit_uav, list(led._visit_t),
-                   led._now, led._value, led._area, list(led._ev_t), list(led._ev_value), list(led._ev_area),
-                   list(led._ev_count), led._lives),
-        "tracker": (list(tracker._tracks), tracks),
+        "ledger": (led.running(), {t: led.last_visit(t) for t in led.target_ids},
+                   led.summary(led.running()[0], steady_from_s=led.running()[0] / 3),
+                   idleness_series(led, np.array([v.time_s for v in e.visits], dtype=float)).tolist(),
+                   [led.integral(v.time_s) for v in list(e.visits)[::7]]),
+        "tracker": (list(tracker.tracks), tracks),
         "learner": (list(pol.agents), agents, pol._last),
         "engine": (e.time_s, e.decisions, e._seq, e.distance_m, e.danger_crossings, e.last_target, sorted(e.heap),
                    legs),
         "context": (e.ctx.time_s, e.ctx.idleness_integral, e.ctx.last_visit_s.tolist(), e.ctx.heading),
+        "rewards": (e.reward_state.seen, e.reward_state.mine, e.reward_state.came_from, e.reward_state.integral_at),
     }
 
 
@@ -63,7 +69,8 @@ def engine_for(path: Path | None, *, fast: bool, learner: str | None = None, rul
         settings = dataclasses.replace(settings, learner=learner)
     if rule is not None:
         settings = dataclasses.replace(settings, exploration=dataclasses.replace(settings.exploration, rule=rule))
-    e = Engine(world, policy if policy is not None else QLearningPolicy(settings))
+    e = Engine(world, policy if policy is not None else QLearningPolicy(settings),
+               settings=dataclasses.replace(EngineSettings.from_scenario(scenario), learning=settings))
     e.fast_forward = fast
     return e
 
@@ -139,10 +146,10 @@ def test_a_patrolling_graph_stays_on_the_plain_loop() -> None:
     graph = build_graph("grid", ids, edges, positions={t: (float(t[2]), float(t[1])) for t in ids})
     pair = []
     for flag in (False, True):
-        space = graph_scenario(graph, 3, seed=1)
-        e = Engine(space, QLearningPolicy(space.scenario.settings.learning))
+        settings = graph_settings(graph, seed=1)
+        e = Engine(graph_space(graph, 3, seed=1), QLearningPolicy(settings.learning), settings=settings)
         e.fast_forward = flag
-        e.run(space.scenario.settings.simulation.horizon_s / 4)
+        e.run(settings.horizon_s / 4)
         pair.append((state_of(e), fast_decisions(e)))
         if flag:
             assert fast_forward.FastForward(e)._arrays() is None
@@ -184,3 +191,23 @@ def test_the_engine_runs_without_numba() -> None:
             "print(repr([(v.time_s, v.uav, v.target) for v in e.visits]))\n")
     out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, check=True)
     assert out.stdout.strip() == repr([(v.time_s, v.uav, v.target) for v in reference.visits])
+
+
+@needs_numba
+def test_auto_switches_to_the_compiled_path_mid_run_with_the_same_result() -> None:
+    """``fast_forward="auto"`` (the default) starts on the plain loop and hands over after AUTO_FAST_AFTER
+    decisions, inside one ``run`` call; the run is the plain loop's bit for bit."""
+    from colmas_app.engine.engine import AUTO_FAST_AFTER
+
+    plain = engine_for(STATIC["exp5"], fast=False)
+    auto = engine_for(STATIC["exp5"], fast=False)
+    auto.fast_forward = "auto"
+    plain.run(6e5)
+    auto.run(6e5)
+    assert auto.decisions > AUTO_FAST_AFTER
+    assert 0 < fast_decisions(auto) <= auto.decisions - AUTO_FAST_AFTER
+    assert state_of(plain) == state_of(auto)
+    short = engine_for(STATIC["exp2"], fast=False)
+    short.fast_forward = "auto"
+    short.run(1e5)
+    assert short.decisions < AUTO_FAST_AFTER and short._fast is None  # a short run never loads numba

@@ -13,12 +13,12 @@ import pytest
 
 from colmas_app.cli import main
 from colmas_app.errors import ScenarioError
-from colmas_app.evaluation.compare import FIGURES, compare
+from colmas_app.experiments.compare import FIGURES, compare
 from colmas_app.experiments.study import read_study, run_cell
 from colmas_app.experiments.sweep import ResultStore, run_study
 from colmas_app.experiments.sweep_report import write_report
 from colmas_app.graphs.maps import load_map
-from colmas_app.graphs.space import graph_scenario
+from colmas_app.graphs.space import graph_settings, graph_space
 
 CIRCLE_TOUR = 151.78  # best tour of SimPatrol's circle map (optimal), see colmas_app/data/maps/README.md
 
@@ -75,8 +75,9 @@ def test_a_cell_reports_what_compare_reports(tmp_path: Path) -> None:
                                    'uavs = [3]\nhorizon_s = 600\n'))
     row = run_cell(s.cells[0])
     assert row["status"] == "ok" and row["error"] == "" and row["uavs"] == 3
-    ref = compare(lambda: graph_scenario(load_map("1r5"), 3, seed=0, horizon_s=600.0), ["qlearning"], seeds=[5],
-                  horizon_s=600.0, warmup_fraction=0.5).strategies["qlearning"].runs[0]
+    graph = load_map("1r5")
+    ref = compare(lambda: graph_space(graph, 3, seed=0), ["qlearning"], seeds=[5], horizon_s=600.0,
+                  settings=graph_settings(graph, horizon_s=600.0)).strategies["qlearning"].runs[0]
     for f in FIGURES:
         if f != "wall_s":
             assert row[f] == getattr(ref, f), f

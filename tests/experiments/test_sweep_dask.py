@@ -18,7 +18,7 @@ import pyarrow.parquet as pq
 import pytest
 
 from colmas_app.cli import main
-from colmas_app.evaluation.compare import FIGURES
+from colmas_app.experiments.compare import FIGURES
 from colmas_app.experiments.study import Study, read_study
 from colmas_app.experiments.sweep import ResultStore, run_study
 

@@ -235,7 +235,7 @@ class Outcome(Counter[str]):
 
 def check(data: bytes, base_dir: str, *, run_s: float = RUN_S) -> str:
     """The oracle: ``"refused"`` or ``"ran"``; any other exception propagates (a bug)."""
-    from colmas_app.engine.headless import run_headless
+    from colmas_app.experiments.headless import run_headless
     from colmas_app.export.solution import solution_geojson
     from colmas_app.policies.registry import make_policy
     from colmas_app.scenario import parse_scenario
