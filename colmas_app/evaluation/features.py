@@ -36,15 +36,17 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, fields
+from typing import TYPE_CHECKING
 
 import numpy as np
 import shapely
 from shapely.geometry import LineString, MultiPoint
 
 from colmas_app.evaluation.patterns import CyclicPlan, cycle_schedule
-from colmas_app.policies.tsp import solve_tour, tour_length
 from colmas_app.scenario.model import PreferenceSettings
-from colmas_app.world.world import World, obstacle_polygon
+
+if TYPE_CHECKING:
+    from colmas_app.world.world import World
 
 __all__ = [
     "CLEARANCE_SCALE_M",
@@ -152,6 +154,8 @@ class LegTable:
     """
 
     def __init__(self, world: World) -> None:
+        from colmas_app.world.world import obstacle_polygon  # at call time: evaluation/ sits below world/
+
         self.world = world
         self.target_ids = list(world.target_ids)
         self.index = {t: i for i, t in enumerate(self.target_ids)}
@@ -218,6 +222,11 @@ class LegTable:
 
 def feature_scales(table: LegTable) -> FeatureScales:
     """The scales of the table's world: one TSP tour over every target shared by the whole team."""
+    from colmas_app.policies.tsp import (  # at call time: evaluation/ sits below policies/
+        solve_tour,
+        tour_length,
+    )
+
     speeds = [u.speed_mps for u in table.world.uavs.values()]
     n = max(len(speeds), 1)
     mean_speed = float(np.mean(speeds)) if speeds else 1.0

@@ -69,6 +69,7 @@ from colmas_app.scenario.model import (
     Motion,
     MotionModel,
     Navigation,
+    PreferenceSettings,
     Scenario,
     Settings,
     Strategy,
@@ -151,6 +152,7 @@ SETTING_RANGES: dict[str, Range] = {
     "learning.exploration.epsilon": _PROBABILITY,
     "learning.exploration.min_epsilon": _PROBABILITY,
     "learning.exploration.decay": Range(0.0, 1.0, low_open=True),
+    **{f"preferences.{f.name}": Range(*PREFERENCE_WEIGHT_RANGE) for f in fields(PreferenceSettings)},
 }
 """Range of every numeric setting, by its path under the ``colmas`` member."""
 
@@ -228,11 +230,6 @@ def settings_problems(settings: Settings) -> list[Problem]:
             continue
         section, _, name = path.rpartition(".")
         p = range_problem(value, rng, f"colmas.{section}", name)
-        if p is not None:
-            out.append(p)
-    weight = Range(*PREFERENCE_WEIGHT_RANGE)
-    for f in fields(settings.preferences):
-        p = range_problem(getattr(settings.preferences, f.name), weight, "colmas.preferences", f.name)
         if p is not None:
             out.append(p)
     p = option_problem(settings.learning.strategy, STRATEGIES, "colmas.learning", "strategy", what="strategy")

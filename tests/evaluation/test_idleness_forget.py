@@ -26,8 +26,8 @@ def _ledger(seed: int) -> IdlenessLedger:
 @pytest.mark.parametrize("cut", [0.0, 3.0, 500.0, 1100.0, 2000.0])
 def test_figures_after_the_cut_are_unchanged(cut: float) -> None:
     full, trimmed = _ledger(1), _ledger(1)
-    end = full.now_s + 10.0
-    start = min(cut, full.now_s)
+    end = full.running()[0] + 10.0
+    start = min(cut, full.running()[0])
     before = full.summary(end, steady_from_s=max(start, 0.5 * end))
     window = full._window(start, end)
     trimmed.forget_before(cut)
@@ -46,7 +46,7 @@ def test_figures_after_the_cut_are_unchanged(cut: float) -> None:
 def test_forgetting_shrinks_the_history_and_earlier_times_are_refused() -> None:
     ledger = _ledger(2)
     n = len(ledger._ev_t)
-    ledger.forget_before(ledger.now_s - 50.0)
+    ledger.forget_before(ledger.running()[0] - 50.0)
     assert len(ledger._ev_t) < n // 10 and "c" not in ledger._lives  # c was removed long before
     with pytest.raises(ValueError, match="before the start of the ledger"):
         ledger.idleness("a", 1.0)
