@@ -112,7 +112,7 @@ def main() -> None:
     ap.add_argument("--targets", type=int, default=500)
     ap.add_argument("--seconds", type=float, default=8.0, help="wall seconds of the full-speed run")
     ap.add_argument("--no-browser", action="store_true")
-    ap.add_argument("--hz", type=float, default=20.0, help="the viewer's scene update cap [1/s] (the app's default is 20)")
+    ap.add_argument("--hz", type=float, default=1.0, help="the live scene update rate [1/s] (the Map panel default: 1)")
     args = ap.parse_args()
 
     t0 = time.perf_counter()
@@ -148,6 +148,7 @@ def main() -> None:
               f"-> {1000.0 / med:.0f} updates/s possible on the server side")
 
         app.runner.reset()
+        app.run_panel.keep_running.value = True  # the run would pause itself at its horizon or on convergence
         app.runner.set_speed(None)
         frames0, busy0, offers0 = app.pump.frames, app.pump.busy_s, app.pump.offers
         sim0, w0 = app.runner.snapshot().time_s, time.perf_counter()
@@ -160,7 +161,7 @@ def main() -> None:
         wall = time.perf_counter() - w0
         frames = app.pump.frames - frames0
         snap = app.runner.snapshot()
-        print(f"full-speed run, {wall:.1f} s: {frames / wall:.1f} scene updates/s (goal >= 20), "
+        print(f"full-speed run, {wall:.1f} s: {frames / wall:.1f} scene updates/s (rate {args.hz:g}/s), "
               f"{1000.0 * (app.pump.busy_s - busy0) / max(frames, 1):.1f} ms each on the server, "
               f"{(snap.time_s - sim0) / wall:,.0f} simulated s per wall s, {snap.decisions} decisions; "
               f"the runner offered {(app.pump.offers - offers0) / wall:.1f} snapshots/s")

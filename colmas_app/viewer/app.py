@@ -47,7 +47,7 @@ class ViewerApp:
     """One running editor: the viser server, the shared session, the runner and the panels."""
 
     def __init__(self, scenario: Scenario, terrain: Terrain, *, host: str = "127.0.0.1", port: int = 8080,
-                 update_hz: float = 5.0) -> None:
+                 update_hz: float = 1.0) -> None:
         self.server = viser.ViserServer(host=host, port=port, verbose=False)
         self._configure()
         self.lock = threading.RLock()
@@ -91,6 +91,7 @@ class ViewerApp:
         frame_camera(self.server, self.scene, self.session.scenario)
         self.run_panel.apply_speed()
         self.pump.attach(self.runner)
+        self.run_panel.follow(self.runner)
         install_shortcuts(self.server)
 
     @property
@@ -176,6 +177,7 @@ class ViewerApp:
         self.runner = self._make_runner(self.session.scenario, terrain)
         self.run_panel.apply_speed()
         self.pump.attach(self.runner)
+        self.run_panel.follow(self.runner)
         old.close()
         self.scenario_panel.offer_relocation(old_terrain, s)
 

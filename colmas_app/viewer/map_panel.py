@@ -56,7 +56,7 @@ class MapPanel:
 
     def __init__(self, server: viser.ViserServer, scene: MapScene, notices: Notices,
                  on_redraw: Callable[[], None], *, scenario: Callable[[], Scenario],
-                 set_rate: Callable[[float], None], initial_rate: str = "5") -> None:
+                 set_rate: Callable[[float], None], initial_rate: str = "1") -> None:
         self.server = server
         self.scene = scene
         self.on_redraw = on_redraw

@@ -30,12 +30,18 @@ class Notices:
         self.status = server.gui.add_markdown("Ready.")
         self.last = "Ready."
         """The last message shown (tests read it)."""
+        self._toasts: dict[int, Any] = {}
 
     def show(self, text: str, *, client: viser.ClientHandle | None = None, error: bool = False) -> None:
         self.last = text
         self.status.content = f"**Error:** {text}" if error else text
         if client is not None and error:
-            client.add_notification("COLMAS", text, color="red", auto_close_seconds=8.0)
+            # One error toast per tab: a new one replaces the last instead of piling up.
+            previous = self._toasts.pop(client.client_id, None)
+            if previous is not None:
+                previous.remove()
+            self._toasts[client.client_id] = client.add_notification("COLMAS", text, color="red",
+                                                                     auto_close_seconds=8.0)
 
     def guard(self, func: _F) -> _F:
         """The callback, with exceptions shown as messages (to the acting client when the event names one)."""

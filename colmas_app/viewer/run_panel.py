@@ -139,6 +139,7 @@ class RunPanel:
         self.stopped = ""
         """Why the run paused itself (horizon, convergence), shown in the status."""
         self._shown_status = ""
+        self._unfollow: Callable[[], None] | None = None
 
         g = notices.guard
         self.start.on_click(g(self._start))
@@ -267,13 +268,6 @@ class RunPanel:
         """Snapshot consumer: buttons and the horizon every frame; status and plot at most every PLOT_PERIOD_S."""
         self._buttons(snap.status)
         horizon_s = self.session.scenario.settings.simulation.horizon_s
-        if snap.status == "running" and not self.keep_running.value:
-            if snap.time_s >= horizon_s:
-                self.stopped = f"Stopped at the horizon ({_clock(horizon_s)}): tick Keep running to go on."
-            elif snap.converged:
-                self.stopped = "Stopped: converged (every pattern stable). Tick Keep running to go on."
-            if self.stopped:
-                self.runner().pause()
         now = time.perf_counter()
         if now - self._plotted_at < PLOT_PERIOD_S and snap.status == "running":
             return
@@ -292,6 +286,24 @@ class RunPanel:
                 t = np.append(t, snap.time_s)
                 v = np.append(v, snap.average_global_idleness_s / max(1, len(snap.target_ids)))
             self.plot.data = (t / 3600.0, v)
+
+    def follow(self, runner: SimulationRunner) -> None:
+        """Watch every snapshot the runner publishes (not only the ones drawn) for the horizon and convergence."""
+        if self._unfollow is not None:
+            self._unfollow()
+        self._unfollow = runner.subscribe(self.watch)
+
+    def watch(self, snap: Snapshot) -> None:
+        """Pause the run at the scenario's horizon or on convergence, unless Keep running is ticked."""
+        if snap.status != "running" or self.keep_running.value:
+            return
+        horizon_s = self.session.scenario.settings.simulation.horizon_s
+        if snap.time_s >= horizon_s:
+            self.stopped = f"Stopped at the horizon ({_clock(horizon_s)}): tick Keep running to go on."
+        elif snap.converged:
+            self.stopped = "Stopped: converged (every pattern stable). Tick Keep running to go on."
+        if self.stopped:
+            self.runner().pause()
 
     def _buttons(self, status: str) -> None:
         """Start only when not running, Pause only while running."""

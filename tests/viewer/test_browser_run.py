@@ -23,6 +23,11 @@ def test_start_is_refused_without_a_uav(scenario, make_app, open_page) -> None:
     assert "add UAV" in app.notices.last
     page.page.get_by_text("Nothing to simulate").first.wait_for(timeout=20_000)
     assert app.runner.status == "idle" and app.runner.snapshot().time_s == 0.0
+    # A second refusal replaces the toast instead of piling another one up.
+    page.page.get_by_role("button", name="Start").click()
+    page.page.wait_for_timeout(1500)
+    toasts = page.page.locator(".mantine-Notification-root", has_text="Nothing to simulate")
+    assert toasts.count() == 1
 
 
 def test_the_run_stops_at_its_horizon(scenario, make_app, open_page) -> None:
