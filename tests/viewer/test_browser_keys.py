@@ -21,6 +21,7 @@ def test_keyboard_delete_undo_redo_and_escape(app, open_page) -> None:
     wait_for(lambda: app.session.scenario.get("t-4") is None, what="t-4 deleted by the Delete key")
     # c-2 (a no-flight path to t-4) goes with it; the status says so.
     assert app.session.scenario.get("c-2") is None and app.session.selected is None
+    wait_for(lambda: page.page.get_by_role("button", name="Undo").is_enabled(), what="Undo enabled")
     page.page.keyboard.press("Control+z")
     wait_for(lambda: app.session.scenario.get("t-4") is not None, what="t-4 back after Ctrl+Z")
     wait_for(lambda: page.page.get_by_role("button", name="Redo").is_enabled(), what="Redo enabled")
