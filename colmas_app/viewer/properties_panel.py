@@ -15,7 +15,7 @@ from typing import Any
 import viser
 
 from colmas_app.scenario.model import Constraint, Feature, Motion, Target, Uav, Zone
-from colmas_app.viewer.authoring import KIND_LABELS, kind_label
+from colmas_app.viewer.authoring import KIND_LABELS, kind_label, move_feature
 from colmas_app.viewer.messages import Notices
 from colmas_app.viewer.session import EditSession
 from colmas_app.viewer.shapes import hex_rgb
@@ -27,6 +27,15 @@ DEFAULT_AREA_RADIUS_M = 1000.0
 """Area (random waypoint) or loop half-size [m] given to a target that starts to move."""
 ZONE_KIND_LABELS = {k: KIND_LABELS[k] for k in ("no_flight_zone", "danger_zone")}
 _ZONE_KIND_OF = {v: k for k, v in ZONE_KIND_LABELS.items()}
+
+
+def _where(f: Feature | None) -> tuple[float, float] | None:
+    """Where a point feature is (a circle's centre); None for polygons and constraints."""
+    if isinstance(f, (Target, Uav)):
+        return f.position
+    if isinstance(f, Zone) and f.is_circle:
+        return f.centre
+    return None
 
 
 def _hex(rgb: tuple[int, int, int]) -> str:
@@ -83,6 +92,9 @@ class PropertiesPanel:
             self.widgets["title"] = gui.add_markdown(self._title(feature))
         if isinstance(feature, (Target, Uav, Zone)):
             self._text("name", "Name", feature.name, lambda f, v: replace(f, name=v))
+        at = _where(feature)
+        if at is not None:
+            self._coordinates(at)
         if isinstance(feature, Target):
             self._target_widgets(feature)
         elif isinstance(feature, Uav):
@@ -149,6 +161,25 @@ class PropertiesPanel:
         if "radius" in self.widgets:
             self._bind(self.widgets["radius"], lambda f, v: replace(f, radius_m=float(v)))
 
+    def _coordinates(self, at: tuple[float, float]) -> None:
+        """Longitude / latitude fields of a point feature (or a circle's centre); edits move it like a drag."""
+        gui = self.server.gui
+        with self.folder:
+            lon = gui.add_number("Longitude", round(at[0], 7), min=-180.0, max=180.0, step=0.00001)
+            lat = gui.add_number("Latitude", round(at[1], 7), min=-90.0, max=90.0, step=0.00001)
+        self.widgets.update(lon=lon, lat=lat)
+
+        def moved(_: object) -> None:
+            fid = self.session.selected
+            if self._syncing or fid is None:
+                return
+            to = (float(lon.value), float(lat.value))
+            if self.session.apply(move_feature(self.session.scenario, fid, to), f"move {fid}"):
+                self.notices.show(f"Moved {fid} to {to[0]:.5f}, {to[1]:.5f}.")
+
+        lon.on_update(self.notices.guard(moved))
+        lat.on_update(self.notices.guard(moved))
+
     def _text(self, key: str, label: str, value: str, change: Callable[[Any, Any], Feature]) -> None:
         with self.folder:
             self.widgets[key] = self.server.gui.add_text(label, value)
@@ -184,6 +215,9 @@ class PropertiesPanel:
             values["kind"] = ZONE_KIND_LABELS[f.kind]
             if f.radius_m is not None:
                 values["radius"] = f.radius_m
+        at = _where(f)
+        if at is not None:
+            values.update(lon=round(at[0], 7), lat=round(at[1], 7))
         self._syncing = True
         try:
             for key, v in values.items():

@@ -28,3 +28,4 @@ def test_a_desired_path_whose_uav_never_reaches_its_start_is_reported(scenario: 
     lines = unapplied_constraints(scenario, snap(**{"u-1": ("t-3", "t-4"), "u-2": ("t-1", "t-2")}))
     assert len(lines) == 2 and lines[0].startswith("c-1 (desired path t-1 → t-2 for u-1) never applies")
     assert unapplied_constraints(scenario, snap()) == []  # no pattern yet: nothing to say
+
