@@ -202,7 +202,7 @@ class LiveLayer:
             if ids:
                 v, faces = self._glider
                 self._uavs = self.server.scene.add_batched_meshes_simple(
-                    "/uavs", v * (UAV_GLYPH_SCALE * f.marker_m), faces, batched_wxyzs=wxyz, batched_positions=pts,
+                    "/layers/uavs/glyphs", v * (UAV_GLYPH_SCALE * f.marker_m), faces, batched_wxyzs=wxyz, batched_positions=pts,
                     batched_colors=colours, cast_shadow=False, receive_shadow=False, lod="off")
                 if self.map.on_node_click is not None:
                     self._uavs.on_click(self.map.on_node_click)
@@ -224,7 +224,7 @@ class LiveLayer:
         lift = np.array([0.0, 0.0, 2.0 * self.map.frame.marker_m])
         for u, p in wanted.items():
             if u not in self._labels:
-                self._labels[u] = self.server.scene.add_label(f"/uav_labels/{u}", u, position=p + lift,
+                self._labels[u] = self.server.scene.add_label(f"/layers/uavs/labels/{u}", u, position=p + lift,
                                                               anchor="bottom-center")
             else:
                 self._labels[u].position = p + lift
@@ -258,7 +258,7 @@ class LiveLayer:
                 hop_m = 2.0 * u.speed_mps * self.trail_sample_s
                 lines.append((pts, alt[u.id], _lighter(hex_rgb(u.colour)), False, hop_m))
         segs, colours = self._segments(lines) if lines else (np.zeros((0, 2, 3)), np.zeros((0, 2, 3), np.uint8))
-        self._trails = self._update_lines(self._trails, "/trails", segs, colours, 2.0)
+        self._trails = self._update_lines(self._trails, "/layers/trails/lines", segs, colours, 2.0)
 
     def _show_patterns(self, snap: Snapshot | None, scenario: Scenario) -> None:
         patterns = snap.patterns if snap is not None else {}
@@ -273,7 +273,7 @@ class LiveLayer:
         lines: list[Polyline] = [(np.asarray(p.polyline, dtype=float), alt[u], colour[u], True, np.inf)
                                  for u, p in sorted(patterns.items()) if u in colour and len(p.polyline) >= 2]
         segs, colours = self._segments(lines) if lines else (np.zeros((0, 2, 3)), np.zeros((0, 2, 3), np.uint8))
-        self._patterns = self._update_lines(self._patterns, "/patterns", segs, colours, 5.0)
+        self._patterns = self._update_lines(self._patterns, "/layers/patterns/lines", segs, colours, 5.0)
 
     def _update_lines(self, handle: Any, name: str, segs: NDArray[np.float64], colours: NDArray[np.uint8],
                       thickness: float) -> Any:

@@ -18,7 +18,7 @@ from colmas_app.errors import ColmasError
 from colmas_app.scenario.model import Scenario
 from colmas_app.terrain import Terrain
 from colmas_app.viewer.messages import Notices
-from colmas_app.viewer.scene import MapScene
+from colmas_app.viewer.scene import LAYERS, MapScene
 from colmas_app.world.world import terrain_bounds_lonlat
 
 __all__ = ["LEGEND", "MapPanel", "UPDATE_RATES", "extent_markdown", "frame_camera", "parse_lonlat", "set_view"]
@@ -76,6 +76,11 @@ class MapPanel:
                                            initial_value=scene.frame.exaggeration)
         self.labels = gui.add_checkbox("Labels", scene.labels)
         self.extent = gui.add_markdown(extent_markdown(scene.terrain, scene.frame.exaggeration))
+        with gui.add_folder("Layers", expand_by_default=False):
+            self.layers = {name: gui.add_checkbox(name.capitalize() if name != "uavs" else "UAVs", True)
+                           for name in LAYERS}
+        for name, box in self.layers.items():
+            box.on_update(notices.guard(lambda _, n=name, b=box: scene.set_layer(n, bool(b.value))))
         with gui.add_folder("Legend", expand_by_default=False):
             self.legend = gui.add_markdown(LEGEND)
         self.exaggeration.on_update(notices.guard(lambda _: self._exaggerate()))

@@ -24,12 +24,14 @@ from colmas_app.viewer.shapes import extruded_polygon, hex_rgb, ring, sphere
 from colmas_app.viewer.terrain_mesh import terrain_glb
 from colmas_app.world.world import CLEARANCE_M
 
-__all__ = ["MapScene", "TARGET_RGB", "LABEL_LIMIT"]
+__all__ = ["LABEL_LIMIT", "LAYERS", "MapScene", "TARGET_RGB"]
 
 TARGET_RGB = (30, 100, 230)
 """Target marker colour while no run streams idleness."""
 NO_FLIGHT_RGB = (220, 30, 30)
 DANGER_RGB = (245, 200, 0)
+LAYERS = ("targets", "uavs", "zones", "constraints", "patterns", "trails")
+"""Scene layers the user can hide (Map panel); each is a frame node whose children are its shapes."""
 LABEL_LIMIT = 60
 """Targets are labelled only up to this many (labels cost as much as separate scene nodes)."""
 
@@ -78,7 +80,15 @@ class MapScene:
         """(ids, scene centres, radius) of the UAV glyphs as the live layer last drew them."""
         self.on_node_click: Any = None
         """Called with the click event of any pickable node (it also gives viser's hover outline)."""
+        self.layers = {name: self.scene.add_frame(f"/layers/{name}", show_axes=False) for name in LAYERS}
+        """Frame nodes of the hideable layers (hiding one hides, and stops picking, its shapes)."""
         self._build_terrain()
+
+    def set_layer(self, name: str, visible: bool) -> None:
+        self.layers[name].visible = visible
+
+    def layer_visible(self, name: str) -> bool:
+        return bool(self.layers[name].visible)
 
     # ------------------------------------------------------------------ terrain
     @property
@@ -180,7 +190,7 @@ class MapScene:
             if ids:
                 v, f = self._sphere
                 self._targets = self._clickable(self.scene.add_batched_meshes_simple(
-                    "/targets", v * self.frame.marker_m, f, batched_wxyzs=np.tile([1.0, 0, 0, 0], (len(ids), 1)),
+                    "/layers/targets/markers", v * self.frame.marker_m, f, batched_wxyzs=np.tile([1.0, 0, 0, 0], (len(ids), 1)),
                     batched_positions=pts, batched_colors=np.tile(TARGET_RGB, (len(ids), 1)).astype(np.uint8),
                     cast_shadow=False, receive_shadow=False, lod="off"))
         elif self._targets is not None:
@@ -197,7 +207,7 @@ class MapScene:
             pos = p + np.array([0.0, 0.0, 1.2 * self.frame.marker_m])
             label = self._target_labels.get(fid)
             if label is None:
-                self._target_labels[fid] = self.scene.add_label(f"/target_labels/{fid}", fid, position=pos,
+                self._target_labels[fid] = self.scene.add_label(f"/layers/targets/labels/{fid}", fid, position=pos,
                                                                  anchor="bottom-center", font_screen_scale=0.8)
             elif not np.allclose(label.position, pos):
                 label.position = pos
@@ -238,7 +248,7 @@ class MapScene:
         f = self.frame
         rgb = NO_FLIGHT_RGB if z.kind == "no_flight_zone" else DANGER_RGB
         top = self._zone_top()
-        name = f"/zones/{z.id}"
+        name = f"/layers/zones/{z.id}"
         handles: list[Any] = []
         if z.centre is not None and z.radius_m is not None:
             x, y = f.lonlat_to_xy(z.centre[0], z.centre[1])
@@ -273,7 +283,7 @@ class MapScene:
     def _add_constraint(self, c: Constraint) -> list[Any]:
         f, m = self.frame, self.frame.marker_m
         s = self.scenario
-        name = f"/constraints/{c.id}"
+        name = f"/layers/constraints/{c.id}"
         if c.kind == "no_flight_target":
             t = next((t for t in s.targets if t.id == c.target), None)
             if t is None:
@@ -317,13 +327,14 @@ class MapScene:
         """Every pickable shape as drawn now (see :mod:`colmas_app.viewer.picking`)."""
         f, m, s = self.frame, self.frame.marker_m, self.scenario
         spheres: list[tuple[str, NDArray[np.float64], float]] = []
-        if self._targets is not None and len(self.target_ids):
+        if self._targets is not None and len(self.target_ids) and self.layer_visible("targets"):
             pts = np.asarray(self._targets.batched_positions, dtype=float).reshape(-1, 3)
             spheres += [(fid, p, m) for fid, p in zip(self.target_ids, pts, strict=False)]
         ids, uav_pts, radius = self.uav_markers
-        spheres += [(fid, p, radius) for fid, p in zip(ids, uav_pts, strict=False)]
+        if self.layer_visible("uavs"):
+            spheres += [(fid, p, radius) for fid, p in zip(ids, uav_pts, strict=False)]
         rings, capsules = [], []
-        for c in s.constraints:
+        for c in s.constraints if self.layer_visible("constraints") else ():
             if c.kind == "no_flight_target":
                 t = next((t for t in s.targets if t.id == c.target), None)
                 if t is not None:
@@ -333,7 +344,7 @@ class MapScene:
                 capsules.append((c.id, ends[0], ends[1], 0.7 * m))
         top = self._zone_top()
         cylinders, prisms = [], []
-        for z in s.zones:
+        for z in s.zones if self.layer_visible("zones") else ():
             if z.centre is not None and z.radius_m is not None:
                 cylinders.append((z.id, f.lonlat_to_xy(*z.centre) - [f.centre_x_m, f.centre_y_m], z.radius_m, 0.0, top))
             elif z.polygon is not None:

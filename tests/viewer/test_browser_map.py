@@ -37,6 +37,11 @@ def test_map_views_move_the_tab_camera(app, open_page) -> None:
     box.press("Enter")
     want = (t.width_m * 0.25 - t.width_m / 2, t.height_m * 0.75 - t.height_m / 2)
     wait_for(lambda: np.allclose(np.asarray(cam.look_at)[:2], want, atol=5.0), what="the camera on the coordinates")
+    # Layers: hiding the zones hides their nodes, and a click there no longer picks them.
+    page.page.get_by_text("Layers", exact=True).click()
+    page.page.get_by_role("checkbox", name="Zones").uncheck()
+    wait_for(lambda: not app.scene.layers["zones"].visible, what="the zones layer hidden")
+    assert app.scene.pick_shapes().cylinders == [] and app.scene.pick_shapes().spheres
     page.page.get_by_text("Legend", exact=True).click()
     page.page.get_by_text("no-flight zone, up to just above the flight altitude").wait_for(timeout=20_000)
 
