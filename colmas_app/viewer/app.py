@@ -65,7 +65,7 @@ class ViewerApp:
     """One running editor: the viser server, the shared session, the runner and the panels."""
 
     def __init__(self, scenario: Scenario, terrain: Terrain, *, host: str = "127.0.0.1", port: int = 8080,
-                 update_hz: float = 5.0, token: str | None = None, autosave: Autosaver | None = None,
+                 update_hz: float = 1.0, token: str | None = None, autosave: Autosaver | None = None,
                  crashed: CrashedSession | None = None) -> None:
         """``token``: required of every request (None = none); ``autosave``: where each edit is written;
         ``crashed``: an earlier session to offer back (a notice with a Restore button)."""
@@ -96,10 +96,6 @@ class ViewerApp:
                                                 reframe=self.reframe)
         with tabs.add_tab("Run", viser.Icon.PLAYER_PLAY):
             self.run_panel = RunPanel(self.server, lambda: self.runner, self.session, self.notices)
-            self.keep_running = gui.add_checkbox("Keep running", False,
-                                                 hint="Run past the scenario's horizon (simulation.horizon_s)")
-            self.keep_running.on_update(self.notices.guard(lambda _: self.runner.set_keep_running(
-                self.keep_running.value)))
         with tabs.add_tab("Files", viser.Icon.FOLDER):
             self.files = FilesPanel(self.server, self.session, lambda: self.runner, self.notices,
                                     load_scenario=self.load_scenario, use_terrain=self.use_terrain,
@@ -130,6 +126,7 @@ class ViewerApp:
         frame_camera(self.server, self.scene, self.session.scenario)
         self.run_panel.apply_speed()
         self.pump.attach(self.runner)
+        self.run_panel.follow(self.runner)
         install_shortcuts(self.server)
 
     @property
@@ -265,8 +262,9 @@ class ViewerApp:
         old = self.runner
         self.runner = self._make_runner(self.session.scenario, terrain)
         self.run_panel.apply_speed()
-        self.runner.set_keep_running(self.keep_running.value)
+        self.runner.set_keep_running(self.run_panel.keep_running.value)
         self.pump.attach(self.runner)
+        self.run_panel.follow(self.runner)
         old.close()
         self.scenario_panel.offer_relocation(old_terrain, s)
 
