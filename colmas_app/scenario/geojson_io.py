@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import os
+import stat
 from pathlib import Path
 from typing import Any
 
@@ -404,7 +405,11 @@ def parse_scenario(text: str | bytes, *, base_dir: str | None = None, source: st
 def read_scenario(path: str | os.PathLike[str]) -> Scenario:
     p = Path(path)
     try:
-        size = p.stat().st_size
+        info = p.stat()
+        if not stat.S_ISREG(info.st_mode):  # a FIFO or /dev/zero would block or never end
+            what = "a folder" if stat.S_ISDIR(info.st_mode) else "not a regular file (a device, pipe or socket)"
+            raise ScenarioError(Problem(str(p), "", f"{what}: give the path of a scenario file"), source=str(p))
+        size = info.st_size
         if size > limits.MAX_SCENARIO_BYTES:
             raise ScenarioError(Problem(str(p), "", f"{size:,} bytes, more than the limit of "
                                         f"{limits.MAX_SCENARIO_BYTES:,} for a scenario"), source=str(p))

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import pytest
 
@@ -127,3 +128,20 @@ def test_event_naming_nothing(tmp_path, capsys):
     doc["colmas"]["events"] = [{"at_s": 10, "remove": "t-9"}, {"at_s": -1, "remove": "t-1"}]
     refused(doc, tmp_path, capsys, "colmas.events[0]: remove: no feature has id 't-9'",
             "colmas.events[1]: at_s: must be >= 0 and <= 1e+09 s, got -1")
+
+
+@pytest.mark.parametrize("kind", ["folder", "fifo", "device", "missing"])
+def test_not_a_regular_file(tmp_path, capsys, kind):
+    import os
+
+    path = tmp_path / "x.geojson"
+    if kind == "folder":
+        path.mkdir()
+    elif kind == "fifo":
+        os.mkfifo(path)  # reading it would block forever
+    elif kind == "device":
+        path = Path("/dev/zero")  # reading it would never end
+    assert main(["validate", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert str(path) in err and "Traceback" not in err
+    assert ("does not" in err or "No such file" in err) if kind == "missing" else "give the path of a scenario file" in err
