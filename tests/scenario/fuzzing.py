@@ -6,8 +6,8 @@ anywhere in the document replaced (wrong type, NaN, ±inf, huge or tiny numbers,
 integers, long strings, nesting), a key deleted or added, geometry broken (positions swapped, off the map,
 co-located, rings crossed or flattened), references pointed at the wrong feature, and the bytes encoded
 oddly (UTF-16, a BOM, Latin-1, truncated). The oracle (:func:`check`): reading and validating either
-raises :class:`ScenarioError` or gives a scenario whose short run completes and whose solution serialises
-as strict JSON. Anything else (another exception, a stall) is a bug. Used by
+raises :class:`ScenarioError` or gives a scenario whose short run (the engine to ``run_s``, its idleness
+summary, the solution GeoJSON) completes and serialises as strict JSON. Anything else (another exception, a stall) is a bug. Used by
 ``tests/scenario/test_fuzz.py`` (derandomized, in CI) and ``benchmarks/bench_fuzz.py`` (many more).
 """
 
@@ -235,7 +235,7 @@ class Outcome(Counter[str]):
 
 def check(data: bytes, base_dir: str, *, run_s: float = RUN_S) -> str:
     """The oracle: ``"refused"`` or ``"ran"``; any other exception propagates (a bug)."""
-    from colmas_app.engine.headless import run_headless
+    from colmas_app.engine.engine import Engine
     from colmas_app.export.solution import solution_geojson
     from colmas_app.policies.registry import make_policy
     from colmas_app.scenario import parse_scenario
@@ -247,7 +247,9 @@ def check(data: bytes, base_dir: str, *, run_s: float = RUN_S) -> str:
     except ScenarioError:
         return "refused"
     strategy = scenario.settings.learning.strategy
-    result = run_headless(world, make_policy(strategy, scenario.settings.learning), strategy=strategy,
-                          sim_time_s=run_s, evaluate_plan=False)
-    json.dumps(solution_geojson(result.engine, world.terrain, strategy=strategy), allow_nan=False)
+    # one Engine.run to the end (run_headless's 200 progress chunks would step moving targets in 2 s bites)
+    engine = Engine(world, make_policy(strategy, scenario.settings.learning))
+    engine.run(run_s)
+    engine.ledger.summary(engine.time_s, steady_from_s=scenario.settings.simulation.warmup_fraction * engine.time_s)
+    json.dumps(solution_geojson(engine, world.terrain, strategy=strategy), allow_nan=False)
     return "ran"
