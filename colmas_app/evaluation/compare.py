@@ -12,6 +12,7 @@ Names say which convention a figure follows (see :mod:`colmas_app.evaluation.idl
   (SimPatrol's and the paper's "average idleness");
 * ``average_global_idleness_s`` — the paper's Ī_T: the **sum** over targets, time-averaged;
 * ``worst_idleness_s`` — the largest instantaneous idleness of any target (≈ the longest interval);
+* ``steady_weighted_idleness_s`` — the ``weighted`` objective: idleness weighted by the targets' ``priority``;
 * ``interval_mean_s`` / ``interval_max_s`` — statistics of the **intervals** between visits (≈ P,
   what ROS patrolling_sim calls idleness).
 
@@ -35,6 +36,7 @@ from colmas_app.engine.engine import Engine
 from colmas_app.engine.space import Space
 from colmas_app.errors import ColmasError
 from colmas_app.evaluation.idleness import IdlenessSummary, idleness_series
+from colmas_app.evaluation.objectives import weighted_idleness_s
 from colmas_app.policies.registry import check_strategy, make_policy
 
 __all__ = ["CompareResult", "RunFigures", "StrategyResult", "compare", "format_table", "plot", "to_csv",
@@ -69,6 +71,8 @@ class RunFigures:
     """Mean interval between visits over the steady state (P convention)."""
     steady_interval_max_s: float
     """Longest interval between visits over the steady state."""
+    steady_weighted_idleness_s: float
+    """Priority-weighted time-averaged idleness over the steady state (:mod:`~colmas_app.evaluation.objectives`)."""
     danger_crossings: float
     """Danger-zone entries, all UAVs, whole run."""
     distance_m: float
@@ -125,6 +129,7 @@ class CompareResult:
 
 def _figures(seed: int, engine: Engine, whole: IdlenessSummary, wall_s: float) -> RunFigures:
     steady = whole.steady if whole.steady is not None else whole
+    priority = {t.id: t.priority for t in engine.space.scenario.targets}
     return RunFigures(
         seed=seed,
         average_idleness_s=whole.average_idleness_s,
@@ -137,6 +142,7 @@ def _figures(seed: int, engine: Engine, whole: IdlenessSummary, wall_s: float) -
         steady_worst_idleness_s=steady.worst_idleness_s,
         steady_interval_mean_s=steady.interval_mean_s,
         steady_interval_max_s=steady.interval_max_s,
+        steady_weighted_idleness_s=weighted_idleness_s(steady, priority),
         danger_crossings=float(sum(engine.danger_crossings.values())),
         distance_m=float(sum(engine.distance_m.values())),
         decisions=float(engine.decisions),
@@ -165,7 +171,8 @@ def compare(space_factory: Callable[[], Space], strategies: list[str], *, seeds:
             space = space_factory()
             result.space_name = result.space_name or space.scenario.settings.name
             t0 = time.perf_counter()
-            engine = Engine(space, make_policy(name, space.scenario.settings.learning), seed=seed)
+            priority = {t.id: t.priority for t in space.scenario.targets}
+            engine = Engine(space, make_policy(name, space.scenario.settings.learning, priority), seed=seed)
             engine.run(horizon_s)
             wall = time.perf_counter() - t0
             whole = engine.ledger.summary(engine.time_s, steady_from_s=warmup_fraction * engine.time_s)

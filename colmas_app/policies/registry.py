@@ -8,7 +8,7 @@ when asked for); the others are the baselines of :mod:`colmas_app.policies.basel
 from __future__ import annotations
 
 import difflib
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 
 from colmas_app.errors import ColmasError
 from colmas_app.policies.base import Policy
@@ -31,8 +31,15 @@ def _qlearning(settings: LearningSettings) -> Policy:
     return QLearningPolicy(settings)
 
 
+def _teams(settings: LearningSettings, priority: Mapping[str, float] | None = None) -> Policy:
+    from colmas_app.policies.team_policy import TeamPolicy
+
+    return TeamPolicy(settings.objective, priority)
+
+
 _MAKERS: dict[str, Callable[[LearningSettings], Policy]] = {
     "qlearning": _qlearning,
+    "teams": _teams,
     "cyclic": lambda s: CyclicPolicy(),
     "partition": lambda s: PartitionPolicy(),
     "nearest": lambda s: NearestPolicy(),
@@ -43,7 +50,7 @@ _MAKERS: dict[str, Callable[[LearningSettings], Policy]] = {
 
 STRATEGIES: tuple[str, ...] = tuple(_MAKERS)
 """Every strategy name, the learner first."""
-BASELINES: tuple[str, ...] = tuple(n for n in STRATEGIES if n != "qlearning")
+BASELINES: tuple[str, ...] = tuple(n for n in STRATEGIES if n not in ("qlearning", "teams"))
 """The strategies the learner is compared with."""
 
 
@@ -56,6 +63,11 @@ def check_strategy(name: str) -> str:
     raise ColmasError(f"unknown strategy {name!r}: choose one of {', '.join(STRATEGIES)}.{hint}")
 
 
-def make_policy(name: str, settings: LearningSettings | None = None) -> Policy:
-    """A fresh policy for strategy ``name``, configured by ``settings`` (defaults when None)."""
-    return _MAKERS[check_strategy(name)](settings if settings is not None else LearningSettings())
+def make_policy(name: str, settings: LearningSettings | None = None,
+                priority: Mapping[str, float] | None = None) -> Policy:
+    """A fresh policy for strategy ``name``, configured by ``settings`` (defaults when None); ``priority``
+    (target id → weight, the targets' ``priority``) reaches the strategies that plan for the objective."""
+    settings = settings if settings is not None else LearningSettings()
+    if name == "teams":
+        return _teams(settings, priority)
+    return _MAKERS[check_strategy(name)](settings)

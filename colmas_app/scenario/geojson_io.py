@@ -52,7 +52,7 @@ __all__ = [
 KINDS = ("target", "uav", "no_flight_zone", "danger_zone", "desired_path", "no_flight_path", "no_flight_target")
 
 _KNOWN_PROPS = {
-    "target": {"kind", "id", "name", "motion"},
+    "target": {"kind", "id", "name", "motion", "priority"},
     "uav": {"kind", "id", "name", "speed_mps", "altitude_m", "perception_radius_m", "colour"},
     "no_flight_zone": {"kind", "id", "name", "radius_m"},
     "danger_zone": {"kind", "id", "name", "radius_m"},
@@ -210,8 +210,9 @@ def feature_from_dict(feat: Any, index: int, r: _Reader, uav_index: int = 0) -> 
         if pos is None:
             return None
         if kind == "target":
+            priority = r.number(props, "priority", place, default=1.0, positive=True)
             return Target(id=fid, position=pos, motion=_motion(r, props.get("motion"), place), name=name,
-                          extra=_extra(props, kind))
+                          extra=_extra(props, kind), priority=1.0 if priority is None else priority)
         speed = r.number(props, "speed_mps", place, default=25.0, positive=True)
         colour = props.get("colour", PALETTE[uav_index % len(PALETTE)])
         if not (isinstance(colour, str) and len(colour) == 7 and colour.startswith("#")
@@ -439,6 +440,8 @@ def feature_to_dict(f: Feature) -> dict[str, Any]:
         props = {"kind": "target"}
         if f.name:
             props["name"] = f.name
+        if f.priority != 1.0:
+            props["priority"] = f.priority
         m = f.motion
         if m.model == "static":
             props["motion"] = {"model": "static"}

@@ -31,6 +31,7 @@ __all__ = [
     "ZoneKind",
     "ConstraintKind",
     "MotionModel",
+    "Objective",
 ]
 
 SCHEMA_VERSION = 1
@@ -46,6 +47,9 @@ LonLat = tuple[float, float]
 MotionModel = Literal["static", "random_waypoint", "loop"]
 ZoneKind = Literal["no_flight_zone", "danger_zone"]
 ConstraintKind = Literal["desired_path", "no_flight_path", "no_flight_target"]
+Objective = Literal["average", "worst", "weighted"]
+"""What the team minimises: ``average`` idleness per target (the paper's Ī_T / M), ``worst`` (the longest
+revisit gap of any target), ``weighted`` (idleness weighted by each target's ``priority``)."""
 
 
 @dataclass(frozen=True)
@@ -75,6 +79,8 @@ class Target:
     name: str = ""
     extra: dict[str, Any] = field(default_factory=dict, compare=True)
     """Other GeoJSON properties, kept as they were so a round trip loses nothing."""
+    priority: float = 1.0
+    """Weight of this target in the ``weighted`` objective (> 0; 1 = ordinary)."""
 
 
 @dataclass(frozen=True)
@@ -206,6 +212,8 @@ class LearningSettings:
     """Patterns are extracted from each UAV's last this many actions (paper §4: 100)."""
     stable_decisions: int = 200
     """A run has converged when every UAV's pattern stayed the same for this many of its decisions."""
+    objective: Objective = "average"
+    """What every strategy optimises and ``compare`` ranks by (see :data:`Objective`)."""
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,80 @@
+"""Generated layouts for the learning benchmarks, on the embedded default terrain (seeded, reproducible).
+
+``uniform``  M targets and n UAVs uniform in a square;  ``clusters``  four far clusters;
+``wall``     a row of no-flight zones with one gap between two halves;  ``mixed``  UAV speeds 15/25/40 m/s;
+``priority`` uniform targets, every fifth one of priority 5.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+from colmas_app.scenario.model import (
+    LearningSettings,
+    Scenario,
+    Settings,
+    SimulationSettings,
+    Target,
+    Uav,
+    Zone,
+)
+from colmas_app.terrain import default_terrain
+
+__all__ = ["LAYOUTS", "layout"]
+
+
+def _frame() -> tuple[Callable[[np.ndarray], tuple[float, float]], float, float]:
+    t = default_terrain()
+    cx, cy = t.width_m / 2, t.height_m / 2
+
+    def lonlat(p: np.ndarray) -> tuple[float, float]:
+        lon, lat = t.to_lonlat(cx + p[0], cy + p[1])
+        return float(lon), float(lat)
+
+    return lonlat, float(t.width_m), float(t.height_m)
+
+
+def layout(kind: str, seed: int, *, objective: str = "average", horizon_s: float = 200_000.0) -> Scenario:
+    """One generated scenario (centred on the terrain; positions in metres from its centre)."""
+    rng = np.random.default_rng([seed, sum(map(ord, kind))])
+    lonlat, width, height = _frame()
+    half = 0.4 * min(width, height, 12_000.0)
+    zones: list[Zone] = []
+    speeds: list[float]
+    if kind.startswith("uniform"):
+        m, n = (int(x) for x in kind.split("_")[1].split("x"))
+        pts = rng.uniform(-half, half, (m, 2))
+        speeds = [25.0] * n
+    elif kind == "clusters":
+        centres = np.array([[-1, -1], [-1, 1], [1, -1], [1, 1]], dtype=float) * 0.8 * half
+        pts = np.vstack([centres[i % 4] + rng.normal(0, 0.06 * half, 2) for i in range(60)])
+        speeds = [25.0] * 8
+    elif kind == "wall":
+        pts = rng.uniform(-half, half, (40, 2))
+        pts[:, 0] = np.where(np.abs(pts[:, 0]) < 0.15 * half, np.sign(pts[:, 0] + 1e-9) * 0.2 * half, pts[:, 0])
+        r = 0.08 * half
+        for k, y in enumerate(np.arange(-half, half + 1, 1.8 * r)):
+            if abs(y) < 2.5 * r:
+                continue  # the gap
+            zones.append(Zone(f"nfz-{k}", "no_flight_zone", centre=lonlat(np.array([0.0, y])), radius_m=r))
+        speeds = [25.0] * 6
+    elif kind == "mixed":
+        pts = rng.uniform(-half, half, (50, 2))
+        speeds = [15.0, 25.0, 40.0, 25.0, 15.0]
+    elif kind == "priority":
+        pts = rng.uniform(-half, half, (30, 2))
+        speeds = [25.0] * 4
+    else:
+        raise ValueError(f"unknown layout {kind!r}: choose one of {', '.join(LAYOUTS)}")
+    starts = rng.uniform(-half, half, (len(speeds), 2))
+    targets = tuple(Target(f"t-{i + 1}", lonlat(p), priority=5.0 if kind == "priority" and i % 5 == 0 else 1.0)
+                    for i, p in enumerate(pts))
+    uavs = tuple(Uav(f"u-{k + 1}", lonlat(p), speed_mps=v) for k, (p, v) in enumerate(zip(starts, speeds, strict=True)))
+    settings = Settings(name=f"{kind} seed {seed}", simulation=SimulationSettings(seed=seed, horizon_s=horizon_s),
+                        learning=LearningSettings(objective=objective))  # type: ignore[arg-type]
+    return Scenario(settings=settings, targets=targets, uavs=uavs, zones=tuple(zones))
+
+
+LAYOUTS = ("uniform_100x10", "uniform_200x20", "clusters", "wall", "mixed", "priority", "uniform_25x5")

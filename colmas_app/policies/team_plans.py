@@ -1,0 +1,304 @@
+"""Team plans: the targets cut into groups, each group patrolled by a team of UAVs sharing one tour.
+
+A :class:`TeamPlan` generalises both tour baselines: one group holding every UAV is ``cyclic``
+(Chevaleyre's single cycle), n groups of one UAV each is ``partition``, and anything between (two
+UAVs on each of four far clusters) is a plan neither can express. A team of k UAVs on a tour of
+length L flies it evenly spaced in time at the pace of its slowest member v_min (faster members
+loiter, see :mod:`colmas_app.policies.team_policy`), so every target of the group is revisited every
+P = L / (k · v_min) seconds: the plan's objective follows in closed form
+(:func:`colmas_app.evaluation.objectives.gap_objective` with one gap P per target):
+
+* ``average``  Σ_g |g| · P_g / (2 M);   ``worst``  max_g P_g;   ``weighted``  Σ_g W_g · P_g / (2 W).
+
+This is a min-max (``worst``) or min-sum (``average``, ``weighted``) multi-vehicle partition on
+**time**, not length: speeds enter through P. :func:`plan_teams` searches it:
+
+1. one TSP tour over every target (:func:`colmas_app.policies.tsp.solve_tour`);
+2. for each group count k = 1 … n: the tour cut into k contiguous pieces whose lengths follow their
+   teams' capacities (k_g · v_min), UAVs dealt to pieces greedily (fastest first, each to the piece
+   whose objective it improves most), cut and deal repeated three times;
+3. on the best few group counts, a local search moving single targets to another group's cheapest
+   insertion point while the objective improves, UAVs re-dealt, each group's tour re-solved;
+4. targets a member may not visit (``no_flight_target``) moved to the cheapest group that may.
+
+The best plan under the chosen objective wins (ties: the lower other objective). ``start`` seeds
+the search with a previous plan's groups (re-planning after a change starts from what was flown).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from colmas_app.policies.tsp import solve_tour
+
+__all__ = ["Group", "TeamPlan", "plan_teams", "plan_value"]
+
+_REFINED = 3
+"""Group counts whose plans get the local search (the best after cutting and dealing)."""
+_ROUNDS = 3
+"""Cut-and-deal rounds per group count."""
+
+
+@dataclass(frozen=True)
+class Group:
+    """Targets (a closed tour, as indices) and the UAVs sharing it."""
+
+    order: tuple[int, ...]
+    uavs: tuple[str, ...]
+    length_m: float
+    pace_mps: float
+    """The slowest member's speed: the team flies the tour at this pace to keep its spacing."""
+
+    @property
+    def period_s(self) -> float:
+        """Revisit period P = L / (k · v_min) of every target of the group [s]."""
+        if not self.uavs:
+            return float("inf")
+        return self.length_m / (len(self.uavs) * self.pace_mps)
+
+
+@dataclass(frozen=True)
+class TeamPlan:
+    groups: tuple[Group, ...]
+
+    def owner(self) -> dict[str, int]:
+        """UAV id → the index of its group."""
+        return {u: g for g, grp in enumerate(self.groups) for u in grp.uavs}
+
+    def covered(self) -> set[int]:
+        return {t for g in self.groups for t in g.order}
+
+
+def _closed(cost: np.ndarray, order: Sequence[int]) -> float:
+    """Closed length of a tour; a single target is flown as a bounce to its nearest other target."""
+    if len(order) == 0:
+        return 0.0
+    if len(order) == 1:
+        row = np.delete(cost[order[0]], order[0])
+        return 2.0 * float(row.min()) if row.size and np.isfinite(row.min()) else 0.0
+    seq = np.asarray(order, dtype=int)
+    return float(cost[seq, np.roll(seq, -1)].sum())
+
+
+def _score(sizes: np.ndarray, weights: np.ndarray, periods: np.ndarray, objective: str) -> tuple[float, float]:
+    """(objective, tie-break) of groups with ``sizes`` targets, total priority ``weights``, periods."""
+    avg = float((sizes * periods).sum() / (2.0 * max(sizes.sum(), 1)))
+    worst = float(periods.max()) if periods.size else 0.0
+    if objective == "worst":
+        return worst, avg
+    if objective == "weighted":
+        return float((weights * periods).sum() / (2.0 * max(weights.sum(), 1e-12))), worst
+    return avg, worst
+
+
+def plan_value(plan: TeamPlan, weights: np.ndarray, objective: str) -> tuple[float, float]:
+    """(objective, tie-break) of a plan in closed form (see the module docstring)."""
+    sizes = np.array([len(g.order) for g in plan.groups], dtype=float)
+    w = np.array([float(weights[list(g.order)].sum()) for g in plan.groups], dtype=float)
+    periods = np.array([g.period_s for g in plan.groups], dtype=float)
+    return _score(sizes, w, periods, objective)
+
+
+@dataclass
+class _Problem:
+    cost: np.ndarray
+    nodes: list[int]
+    uavs: list[str]
+    speed: dict[str, float]
+    banned: dict[str, set[int]]
+    weights: np.ndarray
+    objective: str
+    seed: int
+
+    def deal(self, pieces: list[list[int]], lengths: list[float]) -> list[list[str]]:
+        """UAVs to pieces: fastest first, each one where the objective improves most (every piece gets one)."""
+        k = len(pieces)
+        teams: list[list[str]] = [[] for _ in range(k)]
+        order = sorted(self.uavs, key=lambda u: (-self.speed[u], self.uavs.index(u)))
+        sizes = np.array([len(p) for p in pieces], dtype=float)
+        w = np.array([float(self.weights[p].sum()) for p in pieces], dtype=float)
+        length = np.asarray(lengths, dtype=float)
+        for rank, u in enumerate(order):
+            best: tuple[tuple[float, float], int] | None = None
+            empty = [g for g in range(k) if not teams[g]]
+            options = empty if len(order) - rank <= len(empty) else range(k)
+            for g in options:
+                if any(t in self.banned.get(u, ()) for t in pieces[g]) and len(options) > 1:
+                    continue
+                periods = self._periods(teams, length, extra=(g, u))
+                value = _score(sizes, w, periods, self.objective)
+                if best is None or value < best[0]:
+                    best = (value, g)
+            g = best[1] if best is not None else int(np.argmax(length))
+            teams[g].append(u)
+        return teams
+
+    def _periods(self, teams: list[list[str]], length: np.ndarray, extra: tuple[int, str] | None = None
+                 ) -> np.ndarray:
+        out = np.empty(len(teams))
+        for g, team in enumerate(teams):
+            members = team + [extra[1]] if extra is not None and extra[0] == g else team
+            out[g] = length[g] / (len(members) * min(self.speed[u] for u in members)) if members else 1e18
+        return out
+
+    def cut(self, tour: list[int], shares: np.ndarray) -> list[list[int]]:
+        """The tour cut into contiguous pieces whose closed lengths follow ``shares`` (best rotation)."""
+        n, k = len(tour), len(shares)
+        if k >= n:
+            return [[t] for t in tour] + [[] for _ in range(k - n)]
+        seq = np.asarray(tour, dtype=int)
+        target = np.cumsum(shares / shares.sum())[:-1]
+        best: tuple[float, list[int], int] | None = None
+        for r in range(n):
+            rot = np.roll(seq, -r)
+            legs = self.cost[rot[:-1], rot[1:]]
+            arc = np.concatenate([[0.0], np.cumsum(legs)])
+            cuts = [0, *np.searchsorted(arc, target * arc[-1]).tolist(), n]
+            for j in range(1, len(cuts)):
+                cuts[j] = min(max(cuts[j], cuts[j - 1] + 1), n - (len(cuts) - 1 - j))
+            lo, hi = np.asarray(cuts[:-1]), np.asarray(cuts[1:]) - 1
+            closed = arc[hi] - arc[lo] + self.cost[rot[hi], rot[lo]]
+            spread = float((closed / shares).max())
+            if best is None or spread < best[0]:
+                best = (spread, cuts, r)
+        assert best is not None
+        _, cuts, r = best
+        rot = np.roll(seq, -r)
+        return [rot[a:b].tolist() for a, b in zip(cuts, cuts[1:], strict=False)]
+
+    def improve(self, pieces: list[list[int]], teams: list[list[str]]) -> tuple[list[list[int]], list[list[str]]]:
+        """Move single targets to other groups' cheapest insertion while the objective improves."""
+        cost = self.cost
+        pieces = [list(p) for p in pieces]
+        length = np.array([_closed(cost, p) for p in pieces])
+        cap = np.array([len(t) * min(self.speed[u] for u in t) if t else 1e-18 for t in teams])
+        sizes = np.array([len(p) for p in pieces], dtype=float)
+        w = np.array([float(self.weights[p].sum()) for p in pieces], dtype=float)
+        current = _score(sizes, w, length / cap, self.objective)
+        banned = [set().union(*(self.banned.get(u, set()) for u in t)) if t else set() for t in teams]
+        for _ in range(4 * len(self.nodes)):
+            moved = False
+            for a in range(len(pieces)):
+                for pos in range(len(pieces[a]) - 1, -1, -1):
+                    if len(pieces[a]) <= 1 or pos >= len(pieces[a]):
+                        continue
+                    t = pieces[a][pos]
+                    rest = pieces[a][:pos] + pieces[a][pos + 1:]
+                    new_a = _closed(cost, rest)
+                    for b in range(len(pieces)):
+                        if b == a or t in banned[b]:
+                            continue
+                        p = np.asarray(pieces[b], dtype=int)
+                        if p.size >= 2:
+                            delta = cost[p, t] + cost[t, np.roll(p, -1)] - cost[p, np.roll(p, -1)]
+                            at = int(np.argmin(delta))
+                            new_b = length[b] + float(delta[at])
+                        else:
+                            at, new_b = 0, _closed(cost, [*p.tolist(), t])
+                        trial_len = length.copy()
+                        trial_len[a], trial_len[b] = new_a, new_b
+                        s2, w2 = sizes.copy(), w.copy()
+                        s2[a] -= 1
+                        s2[b] += 1
+                        w2[a] -= self.weights[t]
+                        w2[b] += self.weights[t]
+                        value = _score(s2, w2, trial_len / cap, self.objective)
+                        if value < (current[0] * (1 - 1e-9), current[1]) or (
+                                value[0] <= current[0] * (1 + 1e-12) and value[1] < current[1] * (1 - 1e-9)):
+                            pieces[b].insert(at + 1, t)
+                            pieces[a] = rest
+                            length, sizes, w, current = trial_len, s2, w2, value
+                            moved = True
+                            break
+            if not moved:
+                break
+        return pieces, teams
+
+    def solve(self, pieces: list[list[int]], teams: list[list[str]]) -> TeamPlan:
+        groups = []
+        for piece, team in zip(pieces, teams, strict=True):
+            if not piece or not team:
+                continue
+            order = piece
+            if len(piece) > 3:
+                local = solve_tour(self.cost[np.ix_(piece, piece)], seed=self.seed, time_limit_s=0.02)
+                candidate = [piece[i] for i in local]
+                if _closed(self.cost, candidate) < _closed(self.cost, piece):
+                    order = candidate
+            groups.append(Group(tuple(order), tuple(team), _closed(self.cost, order),
+                                min(self.speed[u] for u in team)))
+        return TeamPlan(tuple(groups))
+
+
+def _repair_banned(prob: _Problem, pieces: list[list[int]], teams: list[list[str]]) -> list[list[int]]:
+    """Targets some member may not visit go to the cheapest group none of whose members is banned from them."""
+    banned = [set().union(*(prob.banned.get(u, set()) for u in t)) if t else set() for t in teams]
+    out = [list(p) for p in pieces]
+    for g in range(len(out)):
+        for t in [t for t in out[g] if t in banned[g]]:
+            ok = [h for h in range(len(out)) if t not in banned[h] and teams[h]]
+            if not ok:
+                continue
+            h = min(ok, key=lambda h: (min((prob.cost[s, t] for s in out[h]), default=np.inf), h))
+            out[g].remove(t)
+            out[h].append(t)
+    return out
+
+
+def plan_teams(cost_m: np.ndarray, nodes: Sequence[int], uavs: Sequence[str], speed_mps: Mapping[str, float], *,
+               weights: np.ndarray | None = None, objective: str = "average",
+               banned: Mapping[str, set[int]] | None = None, seed: int = 0,
+               start: Sequence[tuple[Sequence[int], Sequence[str]]] | None = None,
+               group_counts: Sequence[int] | None = None) -> TeamPlan:
+    """The best team plan found for ``nodes`` (target indices of ``cost_m``) and ``uavs`` (module docstring).
+
+    ``group_counts`` restricts the group counts tried (``[1]``: one shared tour; ``[n]``: one tour each).
+    """
+    cost = np.asarray(cost_m, dtype=float)
+    finite = np.isfinite(cost)
+    top = float(cost[finite].max()) if finite.any() else 1.0
+    cost = np.where(finite, cost, 10.0 * top + 1.0)
+    cost = 0.5 * (cost + cost.T)
+    nodes = [int(i) for i in nodes]
+    uavs = list(uavs)
+    w = np.ones(cost.shape[0]) if weights is None else np.asarray(weights, dtype=float)
+    prob = _Problem(cost, nodes, uavs, {u: float(speed_mps[u]) for u in uavs},
+                    {u: set(b) for u, b in (banned or {}).items()}, w, objective, seed)
+    if not nodes or not uavs:
+        return TeamPlan(())
+    if len(nodes) == 1:
+        return TeamPlan((Group((nodes[0],), tuple(uavs), 0.0, min(prob.speed.values())),))
+    local = solve_tour(cost[np.ix_(nodes, nodes)], seed=seed)
+    tour = [nodes[i] for i in local]
+    counts = [k for k in (group_counts or range(1, len(uavs) + 1)) if 1 <= k <= min(len(uavs), len(nodes))] or [1]
+    rough: list[tuple[tuple[float, float], list[list[int]], list[list[str]]]] = []
+    for k in counts:
+        shares = np.ones(k)
+        best: tuple[tuple[float, float], list[list[int]], list[list[str]]] | None = None
+        for _ in range(_ROUNDS):
+            pieces = prob.cut(tour, shares)
+            lengths = [_closed(cost, p) for p in pieces]
+            teams = prob.deal(pieces, lengths)
+            pieces = _repair_banned(prob, pieces, teams)
+            value = plan_value(TeamPlan(tuple(Group(tuple(p), tuple(t), _closed(cost, p),
+                                                    min(prob.speed[u] for u in t))
+                                              for p, t in zip(pieces, teams, strict=True) if p and t)), w, objective)
+            if best is None or value < best[0]:
+                best = (value, pieces, teams)
+            shares = np.array([len(t) * min(prob.speed[u] for u in t) for t in teams], dtype=float)
+        assert best is not None
+        rough.append(best)
+    if start:
+        pieces = [[int(t) for t in p] for p, _ in start]
+        teams = [list(t) for _, t in start]
+        rough.append(((-np.inf, -np.inf), pieces, teams))  # always refined
+    rough.sort(key=lambda r: r[0])
+    plans = []
+    for _, pieces, teams in rough[:_REFINED + (1 if start else 0)]:
+        pieces, teams = prob.improve(pieces, teams)
+        pieces, teams = prob.improve(pieces, prob.deal(pieces, [_closed(cost, p) for p in pieces]))
+        plans.append(prob.solve(_repair_banned(prob, pieces, teams), teams))
+    return min(plans, key=lambda p: plan_value(p, w, objective))

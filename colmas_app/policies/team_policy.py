@@ -1,0 +1,191 @@
+"""The ``teams`` strategy: fly the best :class:`~colmas_app.policies.team_plans.TeamPlan` for the chosen objective.
+
+Planning (:func:`~colmas_app.policies.team_plans.plan_teams`) groups the targets and gives each group
+a team; this module flies it. Every UAV follows its group's tour
+(:class:`~colmas_app.policies.tours.TourFollower`: no-flight targets and paths skipped, desired paths
+flown as detours). A team of k keeps an even spacing in time, the *cyclic spacing for mixed speeds*:
+member j is due at stop q at τ₀ + arc_q / v_min + j·P + i·k·P (P = L / (k·v_min)), and before each leg
+a UAV loiters (``PatrolContext.hold_s``) just long enough to arrive on its slot, so a faster member
+flies at the team's pace instead of catching up. The first member to decide fixes τ₀ (arriving at
+its nearest stop); each later one takes the free slot and entry stop it can reach soonest.
+
+After a change (a target or UAV added or removed, a zone appears, a priority changes) the plan is
+re-derived *from the one being flown*: the previous groups, less what disappeared, seed the search
+next to fresh plans, and the better one is kept (the previous one on a tie, so the team does not
+reshuffle for nothing).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+
+import numpy as np
+
+from colmas_app.policies.base import PatrolContext
+from colmas_app.policies.team_plans import TeamPlan, plan_teams, plan_value
+from colmas_app.policies.tours import Tour, TourFollower, patrol_set
+
+__all__ = ["TeamPolicy"]
+
+LATE_FRACTION = 0.25
+"""A member later than its slot by less than this fraction of the team's spacing P leaves at once."""
+
+
+class TeamPolicy:
+    """Flies the best team plan under ``objective`` (see the module docstring)."""
+
+    name = "teams"
+
+    def __init__(self, objective: str = "average", priority: Mapping[str, float] | None = None,
+                 *, group_counts: tuple[int, ...] | None = None) -> None:
+        self.objective = objective
+        self.priority = dict(priority or {})
+        self.group_counts = group_counts
+        self.plan = TeamPlan(())
+        self.seed = 0
+        self.followers: dict[str, TourFollower] = {}
+        self.group_of: dict[str, int] = {}
+        self.slot: dict[str, int] = {}
+        self.anchor_s: dict[int, float] = {}
+        self.target_ids: list[str] = []
+
+    # ---------------------------------------------------------------- planning
+    def reset(self, ctx: PatrolContext, seed: np.random.SeedSequence) -> None:
+        self.seed = int(seed.generate_state(1)[0])
+        self._plan(ctx, keep=False)
+
+    def world_changed(self, ctx: PatrolContext) -> None:
+        self._plan(ctx, keep=True)
+
+    def set_priority(self, priority: Mapping[str, float], ctx: PatrolContext) -> None:
+        """New target priorities (a live edit): re-plan from the current plan."""
+        self.priority = dict(priority)
+        self._plan(ctx, keep=True)
+
+    def weights(self, ctx: PatrolContext) -> np.ndarray:
+        return np.array([float(self.priority.get(t, 1.0)) for t in ctx.target_ids], dtype=float)
+
+    def _plan(self, ctx: PatrolContext, *, keep: bool) -> None:
+        uavs = list(ctx.uav_ids)
+        nodes = np.flatnonzero(patrol_set(ctx, uavs)).tolist()
+        banned = {u: {ctx.index[t] for t in c.no_targets if t in ctx.index} for u, c in ctx.constraints.items()}
+        start = self._previous(ctx, nodes) if keep else None
+        self.plan = plan_teams(ctx.cost_m, nodes, uavs, ctx.speed_mps, weights=self.weights(ctx),
+                               objective=self.objective, banned=banned, seed=self.seed, start=start,
+                               group_counts=self.group_counts)
+        self.target_ids = list(ctx.target_ids)
+        self.group_of = self.plan.owner()
+        self.followers = {}
+        self.slot = {}
+        self.anchor_s = {}
+        for grp in self.plan.groups:
+            tour = Tour.of(grp.order, ctx.cost_m)
+            for u in grp.uavs:
+                self.followers[u] = TourFollower(tour)
+
+    def _previous(self, ctx: PatrolContext, nodes: list[int]) -> list[tuple[list[int], list[str]]] | None:
+        """The groups being flown, in the new context's indices, less what disappeared, plus what is new."""
+        if not self.plan.groups:
+            return None
+        keep = set(nodes)
+        groups: list[tuple[list[int], list[str]]] = []
+        for g in self.plan.groups:
+            targets = [ctx.index[self.target_ids[t]] for t in g.order
+                       if t < len(self.target_ids) and self.target_ids[t] in ctx.index]
+            targets = [t for t in targets if t in keep]
+            team = [u for u in g.uavs if u in ctx.speed_mps]
+            if targets and team:
+                groups.append((targets, team))
+        if not groups:
+            return None
+        placed = {t for p, _ in groups for t in p}
+        cost = np.asarray(ctx.cost_m, dtype=float)
+        for t in nodes:
+            if t not in placed:
+                near = min(range(len(groups)), key=lambda h: min(float(cost[s, t]) for s in groups[h][0]))
+                groups[near][0].append(t)
+        seated = {u for _, team in groups for u in team}
+        for u in ctx.uav_ids:
+            if u not in seated:
+                groups[0][1].append(u)
+        return groups
+
+    def value(self, ctx: PatrolContext) -> float:
+        """The plan's objective in closed form [s]."""
+        return plan_value(self.plan, self.weights(ctx), self.objective)[0]
+
+    # ---------------------------------------------------------------- flying
+    def choose(self, uav: str, at: str | None, ctx: PatrolContext) -> str:
+        follower = self.followers.get(uav)
+        if follower is None:
+            follower = self.followers[uav] = TourFollower(Tour.of([], ctx.cost_m))
+        follower.arrived(ctx.index.get(at) if at is not None else None)
+        g = self.group_of.get(uav)
+        if g is None:
+            return ctx.target_ids[follower.next_stop(ctx, uav, at)]
+        group = self.plan.groups[g]
+        if follower.place is None:
+            step = self._join(uav, at, ctx, g, follower)
+            if step is not None:
+                return ctx.target_ids[step]
+        step = follower.next_stop(ctx, uav, at)
+        order = follower.tour.order
+        if (len(group.uavs) > 1 and follower.place is not None and uav in self.slot
+                and step == order[(follower.place + 1) % len(order)]):
+            due = self._next_slot(g, self.slot[uav], follower.tour, step,
+                                  ctx.time_s + float(ctx.costs_from(uav, at)[step]) / ctx.speed_mps[uav])
+            ctx.hold_s[uav] = max(0.0, due - ctx.time_s - float(ctx.costs_from(uav, at)[step]) / ctx.speed_mps[uav])
+        return ctx.target_ids[step]
+
+    def _period(self, g: int) -> float:
+        grp = self.plan.groups[g]
+        return grp.period_s
+
+    def _next_slot(self, g: int, slot: int, tour: Tour, stop: int, earliest_s: float) -> float:
+        """The first time ≥ ``earliest_s`` (less the lateness allowance) member ``slot`` is due at ``stop``."""
+        grp = self.plan.groups[g]
+        period = self._period(g)
+        lap = period * len(grp.uavs)
+        base = self.anchor_s[g] + tour.arc_m[tour.position[stop]] / grp.pace_mps + slot * period
+        if lap <= 0 or not math.isfinite(lap):
+            return earliest_s
+        laps = math.ceil((earliest_s - LATE_FRACTION * period - base) / lap)
+        return base + laps * lap
+
+    def _join(self, uav: str, at: str | None, ctx: PatrolContext, g: int, follower: TourFollower) -> int | None:
+        """Board the group's tour: the first member fixes the schedule, later ones take a free slot."""
+        grp = self.plan.groups[g]
+        tour = follower.tour
+        allowed = ctx.allowed_next(uav, at)
+        costs = ctx.costs_from(uav, at)
+        stops = [t for t in tour.order if allowed[t] and np.isfinite(costs[t])]
+        if not stops:
+            return None
+        v = ctx.speed_mps[uav]
+        if len(grp.uavs) == 1:
+            step = min(stops, key=lambda t: (costs[t], t))
+            follower.expected = step
+            return step
+        if g not in self.anchor_s:
+            step = min(stops, key=lambda t: (costs[t], t))
+            arrive = ctx.time_s + float(costs[step]) / v
+            self.anchor_s[g] = arrive - tour.arc_m[tour.position[step]] / grp.pace_mps
+            self.slot[uav] = 0
+            follower.expected = step
+            return step
+        taken = {self.slot[u] for u in grp.uavs if u in self.slot}
+        free = [j for j in range(len(grp.uavs)) if j not in taken] or [0]
+        best: tuple[float, int, int] | None = None
+        for t in stops:
+            arrive = ctx.time_s + float(costs[t]) / v
+            for j in free:
+                due = self._next_slot(g, j, tour, t, arrive + LATE_FRACTION * self._period(g))
+                if best is None or due < best[0]:
+                    best = (due, t, j)
+        assert best is not None
+        due, step, j = best
+        self.slot[uav] = j
+        ctx.hold_s[uav] = max(0.0, due - ctx.time_s - float(costs[step]) / v)
+        follower.expected = step
+        return step
