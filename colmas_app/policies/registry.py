@@ -1,8 +1,11 @@
 """Strategy names → policies: what ``LearningSettings.strategy``, ``colmas run --strategy`` and
 ``colmas compare --strategies`` accept.
 
-``qlearning`` is the learner (:class:`colmas_app.policies.qlearning.QLearningPolicy`, imported only
-when asked for); the others are the baselines of :mod:`colmas_app.policies.baselines`.
+``teams`` (the default) flies the best team plan for the chosen objective
+(:class:`colmas_app.policies.team_policy.TeamPolicy`); ``cyclic_paced`` and ``partition_time`` are
+its two extreme shapes (one shared tour with even spacing at the slowest pace; one tour per UAV, the
+partition on time). ``qlearning`` is the Q-learner (:class:`colmas_app.policies.qlearning.QLearningPolicy`,
+``learner: colmas | paper``); the others are the baselines of :mod:`colmas_app.policies.baselines`.
 """
 
 from __future__ import annotations
@@ -31,15 +34,21 @@ def _qlearning(settings: LearningSettings) -> Policy:
     return QLearningPolicy(settings)
 
 
-def _teams(settings: LearningSettings, priority: Mapping[str, float] | None = None) -> Policy:
+def _teams(settings: LearningSettings, priority: Mapping[str, float] | None = None, *, shape: str = "any") -> Policy:
     from colmas_app.policies.team_policy import TeamPolicy
 
-    return TeamPolicy(settings.objective, priority)
+    return TeamPolicy(settings.objective, priority, shape=shape)  # type: ignore[arg-type]
+
+
+_PLANNED = {"teams": "any", "cyclic_paced": "shared", "partition_time": "own"}
+"""The strategies that plan for the objective (and need the targets' priorities)."""
 
 
 _MAKERS: dict[str, Callable[[LearningSettings], Policy]] = {
     "qlearning": _qlearning,
     "teams": _teams,
+    "cyclic_paced": lambda s: _teams(s, shape="shared"),
+    "partition_time": lambda s: _teams(s, shape="own"),
     "cyclic": lambda s: CyclicPolicy(),
     "partition": lambda s: PartitionPolicy(),
     "nearest": lambda s: NearestPolicy(),
@@ -51,7 +60,7 @@ _MAKERS: dict[str, Callable[[LearningSettings], Policy]] = {
 STRATEGIES: tuple[str, ...] = tuple(_MAKERS)
 """Every strategy name, the learner first."""
 BASELINES: tuple[str, ...] = tuple(n for n in STRATEGIES if n not in ("qlearning", "teams"))
-"""The strategies the learner is compared with."""
+"""The strategies the default (``teams``) and the Q-learner are compared with."""
 
 
 def check_strategy(name: str) -> str:
@@ -68,6 +77,6 @@ def make_policy(name: str, settings: LearningSettings | None = None,
     """A fresh policy for strategy ``name``, configured by ``settings`` (defaults when None); ``priority``
     (target id → weight, the targets' ``priority``) reaches the strategies that plan for the objective."""
     settings = settings if settings is not None else LearningSettings()
-    if name == "teams":
-        return _teams(settings, priority)
+    if name in _PLANNED:
+        return _teams(settings, priority, shape=_PLANNED[name])
     return _MAKERS[check_strategy(name)](settings)

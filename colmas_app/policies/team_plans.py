@@ -8,6 +8,9 @@ loiter, see :mod:`colmas_app.policies.team_policy`), so every target of the grou
 P = L / (k · v_min) seconds: the plan's objective follows in closed form
 (:func:`colmas_app.evaluation.objectives.gap_objective` with one gap P per target):
 
+A team whose slowest member would hold it back more than its fastest alone (k·v_min < v_max) flies
+unpaced, each at full speed, and is credited P = L / v_max, an upper bound on its gaps.
+
 * ``average``  Σ_g |g| · P_g / (2 M);   ``worst``  max_g P_g;   ``weighted``  Σ_g W_g · P_g / (2 W).
 
 This is a min-max (``worst``) or min-sum (``average``, ``weighted``) multi-vehicle partition on
@@ -50,14 +53,21 @@ class Group:
     uavs: tuple[str, ...]
     length_m: float
     pace_mps: float
-    """The slowest member's speed: the team flies the tour at this pace to keep its spacing."""
+    """The slowest member's speed: a paced team flies the tour at this pace to keep its spacing."""
+    top_mps: float = 0.0
+    """The fastest member's speed (0: the same as ``pace_mps``)."""
+
+    @property
+    def paced(self) -> bool:
+        """Whether even spacing at the slowest pace, L/(k·v_min), beats every member at full speed, L/v_max."""
+        return len(self.uavs) * self.pace_mps >= max(self.top_mps, self.pace_mps)
 
     @property
     def period_s(self) -> float:
-        """Revisit period P = L / (k · v_min) of every target of the group [s]."""
+        """Revisit period of every target of the group [s]: min(L/(k·v_min), L/v_max)."""
         if not self.uavs:
             return float("inf")
-        return self.length_m / (len(self.uavs) * self.pace_mps)
+        return self.length_m / max(len(self.uavs) * self.pace_mps, self.top_mps)
 
 
 @dataclass(frozen=True)
@@ -141,8 +151,13 @@ class _Problem:
         out = np.empty(len(teams))
         for g, team in enumerate(teams):
             members = team + [extra[1]] if extra is not None and extra[0] == g else team
-            out[g] = length[g] / (len(members) * min(self.speed[u] for u in members)) if members else 1e18
+            out[g] = length[g] / self.capacity(members) if members else 1e18
         return out
+
+    def capacity(self, team: Sequence[str]) -> float:
+        """Metres of tour per second the team covers: max(k·v_min, v_max) (see :attr:`Group.period_s`)."""
+        v = [self.speed[u] for u in team]
+        return max(len(v) * min(v), max(v)) if v else 1e-18
 
     def cut(self, tour: list[int], shares: np.ndarray) -> list[list[int]]:
         """The tour cut into contiguous pieces whose closed lengths follow ``shares`` (best rotation)."""
@@ -174,7 +189,7 @@ class _Problem:
         cost = self.cost
         pieces = [list(p) for p in pieces]
         length = np.array([_closed(cost, p) for p in pieces])
-        cap = np.array([len(t) * min(self.speed[u] for u in t) if t else 1e-18 for t in teams])
+        cap = np.array([self.capacity(t) for t in teams])
         sizes = np.array([len(p) for p in pieces], dtype=float)
         w = np.array([float(self.weights[p].sum()) for p in pieces], dtype=float)
         current = _score(sizes, w, length / cap, self.objective)
@@ -229,7 +244,7 @@ class _Problem:
                 if _closed(self.cost, candidate) < _closed(self.cost, piece):
                     order = candidate
             groups.append(Group(tuple(order), tuple(team), _closed(self.cost, order),
-                                min(self.speed[u] for u in team)))
+                                min(self.speed[u] for u in team), max(self.speed[u] for u in team)))
         return TeamPlan(tuple(groups))
 
 
@@ -284,11 +299,11 @@ def plan_teams(cost_m: np.ndarray, nodes: Sequence[int], uavs: Sequence[str], sp
             teams = prob.deal(pieces, lengths)
             pieces = _repair_banned(prob, pieces, teams)
             value = plan_value(TeamPlan(tuple(Group(tuple(p), tuple(t), _closed(cost, p),
-                                                    min(prob.speed[u] for u in t))
+                                                    min(prob.speed[u] for u in t), max(prob.speed[u] for u in t))
                                               for p, t in zip(pieces, teams, strict=True) if p and t)), w, objective)
             if best is None or value < best[0]:
                 best = (value, pieces, teams)
-            shares = np.array([len(t) * min(prob.speed[u] for u in t) for t in teams], dtype=float)
+            shares = np.array([prob.capacity(t) for t in teams], dtype=float)
         assert best is not None
         rough.append(best)
     if start:

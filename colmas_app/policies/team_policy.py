@@ -6,7 +6,9 @@ a team; this module flies it. Every UAV follows its group's tour
 flown as detours). A team of k keeps an even spacing in time, the *cyclic spacing for mixed speeds*:
 member j is due at stop q at τ₀ + arc_q / v_min + j·P + i·k·P (P = L / (k·v_min)), and before each leg
 a UAV loiters (``PatrolContext.hold_s``) just long enough to arrive on its slot, so a faster member
-flies at the team's pace instead of catching up. The first member to decide fixes τ₀ (arriving at
+flies at the team's pace instead of catching up (unless the fastest alone would do better than the
+paced team: then every member flies at full speed, see :attr:`~colmas_app.policies.team_plans.Group.paced`).
+The first member to decide fixes τ₀ (arriving at
 its nearest stop); each later one takes the free slot and entry stop it can reach soonest.
 
 After a change (a target or UAV added or removed, a zone appears, a priority changes) the plan is
@@ -19,6 +21,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
+from typing import Literal
 
 import numpy as np
 
@@ -26,7 +29,11 @@ from colmas_app.policies.base import PatrolContext
 from colmas_app.policies.team_plans import TeamPlan, plan_teams, plan_value
 from colmas_app.policies.tours import Tour, TourFollower, patrol_set
 
-__all__ = ["TeamPolicy"]
+__all__ = ["Shape", "TeamPolicy"]
+
+Shape = Literal["any", "shared", "own"]
+"""Which plans are allowed: ``any`` group count (``teams``), one tour ``shared`` by all (``cyclic_paced``),
+or each UAV its ``own`` tour (``partition_time``: the min-max / min-sum partition on time)."""
 
 LATE_FRACTION = 0.25
 """A member later than its slot by less than this fraction of the team's spacing P leaves at once."""
@@ -35,13 +42,15 @@ LATE_FRACTION = 0.25
 class TeamPolicy:
     """Flies the best team plan under ``objective`` (see the module docstring)."""
 
-    name = "teams"
+    name: str = "teams"
 
     def __init__(self, objective: str = "average", priority: Mapping[str, float] | None = None,
-                 *, group_counts: tuple[int, ...] | None = None) -> None:
+                 *, shape: Shape = "any") -> None:
         self.objective = objective
         self.priority = dict(priority or {})
-        self.group_counts = group_counts
+        self.shape = shape
+        if shape != "any":
+            self.name = {"shared": "cyclic_paced", "own": "partition_time"}[shape]
         self.plan = TeamPlan(())
         self.seed = 0
         self.followers: dict[str, TourFollower] = {}
@@ -73,7 +82,7 @@ class TeamPolicy:
         start = self._previous(ctx, nodes) if keep else None
         self.plan = plan_teams(ctx.cost_m, nodes, uavs, ctx.speed_mps, weights=self.weights(ctx),
                                objective=self.objective, banned=banned, seed=self.seed, start=start,
-                               group_counts=self.group_counts)
+                               group_counts={"any": None, "shared": [1], "own": [len(uavs)]}[self.shape])
         self.target_ids = list(ctx.target_ids)
         self.group_of = self.plan.owner()
         self.followers = {}
@@ -131,7 +140,7 @@ class TeamPolicy:
                 return ctx.target_ids[step]
         step = follower.next_stop(ctx, uav, at)
         order = follower.tour.order
-        if (len(group.uavs) > 1 and follower.place is not None and uav in self.slot
+        if (len(group.uavs) > 1 and group.paced and follower.place is not None and uav in self.slot
                 and step == order[(follower.place + 1) % len(order)]):
             due = self._next_slot(g, self.slot[uav], follower.tour, step,
                                   ctx.time_s + float(ctx.costs_from(uav, at)[step]) / ctx.speed_mps[uav])
@@ -163,7 +172,7 @@ class TeamPolicy:
         if not stops:
             return None
         v = ctx.speed_mps[uav]
-        if len(grp.uavs) == 1:
+        if len(grp.uavs) == 1 or not grp.paced:
             step = min(stops, key=lambda t: (costs[t], t))
             follower.expected = step
             return step

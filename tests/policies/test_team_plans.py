@@ -1,0 +1,138 @@
+"""Team plans and the ``teams`` strategy on instances with hand-computed optima (speeds, clusters, objectives)."""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+import pytest
+
+from colmas_app.engine.engine import Engine
+from colmas_app.graphs import build_graph
+from colmas_app.graphs.space import GraphSpace
+from colmas_app.policies.registry import make_policy
+from colmas_app.policies.team_plans import plan_teams, plan_value
+from colmas_app.scenario.model import Event, LearningSettings, Scenario, Settings, SimulationSettings, Target, Uav
+from colmas_app.terrain import default_terrain
+from colmas_app.world.load import build_world
+from colmas_app.world.world import UavSpec
+
+
+def square(x: float, y: float, side: float) -> list[tuple[float, float]]:
+    return [(x, y), (x + side, y), (x + side, y + side), (x, y + side)]
+
+
+# two far squares: A of side 100 (tour 400 m), B of side 200 (tour 800 m), 10 km apart
+CLUSTERS = square(0, 0, 100) + square(10_000, 0, 200)
+
+
+def cost_of(points: list[tuple[float, float]]) -> np.ndarray:
+    p = np.asarray(points, dtype=float)
+    return np.hypot(*(p[:, None] - p[None]).transpose(2, 0, 1))
+
+
+def space_of(points: list[tuple[float, float]], starts: list[int], speeds: list[float]) -> GraphSpace:
+    ids = [f"t{i}" for i in range(len(points))]
+    edges = [(ids[i], ids[j], math.dist(points[i], points[j])) for i, j in itertools.combinations(range(len(ids)), 2)]
+    graph = build_graph("points", ids, edges, positions=dict(zip(ids, points, strict=True)))
+    uavs = {f"u-{k + 1}": UavSpec(f"u-{k + 1}", points[s], v, 0.0, 0.0, "#000000")
+            for k, (s, v) in enumerate(zip(starts, speeds, strict=True))}
+    scenario = Scenario(settings=Settings(simulation=SimulationSettings(horizon_s=1e5, visit_radius_m=1e-6)))
+    return GraphSpace(graph, scenario, uavs, start_nodes={u: ids[s] for u, s in zip(uavs, starts, strict=True)})
+
+
+def test_speeds_decide_who_takes_the_larger_cluster() -> None:
+    """worst: the 20 m/s UAV on B (800/20 = 40 s) and the 10 m/s one on A (400/10 = 40 s); swapped it is 80 s."""
+    speeds = {"slow": 10.0, "fast": 20.0}
+    plan = plan_teams(cost_of(CLUSTERS), range(8), ["slow", "fast"], speeds, objective="worst")
+    assert plan_value(plan, np.ones(8), "worst")[0] == pytest.approx(40.0)
+    owner = {u: set(g.order) for g in plan.groups for u in g.uavs}
+    assert owner == {"slow": {0, 1, 2, 3}, "fast": {4, 5, 6, 7}}
+
+
+def test_a_third_uav_joins_a_cluster_and_shares_its_tour() -> None:
+    """average, three 10 m/s UAVs: one cluster gets two (P = L/(2v)), best on B: A 40 s, B 40 s, avg 20 s;
+    on A it would be A 20 s, B 80 s, avg 25 s. One shared tour over both: ≈ 20 600/30 = 687 s."""
+    speeds = dict.fromkeys(["a", "b", "c"], 10.0)
+    plan = plan_teams(cost_of(CLUSTERS), range(8), list(speeds), speeds, objective="average")
+    assert plan_value(plan, np.ones(8), "average")[0] == pytest.approx(20.0)
+    assert sorted(len(g.uavs) for g in plan.groups) == [1, 2]
+    shared = plan_teams(cost_of(CLUSTERS), range(8), list(speeds), speeds, group_counts=[1])
+    assert plan_value(shared, np.ones(8), "average")[0] > 300
+
+
+def test_priorities_move_the_second_uav() -> None:
+    """weighted: with A's targets at priority 10 the spare UAV goes to A (A 20 s, B 80 s) rather than B."""
+    speeds = dict.fromkeys(["a", "b", "c"], 10.0)
+    w = np.array([10.0] * 4 + [1.0] * 4)
+    plan = plan_teams(cost_of(CLUSTERS), range(8), list(speeds), speeds, objective="weighted", weights=w)
+    # (40·20 + 4·80) / (2·44) = 12.727…; the other way (40·40 + 4·40) / 88 = 20
+    assert plan_value(plan, w, "weighted")[0] == pytest.approx((40 * 20 + 4 * 80) / 88)
+
+
+def test_banned_target_leaves_the_group_of_the_uav_banned_from_it() -> None:
+    speeds = {"slow": 10.0, "fast": 20.0}
+    plan = plan_teams(cost_of(CLUSTERS), range(8), ["slow", "fast"], speeds, objective="worst", banned={"slow": {0}})
+    owner = {u: set(g.order) for g in plan.groups for u in g.uavs}
+    assert 0 in owner["fast"] and 0 not in owner["slow"]
+    assert plan.covered() == set(range(8))
+
+
+def steady_gaps(engine: Engine) -> list[float]:
+    s = engine.ledger.summary(engine.time_s, steady_from_s=0.5 * engine.time_s).steady
+    assert s is not None
+    return [st.interval_max_s for st in s.per_target.values()]
+
+
+def test_teams_flies_the_planned_optimum_in_the_engine() -> None:
+    engine = Engine(space_of(CLUSTERS, [0, 7], [10.0, 20.0]),
+                    make_policy("teams", LearningSettings(objective="worst")), check_choices=True)
+    engine.run(20_000)
+    assert max(steady_gaps(engine)) == pytest.approx(40.0, abs=1e-6)
+
+
+def test_paced_cyclic_keeps_even_spacing_with_mixed_speeds() -> None:
+    """One 4 km square tour, UAVs at 10 and 15 m/s: paced at 10 m/s every gap is 4000/(2·10) = 200 s;
+    unpaced (``cyclic``) the fast UAV catches up and the gaps spread (up to 4000/15 = 267 s)."""
+    points = square(0, 0, 1000)
+    paced = Engine(space_of(points, [0, 2], [10.0, 15.0]), make_policy("cyclic_paced"), check_choices=True)
+    paced.run(20_000)
+    gaps = steady_gaps(paced)
+    assert max(gaps) == pytest.approx(200.0, abs=1e-6)
+    plain = Engine(space_of(points, [0, 2], [10.0, 15.0]), make_policy("cyclic"), check_choices=True)
+    plain.run(20_000)
+    assert max(steady_gaps(plain)) > 200.0 + 1.0
+
+
+def test_a_much_faster_member_flies_unpaced() -> None:
+    """10 and 30 m/s: pacing would give 200 s, the fast one alone 4000/30 = 133 s, so both fly at full speed."""
+    engine = Engine(space_of(square(0, 0, 1000), [0, 2], [10.0, 30.0]), make_policy("cyclic_paced"),
+                    check_choices=True)
+    engine.run(20_000)
+    assert max(steady_gaps(engine)) <= 4000 / 30 + 1e-6
+
+
+def test_losing_a_uav_mid_run_replans_and_keeps_every_target() -> None:
+    """A geographic world: u-2 leaves at 5000 s (a timed event); u-1 alone then covers both clusters."""
+    terrain = default_terrain()
+    cx, cy = terrain.width_m / 2, terrain.height_m / 2
+
+    def lonlat(x: float, y: float) -> tuple[float, float]:
+        lon, lat = terrain.to_lonlat(cx + x, cy + y)
+        return float(lon), float(lat)
+
+    pts = square(-3000, 0, 400) + square(3000, 0, 400)
+    scenario = Scenario(settings=Settings(simulation=SimulationSettings(horizon_s=1e5),
+                                          events=(Event(at_s=5000.0, remove="u-2"),)),
+                        targets=tuple(Target(f"t{i}", lonlat(*p)) for i, p in enumerate(pts)),
+                        uavs=(Uav("u-1", lonlat(-3000, 0)), Uav("u-2", lonlat(3000, 0))))
+    engine = Engine(build_world(scenario, terrain), make_policy("teams"), check_choices=True)
+    engine.run(4000)
+    assert len({len(g.uavs) for g in engine.policy.plan.groups}) == 1 and len(engine.policy.plan.groups) == 2
+    engine.run(60_000)
+    assert list(engine.space.uavs) == ["u-1"]
+    assert len(engine.policy.plan.groups) == 1
+    s = engine.ledger.summary(engine.time_s, steady_from_s=40_000).steady
+    assert s is not None and set(s.per_target) == {f"t{i}" for i in range(8)}
+    assert all(st.visits >= 5 for st in s.per_target.values())
