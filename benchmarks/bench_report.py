@@ -27,6 +27,7 @@ from typing import Any
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "benchmarks"))
 
 from colmas_app.engine.space import Space  # noqa: E402
 from colmas_app.errors import ColmasError  # noqa: E402
@@ -36,7 +37,8 @@ from colmas_app.policies.registry import STRATEGIES, check_strategy  # noqa: E40
 __all__ = ["Case", "main"]
 
 BENCHMARKS = ROOT.parent / "shared" / "benchmarks"
-LEARNER = "qlearning"
+LEARNER = "teams"
+BEFORE = "qlearning"
 FIGURE = "steady_average_idleness_s"
 WORST = "steady_worst_idleness_s"
 
@@ -73,6 +75,30 @@ def scenario_cases(scale: float, only: str | None) -> list[Case]:
 
         sim = scenario.settings.simulation
         out.append(Case(path.stem, factory, sim.horizon_s * scale, sim.warmup_fraction))
+    return out
+
+
+def layout_cases(seeds: list[int], objective: str, scale: float, only: str | None) -> list[Case]:
+    """The generated layouts of :mod:`layouts` (one case per layout; each seed is its own layout)."""
+    from layouts import LAYOUTS, layout
+
+    from colmas_app.terrain import default_terrain
+    from colmas_app.world.load import build_world
+
+    terrain = default_terrain()
+    out: list[Case] = []
+    for kind in LAYOUTS:
+        if only and only not in kind:
+            continue
+        horizon = 100_000.0 * scale
+        scenarios = {s: layout(kind, s, objective=objective, horizon_s=horizon) for s in seeds}
+        counter = iter(range(10**9))
+
+        def factory(scenarios: Any = scenarios, counter: Any = counter) -> Space:
+            # compare() builds one space per (strategy, seed), seeds in order: cycle through the layouts
+            return build_world(scenarios[seeds[next(counter) % len(seeds)]], terrain, check=False)
+
+        out.append(Case(f"{kind} ({objective})", factory, horizon, 0.5))
     return out
 
 
@@ -162,20 +188,31 @@ def markdown(cases: list[Case], strategies: list[str], seeds: list[int], scale: 
     return "\n".join(lines)
 
 
+def versus_best(case: Case, name: str, figure: str) -> tuple[float, str]:
+    """``name``'s mean ``figure`` ÷ the best *baseline*'s (neither ``teams`` nor ``qlearning``), and that baseline."""
+    if case.result is None or name not in case.result.strategies:
+        return math.nan, "-"
+    means = {n: e.mean(figure) for n, e in case.result.strategies.items()
+             if n not in (LEARNER, BEFORE) and math.isfinite(e.mean(figure))}
+    if not means:
+        return math.nan, "-"
+    best = min(means, key=lambda n: means[n])
+    return case.result.strategies[name].mean(figure) / means[best], best
+
+
 def headline(cases: list[Case]) -> list[str]:
-    """Per case: the best strategy and the learner's gap to it (learner / best − 1)."""
-    rows = []
+    """Per case: before (``qlearning``) and after (``teams``) ÷ the best baseline, average and worst idleness."""
+    rows = ["| case | best baseline (avg) | before avg | after avg | best baseline (worst) | before worst "
+            "| after worst |", "|---|---|---:|---:|---|---:|---:|"]
     for case in cases:
         if case.result is None:
-            rows.append(f"{case.name}: no run succeeded")
+            rows.append(f"| {case.name} | no run succeeded | | | | | |")
             continue
-        r = ratios(case, FIGURE)
-        best = min(r, key=lambda n: (not math.isfinite(r[n]), r[n]))
-        if LEARNER in r:
-            gap = f"learner {r[LEARNER]:.2f}x the best ({(r[LEARNER] - 1) * 100:+.0f} %)"
-        else:
-            gap = f"learner {'failed' if LEARNER in case.errors else 'not run'}"
-        rows.append(f"{case.name}: best {best}; {gap}")
+        cells = [case.name]
+        for figure in (FIGURE, WORST):
+            _, best = versus_best(case, LEARNER, figure)
+            cells += [best] + [f"{versus_best(case, n, figure)[0]:.2f}" for n in (BEFORE, LEARNER)]
+        rows.append("| " + " | ".join(cells) + " |")
     return rows
 
 
@@ -184,9 +221,12 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("out", nargs="?", default=str(ROOT / "out" / "benchmark_report.md"))
     p.add_argument("--seeds", type=int, default=1, help="seeds per strategy (default 1)")
     p.add_argument("--strategies", help=f"comma-separated (default: all of {', '.join(STRATEGIES)})")
-    p.add_argument("--uavs", default="1,5", help="team sizes on the benchmark graphs (default 1,5)")
+    p.add_argument("--uavs", default="1,2,4,8", help="team sizes on the benchmark graphs (default 1,2,4,8)")
     p.add_argument("--horizon-scale", type=float, default=1.0, help="multiply every horizon (default 1)")
     p.add_argument("--only", help="run only the cases whose name contains this")
+    p.add_argument("--objective", default="average", help="learning.objective of the generated layouts")
+    p.add_argument("--no-layouts", action="store_true", help="skip the generated layouts")
+    p.add_argument("--no-files", action="store_true", help="skip the shipped scenarios and the classic maps")
     args = p.parse_args(argv)
     try:
         strategies = [check_strategy(s.strip()) for s in args.strategies.split(",")] if args.strategies \
@@ -196,7 +236,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"bench_report: {exc}", file=sys.stderr)
         return 2
     seeds = list(range(args.seeds))
-    cases = scenario_cases(args.horizon_scale, args.only) + graph_cases(team, args.horizon_scale, args.only)
+    cases = [] if args.no_layouts else layout_cases(seeds, args.objective, args.horizon_scale, args.only)
+    if not args.no_files:
+        cases += scenario_cases(args.horizon_scale, args.only) + graph_cases(team, args.horizon_scale, args.only)
     t0 = time.perf_counter()
     for case in cases:
         print(f"{case.name} (horizon {case.horizon_s:,.0f} s)", file=sys.stderr)
@@ -207,7 +249,8 @@ def main(argv: list[str] | None = None) -> int:
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(markdown(cases, strategies, seeds, args.horizon_scale), encoding="utf-8")
     print(f"report written to {out} ({time.perf_counter() - t0:,.0f} s)\n")
-    print("Headline — the learner's gap to the best strategy (steady-state average idleness per target):")
+    print("Headline — before (qlearning) and after (teams) ÷ the best baseline, steady-state average and "
+          "worst idleness:")
     for row in headline(cases):
         print(f"  {row}")
     return 0

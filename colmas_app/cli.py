@@ -76,12 +76,13 @@ def cmd_run(args: argparse.Namespace) -> int:
     space = open_space(args.scenario, uavs=args.uavs, seed=args.seed, sim_time_s=args.sim_time)
     settings = space.scenario.settings
     strategy = args.strategy or settings.learning.strategy
-    policy = make_policy(strategy, settings.learning)
+    policy = make_policy(strategy, settings.learning, {t.id: t.priority for t in space.scenario.targets})
     result = run_headless(space, policy, strategy=strategy, sim_time_s=args.sim_time,
                           until_converged=args.until_converged, seed=args.seed,
                           progress=_progress_bar(args.json))
     if not args.json and sys.stderr.isatty():
         sys.stderr.write("\n")
+    stable = {u: result.engine.tracker.stable(u) for u in result.engine.space.uavs}
     terrain = getattr(space, "terrain", None)
     sol = solution_geojson(result.engine, terrain, strategy=strategy, plan=result.plan, run_time_s=result.wall_s)
     write_solution(str(out), sol)
@@ -90,10 +91,13 @@ def cmd_run(args: argparse.Namespace) -> int:
                           "sim_time_s": result.engine.time_s, "decisions": result.engine.decisions,
                           "wall_s": round(result.wall_s, 3), "patterns": result.cycles,
                           "online": summary_dict(result.online),
-                          "plan": summary_dict(result.plan) if result.plan else None}, indent=1))
-        return 0
+                          "plan": summary_dict(result.plan) if result.plan else None,
+                          "converged_by_uav": stable}, indent=1))
+        return 3 if args.until_converged and not result.converged else 0
     print(f"strategy {strategy}: {result.engine.decisions:,} decisions over {result.engine.time_s:,.0f} simulated s "
-          f"in {result.wall_s:.2f} s wall; converged: {'yes' if result.converged else 'no'}")
+          f"in {result.wall_s:.2f} s wall; converged: {'yes' if result.converged else 'no'} "
+          f"({sum(stable.values())} of {len(stable)} UAVs stable: "
+          f"{', '.join(u for u, ok in stable.items() if ok) or 'none'})")
     rows = [("UAV", "pattern", "m", "cycle length", "period"), *result.table_rows()]
     widths = [max(len(r[i]) for r in rows) for i in range(5)]
     for r in rows:
@@ -107,6 +111,9 @@ def cmd_run(args: argparse.Namespace) -> int:
               f"worst {p.worst_idleness_s:,.0f} s")
     print(f"danger-zone crossings {sum(result.engine.danger_crossings.values())}, "
           f"distance flown {sum(result.engine.flown_m().values()) / 1000:,.1f} km; solution written to {out}")
+    if args.until_converged and not result.converged:
+        print(f"not converged by {result.engine.time_s:,.0f} simulated s (exit 3)", file=sys.stderr)
+        return 3
     return 0
 
 
@@ -163,10 +170,11 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("scenario", help="scenario GeoJSON, SimPatrol .xml or patrolling_sim .graph")
     r.add_argument("-o", "--output", required=True, help="solution GeoJSON to write")
     r.add_argument("--seed", type=int)
-    g = r.add_mutually_exclusive_group()
-    g.add_argument("--until-converged", action="store_true", help="stop once every UAV's pattern is stable")
-    g.add_argument("--sim-time", type=float, help="simulated seconds to run (default: the scenario's horizon)")
-    r.add_argument("--strategy", help="qlearning (default) or a baseline: cyclic, partition, nearest, ...")
+    r.add_argument("--until-converged", action="store_true",
+                   help="stop once every UAV's pattern is stable; --sim-time (or the horizon) is the cap, "
+                        "and reaching it unconverged exits 3")
+    r.add_argument("--sim-time", type=float, help="simulated seconds to run (default: the scenario's horizon)")
+    r.add_argument("--strategy", help="the scenario's learning.strategy by default; teams, qlearning, or a baseline: cyclic, partition, ...")
     r.add_argument("--uavs", type=int, help="team size on a benchmark graph")
     r.add_argument("--json", action="store_true", help="print a JSON summary instead of the table")
     r.set_defaults(func=cmd_run)

@@ -13,7 +13,15 @@ from colmas_app.graphs import build_graph
 from colmas_app.graphs.space import GraphSpace
 from colmas_app.policies.registry import make_policy
 from colmas_app.policies.team_plans import plan_teams, plan_value
-from colmas_app.scenario.model import Event, LearningSettings, Scenario, Settings, SimulationSettings, Target, Uav
+from colmas_app.scenario.model import (
+    Event,
+    LearningSettings,
+    Scenario,
+    Settings,
+    SimulationSettings,
+    Target,
+    Uav,
+)
 from colmas_app.terrain import default_terrain
 from colmas_app.world.load import build_world
 from colmas_app.world.world import UavSpec
