@@ -197,8 +197,9 @@ class ExplorationSettings:
 
 @dataclass(frozen=True)
 class LearningSettings:
-    strategy: str = "qlearning"
-    """Which policy runs: ``qlearning`` or a baseline name (``cyclic``, ``partition``, ...)."""
+    strategy: str = "teams"
+    """Which policy runs: ``teams`` (the best team plan for ``objective``, measured best: see the README),
+    ``qlearning`` (the learner named by ``learner``) or a baseline name (``cyclic``, ``partition``, ...)."""
     learner: Literal["colmas", "paper"] = "colmas"
     """``paper``: the paper's state (last target) and team reward taken literally; ``colmas``: the
     measured default (richer state, reward = idleness of the target reached)."""
