@@ -72,5 +72,5 @@ def run_headless(space: Space, policy: Any, *, strategy: str, sim_time_s: float 
     if evaluate_plan and cycles:
         from colmas_app.evaluation.plans import evaluate_patterns
 
-        plan = evaluate_patterns(engine, cycles)
+        plan = evaluate_patterns(engine, cycles, cover=False)  # exactly the exported patterns: no target added
     return RunResult(engine, strategy, wall, engine.converged(), online, plan, cycles)

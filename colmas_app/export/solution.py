@@ -124,11 +124,17 @@ def solution_geojson(engine: Engine, terrain: Terrain | None, *, strategy: str,
         "distance_m": _r(sum(engine.flown_m().values())),
         "metrics": summary_dict(summary) if summary is not None else None,
         "plan_metrics": summary_dict(plan) if plan is not None else None,
+        # plan_metrics: the exported patterns flown as they are; targets_without_pattern lists the targets
+        # no pattern visits (they stay unvisited in plan_metrics)
         "run_time_s": _r(run_time_s) if run_time_s is not None else None,
         "conventions": "idleness figures are time-averaged (a target visited every P s has P/2); "
                        "*global* figures are sums over targets, others per-target means; interval_* are "
                        "times between visits (P)",
     }
+    current = set(space.target_ids)
+    cycles = [c.targets for u in space.uavs if (c := engine.tracker.pattern(u)) is not None]
+    patterned = {t for c in cycles if set(c) <= current for t in c}  # the patterns this file exports
+    meta["targets_without_pattern"] = [t for t in space.target_ids if t not in patterned]
     if extra:
         meta.update(extra)
     return {"type": "FeatureCollection", "colmas": meta, "features": feats}
