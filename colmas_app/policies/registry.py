@@ -40,6 +40,12 @@ def _teams(settings: LearningSettings, priority: Mapping[str, float] | None = No
     return TeamPolicy(settings.objective, priority, shape=shape)  # type: ignore[arg-type]
 
 
+def _learned(settings: LearningSettings, priority: Mapping[str, float] | None = None) -> Policy:
+    from colmas_app.policies.team_learner import TeamLearner
+
+    return TeamLearner(settings.objective, priority)
+
+
 _PLANNED = {"teams": "any", "cyclic_paced": "shared", "partition_time": "own"}
 """The strategies that plan for the objective (and need the targets' priorities)."""
 
@@ -47,6 +53,7 @@ _PLANNED = {"teams": "any", "cyclic_paced": "shared", "partition_time": "own"}
 _MAKERS: dict[str, Callable[[LearningSettings], Policy]] = {
     "qlearning": _qlearning,
     "teams": _teams,
+    "teams_learned": _learned,
     "cyclic_paced": lambda s: _teams(s, shape="shared"),
     "partition_time": lambda s: _teams(s, shape="own"),
     "cyclic": lambda s: CyclicPolicy(),
@@ -59,7 +66,7 @@ _MAKERS: dict[str, Callable[[LearningSettings], Policy]] = {
 
 STRATEGIES: tuple[str, ...] = tuple(_MAKERS)
 """Every strategy name, the learner first."""
-BASELINES: tuple[str, ...] = tuple(n for n in STRATEGIES if n not in ("qlearning", "teams"))
+BASELINES: tuple[str, ...] = tuple(n for n in STRATEGIES if n not in ("qlearning", "teams", "teams_learned"))
 """The strategies the default (``teams``) and the Q-learner are compared with."""
 
 
@@ -77,6 +84,8 @@ def make_policy(name: str, settings: LearningSettings | None = None,
     """A fresh policy for strategy ``name``, configured by ``settings`` (defaults when None); ``priority``
     (target id → weight, the targets' ``priority``) reaches the strategies that plan for the objective."""
     settings = settings if settings is not None else LearningSettings()
+    if name == "teams_learned":
+        return _learned(settings, priority)
     if name in _PLANNED:
         return _teams(settings, priority, shape=_PLANNED[name])
     return _MAKERS[check_strategy(name)](settings)

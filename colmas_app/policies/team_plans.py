@@ -37,7 +37,7 @@ import numpy as np
 
 from colmas_app.policies.tsp import solve_tour
 
-__all__ = ["Group", "TeamPlan", "plan_teams", "plan_value"]
+__all__ = ["Group", "TeamPlan", "candidate_plans", "plan_teams", "plan_value"]
 
 _REFINED = 3
 """Group counts whose plans get the local search (the best after cutting and dealing)."""
@@ -272,6 +272,20 @@ def plan_teams(cost_m: np.ndarray, nodes: Sequence[int], uavs: Sequence[str], sp
 
     ``group_counts`` restricts the group counts tried (``[1]``: one shared tour; ``[n]``: one tour each).
     """
+    return candidate_plans(cost_m, nodes, uavs, speed_mps, weights=weights, objective=objective, banned=banned,
+                           seed=seed, start=start, group_counts=group_counts)[0]
+
+
+def candidate_plans(cost_m: np.ndarray, nodes: Sequence[int], uavs: Sequence[str], speed_mps: Mapping[str, float],
+                    *, weights: np.ndarray | None = None, objective: str = "average",
+                    banned: Mapping[str, set[int]] | None = None, seed: int = 0,
+                    start: Sequence[tuple[Sequence[int], Sequence[str]]] | None = None,
+                    group_counts: Sequence[int] | None = None, refined: int = _REFINED,
+                    polish: bool = True) -> list[TeamPlan]:
+    """The plans of the ``refined`` best group counts (and of ``start``), best first by the closed form.
+
+    ``polish=False`` skips the local search (the plans as cut and dealt).
+    """
     cost = np.asarray(cost_m, dtype=float)
     finite = np.isfinite(cost)
     top = float(cost[finite].max()) if finite.any() else 1.0
@@ -283,9 +297,9 @@ def plan_teams(cost_m: np.ndarray, nodes: Sequence[int], uavs: Sequence[str], sp
     prob = _Problem(cost, nodes, uavs, {u: float(speed_mps[u]) for u in uavs},
                     {u: set(b) for u, b in (banned or {}).items()}, w, objective, seed)
     if not nodes or not uavs:
-        return TeamPlan(())
+        return [TeamPlan(())]
     if len(nodes) == 1:
-        return TeamPlan((Group((nodes[0],), tuple(uavs), 0.0, min(prob.speed.values())),))
+        return [TeamPlan((Group((nodes[0],), tuple(uavs), 0.0, min(prob.speed.values())),))]
     local = solve_tour(cost[np.ix_(nodes, nodes)], seed=seed)
     tour = [nodes[i] for i in local]
     counts = [k for k in (group_counts or range(1, len(uavs) + 1)) if 1 <= k <= min(len(uavs), len(nodes))] or [1]
@@ -312,8 +326,9 @@ def plan_teams(cost_m: np.ndarray, nodes: Sequence[int], uavs: Sequence[str], sp
         rough.append(((-np.inf, -np.inf), pieces, teams))  # always refined
     rough.sort(key=lambda r: r[0])
     plans = []
-    for _, pieces, teams in rough[:_REFINED + (1 if start else 0)]:
-        pieces, teams = prob.improve(pieces, teams)
-        pieces, teams = prob.improve(pieces, prob.deal(pieces, [_closed(cost, p) for p in pieces]))
+    for _, pieces, teams in rough[:refined + (1 if start else 0)]:
+        if polish:
+            pieces, teams = prob.improve(pieces, teams)
+            pieces, teams = prob.improve(pieces, prob.deal(pieces, [_closed(cost, p) for p in pieces]))
         plans.append(prob.solve(_repair_banned(prob, pieces, teams), teams))
-    return min(plans, key=lambda p: plan_value(p, w, objective))
+    return sorted(plans, key=lambda p: plan_value(p, w, objective))

@@ -83,6 +83,10 @@ class TeamPolicy:
         self.plan = plan_teams(ctx.cost_m, nodes, uavs, ctx.speed_mps, weights=self.weights(ctx),
                                objective=self.objective, banned=banned, seed=self.seed, start=start,
                                group_counts={"any": None, "shared": [1], "own": [len(uavs)]}[self.shape])
+        self._boarding(ctx)
+
+    def _boarding(self, ctx: PatrolContext) -> None:
+        """Every UAV (re)boards its group's tour of ``self.plan`` at its next decision."""
         self.target_ids = list(ctx.target_ids)
         self.group_of = self.plan.owner()
         self.followers = {}
