@@ -64,11 +64,10 @@ class TeamLearner(TeamPolicy):
 
     def __init__(self, objective: str = "average", priority: Mapping[str, float] | None = None, *,
                  candidates: int = 3, trial_laps: float = 4.0, polish: bool = True) -> None:
-        super().__init__(objective, priority)
+        super().__init__(objective, priority, polish=polish)
         self.name = "teams_learned"
         self.count = candidates
         self.trial_laps = trial_laps
-        self.polish = polish
         self.candidates: list[TeamPlan] = []
         self.measured: list[float] = []
         self.trial = -1

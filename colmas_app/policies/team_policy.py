@@ -26,7 +26,7 @@ from typing import Literal
 import numpy as np
 
 from colmas_app.policies.base import PatrolContext
-from colmas_app.policies.team_plans import TeamPlan, plan_teams, plan_value
+from colmas_app.policies.team_plans import TeamPlan, candidate_plans, plan_value
 from colmas_app.policies.tours import Tour, TourFollower, patrol_set
 
 __all__ = ["Shape", "TeamPolicy"]
@@ -45,8 +45,9 @@ class TeamPolicy:
     name: str = "teams"
 
     def __init__(self, objective: str = "average", priority: Mapping[str, float] | None = None,
-                 *, shape: Shape = "any") -> None:
+                 *, shape: Shape = "any", polish: bool = True) -> None:
         self.objective = objective
+        self.polish = polish
         self.priority = dict(priority or {})
         self.shape = shape
         if shape != "any":
@@ -80,9 +81,10 @@ class TeamPolicy:
         nodes = np.flatnonzero(patrol_set(ctx, uavs)).tolist()
         banned = {u: {ctx.index[t] for t in c.no_targets if t in ctx.index} for u, c in ctx.constraints.items()}
         start = self._previous(ctx, nodes) if keep else None
-        self.plan = plan_teams(ctx.cost_m, nodes, uavs, ctx.speed_mps, weights=self.weights(ctx),
-                               objective=self.objective, banned=banned, seed=self.seed, start=start,
-                               group_counts={"any": None, "shared": [1], "own": [len(uavs)]}[self.shape])
+        self.plan = candidate_plans(ctx.cost_m, nodes, uavs, ctx.speed_mps, weights=self.weights(ctx),
+                                    objective=self.objective, banned=banned, seed=self.seed, start=start,
+                                    group_counts={"any": None, "shared": [1], "own": [len(uavs)]}[self.shape],
+                                    polish=self.polish)[0]
         self._boarding(ctx)
 
     def _boarding(self, ctx: PatrolContext) -> None:
