@@ -69,21 +69,39 @@ class PathTable:
         return self._planner.trace(self._graph, nodes[::-1], a, b, self._starts[i], self._starts[j])
 
 
+def terrain_frame(bounds_m: tuple[float, float, float, float], clearance_m: float) -> list[shapely.Polygon]:
+    """Four boxes overlapping at the corners that close the outside of ``bounds_m`` (x0, y0, x1, y1) off:
+    with them among the obstacles, no path leaves the terrain (it is refused like a no-flight zone)."""
+    x0, y0, x1, y1 = bounds_m
+    d = 2.0 * max(x1 - x0, y1 - y0)
+    m = clearance_m + 1.0
+    return [shapely.box(x0 - d, y0 - d, x0 - m, y1 + d), shapely.box(x1 + m, y0 - d, x1 + d, y1 + d),
+            shapely.box(x0 - d, y0 - d, x1 + d, y0 - m), shapely.box(x0 - d, y1 + m, x1 + d, y1 + d)]
+
+
 class Planner:
     """Exact shortest paths that never enter a zone (nor come within ``clearance_m`` of one).
+
+    With ``bounds_m`` (x0, y0, x1, y1: the terrain's extent) paths also stay over the terrain.
 
     ``arc_step_deg`` is the largest turn [deg] of one polyline leg flown around a circle. ``names``
     label the obstacles in error messages (feature ids); by default they are described by position.
     """
 
     def __init__(self, obstacles: Sequence[Obstacle], *, clearance_m: float = 1.0, arc_step_deg: float = 2.0,
-                 names: Sequence[str] | None = None) -> None:
+                 names: Sequence[str] | None = None,
+                 bounds_m: tuple[float, float, float, float] | None = None) -> None:
         if not (math.isfinite(clearance_m) and clearance_m >= 0):
             raise ValueError(f"clearance_m must be a number >= 0, got {clearance_m}")
         if not (0.0 < arc_step_deg <= 45.0):
             raise ValueError(f"arc_step_deg must be in (0, 45], got {arc_step_deg}")
         if names is not None and len(names) != len(obstacles):
             raise ValueError(f"names has {len(names)} entries for {len(obstacles)} obstacles")
+        if bounds_m is not None:
+            frame = terrain_frame(bounds_m, clearance_m)
+            obstacles = [*obstacles, *frame]
+            if names is not None:
+                names = [*names, *["the edge of the terrain"] * len(frame)]
         self.obstacles: tuple[Obstacle, ...] = tuple(obstacles)
         self.clearance_m = float(clearance_m)
         self.names = tuple(names) if names is not None else None

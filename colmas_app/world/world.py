@@ -172,7 +172,8 @@ class World:
             obstacles = self.obstacles(alt)
             names = [z.id for z in self.scenario.zones if z.kind == "no_flight_zone"]
             names += [f"high ground above {alt:.0f} m"] * (len(obstacles) - len(names))
-            self._planners[alt] = Planner(obstacles, names=names)
+            self._planners[alt] = Planner(obstacles, names=names,
+                                          bounds_m=(0.0, 0.0, self.terrain.width_m, self.terrain.height_m))
         return self._planners[alt]
 
     def path(self, a: np.ndarray, b: np.ndarray, *, altitude_m: float | None = None) -> Path:
