@@ -47,10 +47,9 @@ def ortools_minmax(cost: np.ndarray, speeds: list[float], limit_s: float) -> lis
     routing = pywrapcp.RoutingModel(manager)
     callbacks = []
     for v in speeds:
-        def transit(i: int, j: int, v: float = v) -> int:
-            a, b = manager.IndexToNode(i), manager.IndexToNode(j)
-            return 0 if m in (a, b) else int(round(10.0 * cost[a, b] / v))  # deciseconds
-        callbacks.append(routing.RegisterTransitCallback(transit))
+        full = np.zeros((m + 1, m + 1), dtype=np.int64)
+        full[:m, :m] = np.round(10.0 * cost / v)  # deciseconds; the depot row and column stay free
+        callbacks.append(routing.RegisterTransitMatrix(full.tolist()))
     for k, cb in enumerate(callbacks):
         routing.SetArcCostEvaluatorOfVehicle(cb, k)
     routing.AddDimensionWithVehicleTransits(callbacks, 0, 10**9, True, "time")

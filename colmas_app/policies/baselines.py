@@ -54,8 +54,13 @@ __all__ = [
 def _best(candidates: np.ndarray, *keys: np.ndarray) -> int:
     """The candidate minimising ``keys`` (arrays over all targets) lexicographically, first key first;
     remaining ties go to the earlier candidate."""
-    order = np.lexsort(tuple(k[candidates] for k in reversed(keys)))
-    return int(candidates[order[0]])
+    left = np.asarray(candidates)
+    for key in keys:
+        values = key[left]
+        left = left[values == values.min()]
+        if left.size == 1:
+            break
+    return int(left[0])
 
 
 def _allowed(ctx: PatrolContext, uav: str, at: str | None) -> tuple[np.ndarray, np.ndarray]:
@@ -148,7 +153,12 @@ class ReactivePolicy:
 
 
 class HpccPolicy:
-    """Heuristic pathfinder cognitive coordinated: coordinated goals, routed through idle targets."""
+    """Heuristic pathfinder cognitive coordinated: coordinated goals, routed through idle targets.
+
+    Per decision it computes the claimed targets once (goals and headings of the others, an array) and
+    keeps each UAV's no-flight mask per world version, so a decision costs a few vector operations over
+    the targets (measured: ``benchmarks/bench_hpcc.py``).
+    """
 
     name = "hpcc"
 
@@ -158,54 +168,70 @@ class HpccPolicy:
         self.goals: dict[str, str] = {}
         self.budget_m: dict[str, float] = {}
         """Per UAV, how much further it may fly on its way to its goal (``(1 + slack)`` x the direct distance)."""
+        self._banned: dict[tuple[str, int], np.ndarray] = {}
 
     def reset(self, ctx: PatrolContext, seed: np.random.SeedSequence) -> None:
-        self.goals, self.budget_m = {}, {}
+        self.goals, self.budget_m, self._banned = {}, {}, {}
 
     def world_changed(self, ctx: PatrolContext) -> None:
         self.goals = {u: g for u, g in self.goals.items() if g in ctx.index and u in ctx.uav_ids}
+        self._banned = {}
 
     def choose(self, uav: str, at: str | None, ctx: PatrolContext) -> str:
         costs = ctx.costs_from(uav, at)
+        claimed = self._claimed(uav, ctx)
+        idle = ctx.idleness()
         goal = self.goals.get(uav)
         if goal is None or goal == at or goal not in ctx.index or not np.isfinite(costs[ctx.index[goal]]):
-            goal = self.goals[uav] = self._new_goal(uav, at, ctx, costs)
+            goal = self.goals[uav] = self._new_goal(uav, at, ctx, costs, claimed, idle)
             self.budget_m[uav] = (1.0 + self.slack) * float(costs[ctx.index[goal]])
-        step = self._step(uav, at, ctx, costs, ctx.index[goal])
+        step = self._step(uav, at, ctx, costs, ctx.index[goal], claimed, idle)
         self.budget_m[uav] = self.budget_m.get(uav, 0.0) - float(costs[step])
         return ctx.target_ids[step]
 
     def _claimed(self, uav: str, ctx: PatrolContext) -> np.ndarray:
         claimed = np.zeros(len(ctx.target_ids), dtype=bool)
-        for u in ctx.uav_ids:
-            if u == uav:
-                continue
-            for t in (self.goals.get(u), ctx.heading.get(u)):
-                if t is not None and t in ctx.index:
-                    claimed[ctx.index[t]] = True
+        index = ctx.index
+        marks = [index[t] for u in ctx.uav_ids if u != uav
+                 for t in (self.goals.get(u), ctx.heading.get(u)) if t is not None and t in index]
+        claimed[marks] = True
         return claimed
 
-    def _new_goal(self, uav: str, at: str | None, ctx: PatrolContext, costs: np.ndarray) -> str:
-        c = ctx.constraints.get(uav)
-        banned = c.no_targets if c is not None else set()
-        ok = np.isfinite(costs) & np.array([t not in banned and t != at for t in ctx.target_ids], dtype=bool)
+    def _banned_mask(self, uav: str, ctx: PatrolContext) -> np.ndarray:
+        key = (uav, ctx.version)
+        mask = self._banned.get(key)
+        if mask is None or mask.size != len(ctx.target_ids):
+            c = ctx.constraints.get(uav)
+            mask = np.zeros(len(ctx.target_ids), dtype=bool)
+            if c is not None:
+                mask[[ctx.index[t] for t in c.no_targets if t in ctx.index]] = True
+            self._banned[key] = mask
+        return mask
+
+    def _new_goal(self, uav: str, at: str | None, ctx: PatrolContext, costs: np.ndarray, claimed: np.ndarray,
+                  idle: np.ndarray) -> str:
+        ok = np.isfinite(costs) & ~self._banned_mask(uav, ctx)
+        if at is not None and at in ctx.index:
+            ok[ctx.index[at]] = False
         if not ok.any():
             idx, _ = _allowed(ctx, uav, at)
             return ctx.target_ids[int(idx[0])]
-        free = ok & ~self._claimed(uav, ctx)
+        free = ok & ~claimed
         cand = np.flatnonzero(free if free.any() else ok)
-        utility = ctx.idleness() / np.maximum(costs, 1e-9) ** self.distance_power
+        distance = np.maximum(costs, 1e-9)
+        utility = idle / (distance if self.distance_power == 1.0 else distance ** self.distance_power)
         return ctx.target_ids[_best(cand, -utility, costs)]
 
-    def _step(self, uav: str, at: str | None, ctx: PatrolContext, costs: np.ndarray, goal: int) -> int:
+    def _step(self, uav: str, at: str | None, ctx: PatrolContext, costs: np.ndarray, goal: int,
+              claimed: np.ndarray, idle: np.ndarray) -> int:
         """The pathfinder: the most idle unclaimed allowed stop that gets closer to ``goal`` within the budget."""
         idx, _ = _allowed(ctx, uav, at)
-        to_goal = np.asarray(ctx.cost_m[:, goal], dtype=float)
+        to_goal = ctx.cost_m[:, goal]
         budget = self.budget_m.get(uav, 0.0)
-        on_way = idx[(costs[idx] + to_goal[idx] <= budget + 1e-9) & (to_goal[idx] < costs[goal]) & (idx != goal)]
-        on_way = on_way[~self._claimed(uav, ctx)[on_way]]
+        c, g = costs[idx], to_goal[idx]
+        on_way = idx[(c + g <= budget + 1e-9) & (g < costs[goal]) & (idx != goal) & ~claimed[idx]]
         if on_way.size:
-            return _best(on_way, -ctx.idleness(), costs)
+            return _best(on_way, -idle, costs)
         if goal in idx:
             return goal
         return _best(idx, costs + to_goal, costs)
