@@ -43,6 +43,9 @@ __all__ = ["CompareResult", "RunFigures", "StrategyResult", "compare", "format_t
            "to_json", "SERIES_POINTS"]
 
 SERIES_POINTS = 200
+OBJECTIVE_FIGURES = {"average": "steady_average_idleness_s", "worst": "steady_worst_idleness_s",
+                     "weighted": "steady_weighted_idleness_s"}
+"""The steady-state figure of each ``learning.objective``."""
 """Samples of I(t) kept per run for plotting."""
 
 
@@ -120,9 +123,12 @@ class CompareResult:
     horizon_s: float
     warmup_fraction: float
     space_name: str = ""
+    objective: str = "average"
+    """The scenario's ``learning.objective``: what :meth:`best` and the table's ratio rank by."""
 
-    def best(self, figure: str = "steady_average_idleness_s") -> str:
-        """The strategy with the lowest mean of ``figure`` (NaN last)."""
+    def best(self, figure: str | None = None) -> str:
+        """The strategy with the lowest mean of ``figure`` (default: the objective's figure; NaN last)."""
+        figure = figure or OBJECTIVE_FIGURES[self.objective]
         scored = [(self.strategies[n].mean(figure), n) for n in self.strategies]
         return min(scored, key=lambda p: (math.isnan(p[0]), p[0]))[1]
 
@@ -170,6 +176,7 @@ def compare(space_factory: Callable[[], Space], strategies: list[str], *, seeds:
         for seed in seeds:
             space = space_factory()
             result.space_name = result.space_name or space.scenario.settings.name
+            result.objective = space.scenario.settings.learning.objective
             t0 = time.perf_counter()
             priority = {t.id: t.priority for t in space.scenario.targets}
             engine = Engine(space, make_policy(name, space.scenario.settings.learning, priority), seed=seed)
@@ -207,6 +214,7 @@ def to_json(result: CompareResult, *, series: bool = False) -> dict[str, Any]:
         "seeds": list(result.seeds),
         "horizon_s": result.horizon_s,
         "warmup_fraction": result.warmup_fraction,
+        "objective": result.objective,
         "best": result.best(),
         "conventions": {
             "average_idleness_s": "per-target time-averaged idleness (P/2 for a target visited every P s)",
@@ -247,15 +255,17 @@ def _pm(entry: StrategyResult, figure: str, fmt: str) -> str:
 
 def format_table(result: CompareResult) -> str:
     """A plain-text table, steady-state figures, mean ± spread over seeds, best strategy first."""
-    head = ("strategy", "avg idleness/target [s] (P/2)", "worst [s]", "global Σ [s]", "interval mean [s] (P)",
+    head = ("strategy", "avg idleness/target [s] (P/2)", "worst [s]", "weighted [s]", "global Σ [s]",
+            "interval mean [s] (P)",
             "danger", "distance", "wall [s]", "ratio")
-    best = result.strategies[result.best()].mean("steady_average_idleness_s")
+    figure = OBJECTIVE_FIGURES[result.objective]
+    best = result.strategies[result.best()].mean(figure)
     rows = []
-    order = sorted(result.strategies.values(), key=lambda e: (math.isnan(e.mean("steady_average_idleness_s")),
-                                                              e.mean("steady_average_idleness_s")))
+    order = sorted(result.strategies.values(), key=lambda e: (math.isnan(e.mean(figure)), e.mean(figure)))
     for e in order:
-        ratio = e.mean("steady_average_idleness_s") / best if best > 0 else math.nan
+        ratio = e.mean(figure) / best if best > 0 else math.nan
         rows.append((e.name, _pm(e, "steady_average_idleness_s", ",.1f"), _pm(e, "steady_worst_idleness_s", ",.1f"),
+                     _pm(e, "steady_weighted_idleness_s", ",.1f"),
                      _pm(e, "steady_average_global_idleness_s", ",.0f"), _pm(e, "steady_interval_mean_s", ",.1f"),
                      _pm(e, "danger_crossings", ",.0f"), f"{e.mean('distance_m') / 1000:,.1f} km",
                      _pm(e, "wall_s", ".2f"), f"{ratio:.2f}"))
@@ -264,7 +274,7 @@ def format_table(result: CompareResult) -> str:
     lines.insert(1, "  ".join("-" * w for w in widths))
     steady_from = result.warmup_fraction * result.horizon_s
     lines.append(f"steady state {steady_from:,.0f}-{result.horizon_s:,.0f} s; {len(result.seeds)} seed(s); "
-                 "ratio = average idleness / the best strategy's")
+                 f"ratio = {result.objective} idleness / the best strategy's (learning.objective)")
     return "\n".join(lines)
 
 

@@ -54,3 +54,24 @@ def test_priority_and_objective_are_read_written_and_checked(small_doc) -> None:
         scenario_from_dict(small_doc)
     text = str(err.value)
     assert "priority" in text and "must be > 0" in text and "worst" in text
+
+
+def test_compare_ranks_by_the_scenarios_objective() -> None:
+    from dataclasses import replace
+
+    from colmas_app.evaluation.compare import compare, format_table, to_json
+    from colmas_app.scenario.model import LearningSettings
+    from tests.policies.test_team_plans import CLUSTERS, space_of
+
+    def make():  # type: ignore[no-untyped-def]
+        space = space_of(CLUSTERS, [0, 7], [10.0, 20.0])
+        settings = replace(space.scenario.settings, learning=LearningSettings(objective="worst"))
+        space.scenario = replace(space.scenario, settings=settings)
+        return space
+
+    result = compare(make, ["cyclic", "teams"], seeds=[0], horizon_s=20_000, warmup_fraction=0.5)
+    assert result.objective == "worst" and result.best() == "teams"
+    # the hand-computed optimum of tests/policies/test_team_plans.py: both tours take 40 s
+    assert result.strategies["teams"].mean("steady_worst_idleness_s") == pytest.approx(40.0, abs=1e-6)
+    assert "ratio = worst idleness" in format_table(result)
+    assert to_json(result)["objective"] == "worst"
