@@ -59,6 +59,9 @@ class TeamPolicy:
         self.slot: dict[str, int] = {}
         self.anchor_s: dict[int, float] = {}
         self.target_ids: list[str] = []
+        self._planned_cost: np.ndarray | None = None
+        """The cost matrix the plan was made on: when targets move the engine refreshes ``ctx.cost_m`` at
+        every decision, the slot schedule is stale, and the team flies unpaced (as ``cyclic`` does)."""
 
     # ---------------------------------------------------------------- planning
     def reset(self, ctx: PatrolContext, seed: np.random.SeedSequence) -> None:
@@ -90,6 +93,7 @@ class TeamPolicy:
     def _boarding(self, ctx: PatrolContext) -> None:
         """Every UAV (re)boards its group's tour of ``self.plan`` at its next decision."""
         self.target_ids = list(ctx.target_ids)
+        self._planned_cost = ctx.cost_m
         self.group_of = self.plan.owner()
         self.followers = {}
         self.slot = {}
@@ -146,7 +150,7 @@ class TeamPolicy:
                 return ctx.target_ids[step]
         step = follower.next_stop(ctx, uav, at)
         order = follower.tour.order
-        if (len(group.uavs) > 1 and group.paced and follower.place is not None and uav in self.slot
+        if (len(group.uavs) > 1 and group.paced and ctx.cost_m is self._planned_cost and follower.place is not None and uav in self.slot
                 and step == order[(follower.place + 1) % len(order)]):
             due = self._next_slot(g, self.slot[uav], follower.tour, step,
                                   ctx.time_s + float(ctx.costs_from(uav, at)[step]) / ctx.speed_mps[uav])
@@ -178,7 +182,7 @@ class TeamPolicy:
         if not stops:
             return None
         v = ctx.speed_mps[uav]
-        if len(grp.uavs) == 1 or not grp.paced:
+        if len(grp.uavs) == 1 or not grp.paced or ctx.cost_m is not self._planned_cost:
             step = min(stops, key=lambda t: (costs[t], t))
             follower.expected = step
             return step
