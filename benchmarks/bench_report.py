@@ -1,17 +1,22 @@
-"""Benchmark report: every strategy on every shipped scenario and classic benchmark map, as ratios to the best.
+"""Benchmark report: every strategy on generated layouts, the shipped scenarios and the classic maps, as ratios.
 
-Runs ``scenarios/*.geojson`` (skipped when there are none) and the maps of ``../shared/benchmarks``
-(SimPatrol ``simpatrol/*.xml``, ROS ``patrolling_sim/*.graph``; relative to the repository root's
-parent, skipped when absent) for each strategy and seed, writes a Markdown table of each strategy's
-steady-state idleness divided by the best strategy's (per-target time-averaged idleness, P/2, and the
-worst idleness) and prints the headline: the learner's gap to the best strategy per scenario.
+Runs the generated layouts of :mod:`layouts` (uniform 100 × 10, 200 × 20 and 25 × 5, four far clusters
+8 × 60, a wall of zones with a gap, mixed speeds 15/25/40 m/s, mixed priorities; one layout per seed,
+horizon 10⁵ s × ``--horizon-scale``, ``learning.objective`` from ``--objective``), ``scenarios/*.geojson``
+and the maps of ``../shared/benchmarks`` (SimPatrol ``simpatrol/*.xml``, ROS ``patrolling_sim/*.graph``;
+relative to the repository root's parent, skipped when absent) for each strategy and seed, writes a
+Markdown table of each strategy's steady-state idleness divided by the best strategy's (per-target
+time-averaged idleness, P/2, and the worst idleness) and prints the headline: before (``qlearning``) and
+after (``teams``, the default) divided by the best *baseline* (every other strategy), on average and
+worst idleness.
 
-    python benchmarks/bench_report.py [OUT.md] [--seeds 1] [--strategies cyclic,partition,...]
-        [--uavs 1,5] [--horizon-scale 1.0] [--only map_a]
+    python benchmarks/bench_report.py [OUT.md] [--seeds 1] [--strategies teams,qlearning,cyclic,...]
+        [--uavs 1,2,4,8] [--horizon-scale 1.0] [--only map_a] [--objective average|worst|weighted]
+        [--no-layouts] [--no-files]
 
 Scenario files run to their own ``horizon_s``; benchmark graphs to the graph space's default horizon
 (:data:`colmas_app.graphs.space.LAPS_PER_HORIZON` lower-bound tours); ``--horizon-scale`` multiplies
-both. A run that fails is reported as such and the others go on.
+all. A run that fails is reported as such and the others go on.
 """
 
 from __future__ import annotations

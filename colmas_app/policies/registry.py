@@ -4,8 +4,9 @@
 ``teams`` (the default) flies the best team plan for the chosen objective
 (:class:`colmas_app.policies.team_policy.TeamPolicy`); ``cyclic_paced`` and ``partition_time`` are
 its two extreme shapes (one shared tour with even spacing at the slowest pace; one tour per UAV, the
-partition on time). ``qlearning`` is the Q-learner (:class:`colmas_app.policies.qlearning.QLearningPolicy`,
-``learner: colmas | paper``); the others are the baselines of :mod:`colmas_app.policies.baselines`.
+partition on time); ``teams_learned`` tries the planner's best three plans in flight and keeps the best
+measured (:class:`colmas_app.policies.team_learner.TeamLearner`). ``qlearning`` is the Q-learner
+(:class:`colmas_app.policies.qlearning.QLearningPolicy`, ``learner: colmas | paper``); the others are the baselines of :mod:`colmas_app.policies.baselines`.
 """
 
 from __future__ import annotations
