@@ -11,8 +11,9 @@ experiment over a handful of structured options (a bandit with one pull per arm:
 deterministic while nothing changes), not Q-learning.
 
 After a change the plan being flown, less what disappeared and with what is new, seeds the search
-(warm start, :func:`~colmas_app.policies.team_plans.candidate_plans` ``start``) and the trials run
-again on the new situation.
+(warm start, :func:`~colmas_app.policies.team_plans.candidate_plans` ``start``). What the trials
+taught is kept: when the closed form was within :data:`TRUST` of the measured value, the learner flies
+the new best plan at once; otherwise it runs the trials again on the new situation.
 """
 
 from __future__ import annotations
@@ -22,11 +23,15 @@ from collections.abc import Mapping
 import numpy as np
 
 from colmas_app.policies.base import PatrolContext
-from colmas_app.policies.team_plans import TeamPlan, candidate_plans
+from colmas_app.policies.team_plans import TeamPlan, candidate_plans, plan_value
 from colmas_app.policies.team_policy import TeamPolicy
 from colmas_app.policies.tours import patrol_set
 
-__all__ = ["TeamLearner", "window_objective"]
+__all__ = ["TRUST", "TeamLearner", "window_objective"]
+
+TRUST = 0.02
+"""After a change the learner skips its trials when its last trials found the closed form within this
+fraction of what was measured (it re-plans from the current plan and flies the model's best)."""
 
 
 def window_objective(visits: Mapping[str, list[float]], before: Mapping[str, float], a: float, b: float,
@@ -76,6 +81,8 @@ class TeamLearner(TeamPolicy):
         self.trial_end_s = 0.0
         self.visits: dict[str, list[float]] = {}
         self.before: dict[str, float] = {}
+        self.model_error: float | None = None
+        """Measured ÷ closed-form value of the plan chosen by the last trials (None before any)."""
 
     def _plan(self, ctx: PatrolContext, *, keep: bool) -> None:
         uavs = list(ctx.uav_ids)
@@ -90,6 +97,9 @@ class TeamLearner(TeamPolicy):
             if all(_shape(p) != _shape(q) for q in unique):
                 unique.append(p)
         self.candidates = unique[:self.count]
+        if keep and self.model_error is not None and abs(self.model_error - 1.0) <= TRUST:
+            # what it learned: the closed form was right here, so after a change fly its best without trials
+            self.candidates = self.candidates[:1]
         self.measured = []
         self._start_trial(0, ctx)
 
@@ -120,6 +130,8 @@ class TeamLearner(TeamPolicy):
                 self._start_trial(self.trial + 1, ctx)
             else:
                 best = int(np.argmin(self.measured))
+                model = plan_value(self.candidates[best], self.weights(ctx), self.objective)[0]
+                self.model_error = self.measured[best] / model if model > 0 else None
                 self.trial = -1
                 if best != len(self.candidates) - 1:
                     self._fly(self.candidates[best], ctx)

@@ -144,3 +144,20 @@ def test_losing_a_uav_mid_run_replans_and_keeps_every_target() -> None:
     s = engine.ledger.summary(engine.time_s, steady_from_s=40_000).steady
     assert s is not None and set(s.per_target) == {f"t{i}" for i in range(8)}
     assert all(st.visits >= 5 for st in s.per_target.values())
+
+
+def test_learner_tries_its_candidates_and_keeps_the_best_measured() -> None:
+    from colmas_app.policies.team_learner import TeamLearner
+
+    learner = TeamLearner("worst")
+    engine = Engine(space_of(CLUSTERS, [0, 7], [10.0, 20.0]), learner, check_choices=True)
+    engine.run(40_000)
+    assert learner.trial == -1 and len(learner.measured) == len(learner.candidates) >= 2
+    # the trials measured the hand-computed optimum (40 s) for the planner's best, and it is flown
+    assert min(learner.measured) == pytest.approx(40.0, abs=1e-6)
+    assert plan_value(learner.plan, np.ones(8), "worst")[0] == pytest.approx(40.0)
+    assert learner.model_error == pytest.approx(1.0, abs=1e-6)
+    assert max(steady_gaps(engine)) == pytest.approx(40.0, abs=1e-6)
+    # the closed form proved right, so a change is answered without new trials
+    learner.world_changed(engine.ctx)
+    assert len(learner.candidates) == 1 and learner.trial == -1
