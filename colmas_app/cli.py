@@ -76,7 +76,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     space = open_space(args.scenario, uavs=args.uavs, seed=args.seed, sim_time_s=args.sim_time)
     settings = space.scenario.settings
     strategy = args.strategy or settings.learning.strategy
-    policy = make_policy(strategy, settings.learning, {t.id: t.priority for t in space.scenario.targets})
+    policy = make_policy(strategy, settings.learning, lambda: {t.id: t.priority for t in space.scenario.targets})
     result = run_headless(space, policy, strategy=strategy, sim_time_s=args.sim_time,
                           until_converged=args.until_converged, seed=args.seed,
                           progress=_progress_bar(args.json))

@@ -178,7 +178,9 @@ def compare(space_factory: Callable[[], Space], strategies: list[str], *, seeds:
             result.space_name = result.space_name or space.scenario.settings.name
             result.objective = space.scenario.settings.learning.objective
             t0 = time.perf_counter()
-            priority = {t.id: t.priority for t in space.scenario.targets}
+            def priority(space: Space = space) -> dict[str, float]:  # the current ones: events may change them
+                return {t.id: t.priority for t in space.scenario.targets}
+
             engine = Engine(space, make_policy(name, space.scenario.settings.learning, priority), seed=seed)
             engine.run(horizon_s)
             wall = time.perf_counter() - t0

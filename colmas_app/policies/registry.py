@@ -35,13 +35,16 @@ def _qlearning(settings: LearningSettings) -> Policy:
     return QLearningPolicy(settings)
 
 
-def _teams(settings: LearningSettings, priority: Mapping[str, float] | None = None, *, shape: str = "any") -> Policy:
+Priority = Mapping[str, float] | Callable[[], Mapping[str, float]]
+
+
+def _teams(settings: LearningSettings, priority: Priority | None = None, *, shape: str = "any") -> Policy:
     from colmas_app.policies.team_policy import TeamPolicy
 
     return TeamPolicy(settings.objective, priority, shape=shape)  # type: ignore[arg-type]
 
 
-def _learned(settings: LearningSettings, priority: Mapping[str, float] | None = None) -> Policy:
+def _learned(settings: LearningSettings, priority: Priority | None = None) -> Policy:
     from colmas_app.policies.team_learner import TeamLearner
 
     return TeamLearner(settings.objective, priority)
@@ -80,10 +83,10 @@ def check_strategy(name: str) -> str:
     raise ColmasError(f"unknown strategy {name!r}: choose one of {', '.join(STRATEGIES)}.{hint}")
 
 
-def make_policy(name: str, settings: LearningSettings | None = None,
-                priority: Mapping[str, float] | None = None) -> Policy:
+def make_policy(name: str, settings: LearningSettings | None = None, priority: Priority | None = None) -> Policy:
     """A fresh policy for strategy ``name``, configured by ``settings`` (defaults when None); ``priority``
-    (target id → weight, the targets' ``priority``) reaches the strategies that plan for the objective."""
+    (target id → weight, the targets' ``priority``, or a function returning the current ones) reaches the
+    strategies that plan for the objective."""
     settings = settings if settings is not None else LearningSettings()
     if name == "teams_learned":
         return _learned(settings, priority)

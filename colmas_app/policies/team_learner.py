@@ -24,7 +24,7 @@ import numpy as np
 
 from colmas_app.policies.base import PatrolContext
 from colmas_app.policies.team_plans import TeamPlan, candidate_plans, plan_value
-from colmas_app.policies.team_policy import TeamPolicy
+from colmas_app.policies.team_policy import Priority, TeamPolicy
 from colmas_app.policies.tours import patrol_set
 
 __all__ = ["TRUST", "TeamLearner", "window_objective"]
@@ -67,7 +67,7 @@ def window_objective(visits: Mapping[str, list[float]], before: Mapping[str, flo
 class TeamLearner(TeamPolicy):
     """Team plans chosen by trial (see the module docstring)."""
 
-    def __init__(self, objective: str = "average", priority: Mapping[str, float] | None = None, *,
+    def __init__(self, objective: str = "average", priority: Priority | None = None, *,
                  candidates: int = 3, trial_laps: float = 4.0, polish: bool = True) -> None:
         super().__init__(objective, priority, polish=polish)
         self.name = "teams_learned"

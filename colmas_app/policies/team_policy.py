@@ -20,7 +20,7 @@ reshuffle for nothing).
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from typing import Literal
 
 import numpy as np
@@ -29,7 +29,10 @@ from colmas_app.policies.base import PatrolContext
 from colmas_app.policies.team_plans import TeamPlan, candidate_plans, plan_value
 from colmas_app.policies.tours import Tour, TourFollower, patrol_set
 
-__all__ = ["Shape", "TeamPolicy"]
+__all__ = ["Priority", "Shape", "TeamPolicy"]
+
+Priority = Mapping[str, float] | Callable[[], Mapping[str, float]]
+"""Target id → priority, or a function returning the current ones."""
 
 Shape = Literal["any", "shared", "own"]
 """Which plans are allowed: ``any`` group count (``teams``), one tour ``shared`` by all (``cyclic_paced``),
@@ -44,11 +47,13 @@ class TeamPolicy:
 
     name: str = "teams"
 
-    def __init__(self, objective: str = "average", priority: Mapping[str, float] | None = None,
+    def __init__(self, objective: str = "average", priority: Priority | None = None,
                  *, shape: Shape = "any", polish: bool = True) -> None:
         self.objective = objective
         self.polish = polish
-        self.priority = dict(priority or {})
+        self.priority_source = priority
+        """Target priorities: a mapping, or a function giving the current ones (read at every re-plan, so a
+        timed event or live edit that changes a target's ``priority`` re-plans for it)."""
         self.shape = shape
         if shape != "any":
             self.name = {"shared": "cyclic_paced", "own": "partition_time"}[shape]
@@ -71,10 +76,10 @@ class TeamPolicy:
     def world_changed(self, ctx: PatrolContext) -> None:
         self._plan(ctx, keep=True)
 
-    def set_priority(self, priority: Mapping[str, float], ctx: PatrolContext) -> None:
-        """New target priorities (a live edit): re-plan from the current plan."""
-        self.priority = dict(priority)
-        self._plan(ctx, keep=True)
+    @property
+    def priority(self) -> Mapping[str, float]:
+        source = self.priority_source
+        return (source() if callable(source) else source) or {}
 
     def weights(self, ctx: PatrolContext) -> np.ndarray:
         return np.array([float(self.priority.get(t, 1.0)) for t in ctx.target_ids], dtype=float)

@@ -161,3 +161,35 @@ def test_learner_tries_its_candidates_and_keeps_the_best_measured() -> None:
     # the closed form proved right, so a change is answered without new trials
     learner.world_changed(engine.ctx)
     assert len(learner.candidates) == 1 and learner.trial == -1
+
+
+def test_a_priority_change_event_moves_the_spare_uav() -> None:
+    """weighted, three UAVs on the two far squares (A side 400 m, B side 800 m): with equal priorities the
+    spare UAV helps on B; at 8000 s an event raises A's targets to priority 10 and it moves to A."""
+    from dataclasses import replace
+
+    terrain = default_terrain()
+    cx, cy = terrain.width_m / 2, terrain.height_m / 2
+
+    def lonlat(x: float, y: float) -> tuple[float, float]:
+        lon, lat = terrain.to_lonlat(cx + x, cy + y)
+        return float(lon), float(lat)
+
+    pts = square(-4000, 0, 400) + square(3000, 0, 800)
+    targets = tuple(Target(f"t{i}", lonlat(*p)) for i, p in enumerate(pts))
+    raised = tuple(Event(at_s=8000.0, add=replace(t, priority=10.0)) for t in targets[:4])
+    scenario = Scenario(settings=Settings(simulation=SimulationSettings(horizon_s=1e5), events=raised,
+                                          learning=LearningSettings(objective="weighted")),
+                        targets=targets, uavs=tuple(Uav(f"u-{k}", lonlat(0, 0)) for k in range(3)))
+    world = build_world(scenario, terrain)
+    policy = make_policy("teams", scenario.settings.learning,
+                         lambda: {t.id: t.priority for t in world.scenario.targets})
+    engine = Engine(world, policy, check_choices=True)
+
+    def team_on_a() -> int:
+        return next(len(g.uavs) for g in engine.policy.plan.groups if 0 in g.order)
+
+    engine.run(7000)
+    assert team_on_a() == 1
+    engine.run(9000)
+    assert team_on_a() == 2
