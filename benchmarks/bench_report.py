@@ -107,10 +107,10 @@ def layout_cases(seeds: list[int], objective: str, scale: float, only: str | Non
     return out
 
 
-def graph_cases(team_sizes: list[int], scale: float, only: str | None) -> list[Case]:
-    files = sorted(BENCHMARKS.glob("simpatrol/*.xml")) + sorted(BENCHMARKS.glob("patrolling_sim/*.graph"))
+def graph_cases(team_sizes: list[int], scale: float, only: str | None, maps: Path = BENCHMARKS) -> list[Case]:
+    files = sorted(maps.glob("simpatrol/*.xml")) + sorted(maps.glob("patrolling_sim/*.graph"))
     if not files:
-        print(f"no benchmark maps under {BENCHMARKS}: skipping them", file=sys.stderr)
+        print(f"no benchmark maps under {maps}: skipping them (--maps DIR)", file=sys.stderr)
     from colmas_app.graphs import load_graph
     from colmas_app.graphs.space import graph_scenario
 
@@ -232,6 +232,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--objective", default="average", help="learning.objective of the generated layouts")
     p.add_argument("--no-layouts", action="store_true", help="skip the generated layouts")
     p.add_argument("--no-files", action="store_true", help="skip the shipped scenarios and the classic maps")
+    p.add_argument("--no-scenarios", action="store_true", help="skip the shipped scenarios")
+    p.add_argument("--maps", default=str(BENCHMARKS), help=f"folder of the classic maps (default {BENCHMARKS})")
     args = p.parse_args(argv)
     try:
         strategies = [check_strategy(s.strip()) for s in args.strategies.split(",")] if args.strategies \
@@ -243,7 +245,9 @@ def main(argv: list[str] | None = None) -> int:
     seeds = list(range(args.seeds))
     cases = [] if args.no_layouts else layout_cases(seeds, args.objective, args.horizon_scale, args.only)
     if not args.no_files:
-        cases += scenario_cases(args.horizon_scale, args.only) + graph_cases(team, args.horizon_scale, args.only)
+        if not args.no_scenarios:
+            cases += scenario_cases(args.horizon_scale, args.only)
+        cases += graph_cases(team, args.horizon_scale, args.only, Path(args.maps))
     t0 = time.perf_counter()
     for case in cases:
         print(f"{case.name} (horizon {case.horizon_s:,.0f} s)", file=sys.stderr)
