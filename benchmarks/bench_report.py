@@ -254,6 +254,7 @@ def main(argv: list[str] | None = None) -> int:
         run_case(case, strategies, seeds)
         if case.result is not None:
             print(f"\n## {case.name}\n{format_table(case.result)}\n")
+            print(f"headline row: {headline([case])[-1]}", flush=True)
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(markdown(cases, strategies, seeds, args.horizon_scale), encoding="utf-8")

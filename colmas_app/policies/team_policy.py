@@ -153,13 +153,19 @@ class TeamPolicy:
             step = self._join(uav, at, ctx, g, follower)
             if step is not None:
                 return ctx.target_ids[step]
-        step = follower.next_stop(ctx, uav, at)
         order = follower.tour.order
-        if (len(group.uavs) > 1 and group.paced and ctx.cost_m is self._planned_cost and follower.place is not None and uav in self.slot
-                and step == order[(follower.place + 1) % len(order)]):
-            due = self._next_slot(g, self.slot[uav], follower.tour, step,
-                                  ctx.time_s + float(ctx.costs_from(uav, at)[step]) / ctx.speed_mps[uav])
-            ctx.hold_s[uav] = max(0.0, due - ctx.time_s - float(ctx.costs_from(uav, at)[step]) / ctx.speed_mps[uav])
+        succ = order[(follower.place + 1) % len(order)] if follower.place is not None else None
+        costs = ctx.costs_from(uav, at)
+        here = ctx.index.get(at) if at is not None else None
+        if succ is not None and _unconstrained(ctx, uav) and succ != here and np.isfinite(costs[succ]):
+            step = follower.expected = succ  # the tour rule's answer, without scanning the tour
+        else:
+            step = follower.next_stop(ctx, uav, at)
+        if (len(group.uavs) > 1 and group.paced and ctx.cost_m is self._planned_cost and step == succ
+                and uav in self.slot):
+            flight_s = float(costs[step]) / ctx.speed_mps[uav]
+            due = self._next_slot(g, self.slot[uav], follower.tour, step, ctx.time_s + flight_s)
+            ctx.hold_s[uav] = max(0.0, due - ctx.time_s - flight_s)
         return ctx.target_ids[step]
 
     def _period(self, g: int) -> float:
@@ -213,3 +219,9 @@ class TeamPolicy:
         ctx.hold_s[uav] = max(0.0, due - ctx.time_s - float(costs[step]) / v)
         follower.expected = step
         return step
+
+
+def _unconstrained(ctx: PatrolContext, uav: str) -> bool:
+    """Whether ``uav`` has no no-flight target, no-flight path nor desired path."""
+    c = ctx.constraints.get(uav)
+    return c is None or not (c.no_targets or c.no_paths or c.desired)
