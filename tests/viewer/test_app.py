@@ -7,7 +7,7 @@ import time
 import numpy as np
 import pytest
 
-from colmas_app.scenario.model import Zone
+from colmas_app.scenario.model import LearningSettings, Zone
 from colmas_app.terrain import Terrain
 from colmas_app.viewer.app import ViewerApp, is_loopback
 from colmas_app.viewer.authoring import add_zone
@@ -100,7 +100,7 @@ def test_learning_parameters_restart_the_run_with_them(app: ViewerApp) -> None:
     app.run_panel.strategy.value = "cyclic"
     assert app.runner.strategy == "cyclic" and app.session.scenario.settings.learning.strategy == "cyclic"
     app.session.undo()
-    assert app.run_panel.strategy.value == "qlearning" and app.run_panel.actions.value == 2
+    assert app.run_panel.strategy.value == LearningSettings().strategy and app.run_panel.actions.value == 2
 
 
 def test_snapshots_move_the_uavs_and_colour_the_targets(app: ViewerApp) -> None:
