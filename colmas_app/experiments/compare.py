@@ -12,6 +12,7 @@ Names say which convention a figure follows (see :mod:`colmas_app.evaluation.idl
   (SimPatrol's and the paper's "average idleness");
 * ``average_global_idleness_s`` — the paper's Ī_T: the **sum** over targets, time-averaged;
 * ``worst_idleness_s`` — the largest instantaneous idleness of any target (≈ the longest interval);
+* ``steady_weighted_idleness_s`` — the ``weighted`` objective: idleness weighted by the targets' ``priority``;
 * ``interval_mean_s`` / ``interval_max_s`` — statistics of the **intervals** between visits (≈ P,
   what ROS patrolling_sim calls idleness).
 
@@ -35,12 +36,16 @@ from colmas_app.engine.engine import Engine
 from colmas_app.engine.space import EngineSettings, Space
 from colmas_app.errors import ColmasError
 from colmas_app.evaluation.idleness import IdlenessSummary, idleness_series
+from colmas_app.evaluation.objectives import weighted_idleness_s
 from colmas_app.policies.registry import check_strategy, make_policy
 
 __all__ = ["CompareResult", "RunFigures", "StrategyResult", "compare", "format_table", "plot", "to_csv",
            "to_json", "SERIES_POINTS"]
 
 SERIES_POINTS = 200
+OBJECTIVE_FIGURES = {"average": "steady_average_idleness_s", "worst": "steady_worst_idleness_s",
+                     "weighted": "steady_weighted_idleness_s"}
+"""The steady-state figure of each ``learning.objective``."""
 """Samples of I(t) kept per run for plotting."""
 
 
@@ -69,6 +74,8 @@ class RunFigures:
     """Mean interval between visits over the steady state (P convention)."""
     steady_interval_max_s: float
     """Longest interval between visits over the steady state."""
+    steady_weighted_idleness_s: float
+    """Priority-weighted time-averaged idleness over the steady state (:mod:`~colmas_app.evaluation.objectives`)."""
     danger_crossings: float
     """Danger-zone entries, all UAVs, whole run."""
     distance_m: float
@@ -116,15 +123,20 @@ class CompareResult:
     horizon_s: float
     warmup_fraction: float
     space_name: str = ""
+    objective: str = "average"
+    """The scenario's ``learning.objective``: what :meth:`best` and the table's ratio rank by."""
 
-    def best(self, figure: str = "steady_average_idleness_s") -> str:
-        """The strategy with the lowest mean of ``figure`` (NaN last)."""
+    def best(self, figure: str | None = None) -> str:
+        """The strategy with the lowest mean of ``figure`` (default: the objective's figure; NaN last)."""
+        figure = figure or OBJECTIVE_FIGURES[self.objective]
         scored = [(self.strategies[n].mean(figure), n) for n in self.strategies]
         return min(scored, key=lambda p: (math.isnan(p[0]), p[0]))[1]
 
 
 def _figures(seed: int, engine: Engine, whole: IdlenessSummary, wall_s: float) -> RunFigures:
     steady = whole.steady if whole.steady is not None else whole
+    scenario = engine.space.scenario  # a graph has none: every target weighs 1
+    priority = {t.id: t.priority for t in scenario.targets} if scenario is not None else {}
     return RunFigures(
         seed=seed,
         average_idleness_s=whole.average_idleness_s,
@@ -137,6 +149,7 @@ def _figures(seed: int, engine: Engine, whole: IdlenessSummary, wall_s: float) -
         steady_worst_idleness_s=steady.worst_idleness_s,
         steady_interval_mean_s=steady.interval_mean_s,
         steady_interval_max_s=steady.interval_max_s,
+        steady_weighted_idleness_s=weighted_idleness_s(steady, priority),
         danger_crossings=float(sum(engine.danger_crossings.values())),
         distance_m=float(sum(engine.distance_m.values())),
         decisions=float(engine.decisions),
@@ -168,8 +181,13 @@ def compare(space_factory: Callable[[], Space], strategies: list[str], *, seeds:
         series = []
         for seed in seeds:
             space = space_factory()
+            result.objective = settings.learning.objective
             t0 = time.perf_counter()
-            engine = Engine(space, make_policy(name, settings.learning), settings=settings, seed=seed)
+
+            def priority(space: Space = space) -> dict[str, float]:  # the current ones: events may change them
+                return {t.id: t.priority for t in space.scenario.targets} if space.scenario is not None else {}
+
+            engine = Engine(space, make_policy(name, settings.learning, priority), settings=settings, seed=seed)
             engine.run(horizon_s)
             wall = time.perf_counter() - t0
             whole = engine.ledger.summary(engine.time_s, steady_from_s=warmup_fraction * engine.time_s)
@@ -204,6 +222,7 @@ def to_json(result: CompareResult, *, series: bool = False) -> dict[str, Any]:
         "seeds": list(result.seeds),
         "horizon_s": result.horizon_s,
         "warmup_fraction": result.warmup_fraction,
+        "objective": result.objective,
         "best": result.best(),
         "conventions": {
             "average_idleness_s": "per-target time-averaged idleness (P/2 for a target visited every P s)",
@@ -244,15 +263,17 @@ def _pm(entry: StrategyResult, figure: str, fmt: str) -> str:
 
 def format_table(result: CompareResult) -> str:
     """A plain-text table, steady-state figures, mean ± spread over seeds, best strategy first."""
-    head = ("strategy", "avg idleness/target [s] (P/2)", "worst [s]", "global Σ [s]", "interval mean [s] (P)",
+    head = ("strategy", "avg idleness/target [s] (P/2)", "worst [s]", "weighted [s]", "global Σ [s]",
+            "interval mean [s] (P)",
             "danger", "distance", "wall [s]", "ratio")
-    best = result.strategies[result.best()].mean("steady_average_idleness_s")
+    figure = OBJECTIVE_FIGURES[result.objective]
+    best = result.strategies[result.best()].mean(figure)
     rows = []
-    order = sorted(result.strategies.values(), key=lambda e: (math.isnan(e.mean("steady_average_idleness_s")),
-                                                              e.mean("steady_average_idleness_s")))
+    order = sorted(result.strategies.values(), key=lambda e: (math.isnan(e.mean(figure)), e.mean(figure)))
     for e in order:
-        ratio = e.mean("steady_average_idleness_s") / best if best > 0 else math.nan
+        ratio = e.mean(figure) / best if best > 0 else math.nan
         rows.append((e.name, _pm(e, "steady_average_idleness_s", ",.1f"), _pm(e, "steady_worst_idleness_s", ",.1f"),
+                     _pm(e, "steady_weighted_idleness_s", ",.1f"),
                      _pm(e, "steady_average_global_idleness_s", ",.0f"), _pm(e, "steady_interval_mean_s", ",.1f"),
                      _pm(e, "danger_crossings", ",.0f"), f"{e.mean('distance_m') / 1000:,.1f} km",
                      _pm(e, "wall_s", ".2f"), f"{ratio:.2f}"))
@@ -261,7 +282,7 @@ def format_table(result: CompareResult) -> str:
     lines.insert(1, "  ".join("-" * w for w in widths))
     steady_from = result.warmup_fraction * result.horizon_s
     lines.append(f"steady state {steady_from:,.0f}-{result.horizon_s:,.0f} s; {len(result.seeds)} seed(s); "
-                 "ratio = average idleness / the best strategy's")
+                 f"ratio = {result.objective} idleness / the best strategy's (learning.objective)")
     return "\n".join(lines)
 
 

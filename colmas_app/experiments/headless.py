@@ -73,5 +73,5 @@ def run_headless(space: Space, policy: Any, *, strategy: str, settings: EngineSe
     if evaluate_plan and cycles:
         from colmas_app.experiments.plans import evaluate_patterns
 
-        plan = evaluate_patterns(engine, cycles)
+        plan = evaluate_patterns(engine, cycles, cover=False)  # exactly the exported patterns: no target added
     return RunResult(engine, strategy, wall, engine.converged(), online, plan, cycles)

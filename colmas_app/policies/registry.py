@@ -1,14 +1,18 @@
 """Strategy names → policies: what ``LearningSettings.strategy``, ``colmas run --strategy`` and
 ``colmas compare --strategies`` accept.
 
-``qlearning`` is the learner (:class:`colmas_app.policies.qlearning.QLearningPolicy`, imported only
-when asked for); the others are the baselines of :mod:`colmas_app.policies.baselines` (imported when one is asked for).
+``teams`` (the default) flies the best team plan for the chosen objective
+(:class:`colmas_app.policies.team_policy.TeamPolicy`); ``cyclic_paced`` and ``partition_time`` are
+its two extreme shapes (one shared tour with even spacing at the slowest pace; one tour per UAV, the
+partition on time); ``teams_learned`` tries the planner's best three plans in flight and keeps the best
+measured (:class:`colmas_app.policies.team_learner.TeamLearner`). ``qlearning`` is the Q-learner
+(:class:`colmas_app.policies.qlearning.QLearningPolicy`, ``learner: colmas | paper``); the others are the baselines of :mod:`colmas_app.policies.baselines`.
 """
 
 from __future__ import annotations
 
 import difflib
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from typing import get_args
 
 from colmas_app.errors import ColmasError
@@ -39,16 +43,39 @@ def _baseline(name: str) -> Callable[[LearningSettings], Policy]:
     return make
 
 
+Priority = Mapping[str, float] | Callable[[], Mapping[str, float]]
+
+
+def _teams(settings: LearningSettings, priority: Priority | None = None, *, shape: str = "any") -> Policy:
+    from colmas_app.policies.team_policy import TeamPolicy
+
+    return TeamPolicy(settings.objective, priority, shape=shape)  # type: ignore[arg-type]
+
+
+def _learned(settings: LearningSettings, priority: Priority | None = None) -> Policy:
+    from colmas_app.policies.team_learner import TeamLearner
+
+    return TeamLearner(settings.objective, priority)
+
+
+_PLANNED = {"teams": "any", "cyclic_paced": "shared", "partition_time": "own"}
+"""The strategies that plan for the objective (and need the targets' priorities)."""
+
+
 _MAKERS: dict[str, Callable[[LearningSettings], Policy]] = {
     "qlearning": _qlearning,
+    "teams": _teams,
+    "teams_learned": _learned,
+    "cyclic_paced": lambda s: _teams(s, shape="shared"),
+    "partition_time": lambda s: _teams(s, shape="own"),
     **{name: _baseline(name) for name in ("cyclic", "partition", "nearest", "reactive", "hpcc", "random")},
 }
 
 STRATEGIES: tuple[str, ...] = get_args(Strategy)
 """Every strategy name, the learner first (the ``Strategy`` type of the scenario model)."""
 assert set(STRATEGIES) == set(_MAKERS), "add a new strategy to scenario.model.Strategy too"
-BASELINES: tuple[str, ...] = tuple(n for n in STRATEGIES if n != "qlearning")
-"""The strategies the learner is compared with."""
+BASELINES: tuple[str, ...] = tuple(n for n in STRATEGIES if n not in ("qlearning", "teams", "teams_learned"))
+"""The strategies the Q-learner and the team planner are compared with."""
 
 
 def check_strategy(name: str) -> str:
@@ -60,6 +87,13 @@ def check_strategy(name: str) -> str:
     raise ColmasError(f"unknown strategy {name!r}: choose one of {', '.join(STRATEGIES)}.{hint}")
 
 
-def make_policy(name: str, settings: LearningSettings | None = None) -> Policy:
-    """A fresh policy for strategy ``name``, configured by ``settings`` (defaults when None)."""
-    return _MAKERS[check_strategy(name)](settings if settings is not None else LearningSettings())
+def make_policy(name: str, settings: LearningSettings | None = None, priority: Priority | None = None) -> Policy:
+    """A fresh policy for strategy ``name``, configured by ``settings`` (defaults when None); ``priority``
+    (target id → weight, the targets' ``priority``, or a function returning the current ones) reaches the
+    strategies that plan for the objective."""
+    settings = settings if settings is not None else LearningSettings()
+    if name == "teams_learned":
+        return _learned(settings, priority)
+    if name in _PLANNED:
+        return _teams(settings, priority, shape=_PLANNED[name])
+    return _MAKERS[check_strategy(name)](settings)

@@ -37,6 +37,7 @@ __all__ = [
     "LearnerDesign",
     "Navigation",
     "Strategy",
+    "Objective",
 ]
 
 SCHEMA_VERSION = 1
@@ -55,8 +56,11 @@ ConstraintKind = Literal["desired_path", "no_flight_path", "no_flight_target"]
 ExplorationRule = Literal["greedy", "epsilon_greedy", "softmax"]
 LearnerDesign = Literal["colmas", "paper"]
 Navigation = Literal["planner", "reactive"]
-Strategy = Literal["qlearning", "cyclic", "partition", "nearest", "reactive", "hpcc", "random"]
+Strategy = Literal["qlearning", "teams", "teams_learned", "cyclic_paced", "partition_time", "cyclic", "partition", "nearest", "reactive", "hpcc", "random"]
 """Every strategy name (``colmas_app.policies.registry`` builds one policy per name, the learner first)."""
+Objective = Literal["average", "worst", "weighted"]
+"""What the team minimises: ``average`` idleness per target (the paper's Ī_T / M), ``worst`` (the longest
+revisit gap of any target), ``weighted`` (idleness weighted by each target's ``priority``)."""
 
 
 @dataclass(frozen=True)
@@ -86,6 +90,8 @@ class Target:
     name: str = ""
     extra: dict[str, Any] = field(default_factory=dict, compare=True)
     """Other GeoJSON properties, kept as they were so a round trip loses nothing."""
+    priority: float = 1.0
+    """Weight of this target in the ``weighted`` objective (> 0; 1 = ordinary)."""
 
 
 @dataclass(frozen=True)
@@ -203,8 +209,9 @@ class ExplorationSettings:
 @dataclass(frozen=True)
 class LearningSettings:
     strategy: str = "qlearning"
-    """Which policy runs: ``qlearning`` or a baseline name (``cyclic``, ``partition``, ...): one of
-    :data:`Strategy` (checked by :mod:`colmas_app.scenario.validation`)."""
+    """Which policy runs: ``qlearning`` (the learner named by ``learner``), ``teams`` (the best team plan
+    for ``objective``, the strongest planner: see the README) or a baseline name (``cyclic``, ``partition``,
+    ...): one of :data:`Strategy` (checked by :mod:`colmas_app.scenario.validation`)."""
     learner: LearnerDesign = "colmas"
     """``paper``: the paper's state (last target) and team reward taken literally; ``colmas``: the
     measured default (richer state, reward = idleness of the target reached)."""
@@ -218,6 +225,8 @@ class LearningSettings:
     """Patterns are extracted from each UAV's last this many actions (paper §4: 100)."""
     stable_decisions: int = 200
     """A run has converged when every UAV's pattern stayed the same for this many of its decisions."""
+    objective: Objective = "average"
+    """What every strategy optimises and ``compare`` ranks by (see :data:`Objective`)."""
 
 
 PREFERENCE_WEIGHT_RANGE = (0.0, 100.0)

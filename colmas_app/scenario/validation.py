@@ -36,6 +36,7 @@ Every number must be finite (JSON ``NaN`` / ``Infinity`` and ``1e400`` are refus
 | target ``motion.speed_mps`` | (0, 340] m/s | |
 | target ``motion.area_radius_m`` | (0, 100 000] m | clipped to the terrain by the world |
 | event ``at_s`` | [0, 10⁹] s | as ``horizon_s`` |
+| target ``priority`` | (0, 10⁶] | a relative weight of the ``weighted`` objective |
 | ``preferences.*`` | ``PREFERENCE_WEIGHT_RANGE`` = [0, 100] | relative weights of normalised features |
 
 Structure checked here too: a polygon ring that crosses itself is repaired with shapely's
@@ -164,6 +165,7 @@ PROPERTY_RANGES: dict[str, Range] = {
     "motion.speed_mps": _SPEED,
     "motion.area_radius_m": _FAR,
     "event.at_s": _TIME,
+    "target.priority": Range(0.0, 1e6, low_open=True),
 }
 """Range of every numeric feature property and event field."""
 
@@ -297,6 +299,7 @@ def feature_problems(f: Feature, place: str) -> list[Problem]:
         _prop(out, f.altitude_m, "uav.altitude_m", place, "properties.altitude_m")
         _prop(out, f.perception_radius_m, "uav.perception_radius_m", place, "properties.perception_radius_m")
     elif isinstance(f, Target):
+        _prop(out, f.priority, "target.priority", place, "properties.priority")
         out += _motion_problems(f.motion, place)
     elif isinstance(f, Zone):
         _prop(out, f.radius_m, "zone.radius_m", place, "properties.radius_m")

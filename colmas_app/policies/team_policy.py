@@ -1,0 +1,227 @@
+"""The ``teams`` strategy: fly the best :class:`~colmas_app.policies.team_plans.TeamPlan` for the chosen objective.
+
+Planning (:func:`~colmas_app.policies.team_plans.plan_teams`) groups the targets and gives each group
+a team; this module flies it. Every UAV follows its group's tour
+(:class:`~colmas_app.policies.tours.TourFollower`: no-flight targets and paths skipped, desired paths
+flown as detours). A team of k keeps an even spacing in time, the *cyclic spacing for mixed speeds*:
+member j is due at stop q at τ₀ + arc_q / v_min + j·P + i·k·P (P = L / (k·v_min)), and before each leg
+a UAV loiters (``PatrolContext.hold_s``) just long enough to arrive on its slot, so a faster member
+flies at the team's pace instead of catching up (unless the fastest alone would do better than the
+paced team: then every member flies at full speed, see :attr:`~colmas_app.policies.team_plans.Group.paced`).
+The first member to decide fixes τ₀ (arriving at
+its nearest stop); each later one takes the free slot and entry stop it can reach soonest.
+
+After a change (a target or UAV added or removed, a zone appears, a priority changes) the plan is
+re-derived *from the one being flown*: the previous groups, less what disappeared, seed the search
+next to fresh plans, and the better one is kept (the previous one on a tie, so the team does not
+reshuffle for nothing).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping
+from typing import Literal
+
+import numpy as np
+
+from colmas_app.policies.base import PatrolContext
+from colmas_app.policies.team_plans import TeamPlan, candidate_plans, plan_value
+from colmas_app.policies.tours import Tour, TourFollower, patrol_set
+
+__all__ = ["Priority", "Shape", "TeamPolicy"]
+
+Priority = Mapping[str, float] | Callable[[], Mapping[str, float]]
+"""Target id → priority, or a function returning the current ones."""
+
+Shape = Literal["any", "shared", "own"]
+"""Which plans are allowed: ``any`` group count (``teams``), one tour ``shared`` by all (``cyclic_paced``),
+or each UAV its ``own`` tour (``partition_time``: the min-max / min-sum partition on time)."""
+
+LATE_FRACTION = 0.25
+"""A member later than its slot by less than this fraction of the team's spacing P leaves at once."""
+
+
+class TeamPolicy:
+    """Flies the best team plan under ``objective`` (see the module docstring)."""
+
+    name: str = "teams"
+
+    def __init__(self, objective: str = "average", priority: Priority | None = None,
+                 *, shape: Shape = "any", polish: bool = True) -> None:
+        self.objective = objective
+        self.polish = polish
+        self.priority_source = priority
+        """Target priorities: a mapping, or a function giving the current ones (read at every re-plan, so a
+        timed event or live edit that changes a target's ``priority`` re-plans for it)."""
+        self.shape = shape
+        if shape != "any":
+            self.name = {"shared": "cyclic_paced", "own": "partition_time"}[shape]
+        self.plan = TeamPlan(())
+        self.seed = 0
+        self.followers: dict[str, TourFollower] = {}
+        self.group_of: dict[str, int] = {}
+        self.slot: dict[str, int] = {}
+        self.anchor_s: dict[int, float] = {}
+        self.target_ids: list[str] = []
+        self._planned_cost: np.ndarray | None = None
+        """The cost matrix the plan was made on: when targets move the engine refreshes ``ctx.cost_m`` at
+        every decision, the slot schedule is stale, and the team flies unpaced (as ``cyclic`` does)."""
+
+    # ---------------------------------------------------------------- planning
+    def reset(self, ctx: PatrolContext, seed: np.random.SeedSequence) -> None:
+        self.seed = int(seed.generate_state(1)[0])
+        self._plan(ctx, keep=False)
+
+    def world_changed(self, ctx: PatrolContext) -> None:
+        self._plan(ctx, keep=True)
+
+    @property
+    def priority(self) -> Mapping[str, float]:
+        source = self.priority_source
+        return (source() if callable(source) else source) or {}
+
+    def weights(self, ctx: PatrolContext) -> np.ndarray:
+        return np.array([float(self.priority.get(t, 1.0)) for t in ctx.target_ids], dtype=float)
+
+    def _plan(self, ctx: PatrolContext, *, keep: bool) -> None:
+        uavs = list(ctx.uav_ids)
+        nodes = np.flatnonzero(patrol_set(ctx, uavs)).tolist()
+        banned = {u: {ctx.index[t] for t in c.no_targets if t in ctx.index} for u, c in ctx.constraints.items()}
+        start = self._previous(ctx, nodes) if keep else None
+        self.plan = candidate_plans(ctx.cost_m, nodes, uavs, ctx.speed_mps, weights=self.weights(ctx),
+                                    objective=self.objective, banned=banned, seed=self.seed, start=start,
+                                    group_counts={"any": None, "shared": [1], "own": [len(uavs)]}[self.shape],
+                                    polish=self.polish)[0]
+        self._boarding(ctx)
+
+    def _boarding(self, ctx: PatrolContext) -> None:
+        """Every UAV (re)boards its group's tour of ``self.plan`` at its next decision."""
+        self.target_ids = list(ctx.target_ids)
+        self._planned_cost = ctx.cost_m
+        self.group_of = self.plan.owner()
+        self.followers = {}
+        self.slot = {}
+        self.anchor_s = {}
+        for grp in self.plan.groups:
+            tour = Tour.of(grp.order, ctx.cost_m)
+            for u in grp.uavs:
+                self.followers[u] = TourFollower(tour)
+
+    def _previous(self, ctx: PatrolContext, nodes: list[int]) -> list[tuple[list[int], list[str]]] | None:
+        """The groups being flown, in the new context's indices, less what disappeared, plus what is new."""
+        if not self.plan.groups:
+            return None
+        keep = set(nodes)
+        groups: list[tuple[list[int], list[str]]] = []
+        for g in self.plan.groups:
+            targets = [ctx.index[self.target_ids[t]] for t in g.order
+                       if t < len(self.target_ids) and self.target_ids[t] in ctx.index]
+            targets = [t for t in targets if t in keep]
+            team = [u for u in g.uavs if u in ctx.speed_mps]
+            if targets and team:
+                groups.append((targets, team))
+        if not groups:
+            return None
+        placed = {t for p, _ in groups for t in p}
+        cost = np.asarray(ctx.cost_m, dtype=float)
+        for t in nodes:
+            if t not in placed:
+                near = min(range(len(groups)), key=lambda h: min(float(cost[s, t]) for s in groups[h][0]))
+                groups[near][0].append(t)
+        seated = {u for _, team in groups for u in team}
+        for u in ctx.uav_ids:
+            if u not in seated:
+                groups[0][1].append(u)
+        return groups
+
+    def value(self, ctx: PatrolContext) -> float:
+        """The plan's objective in closed form [s]."""
+        return plan_value(self.plan, self.weights(ctx), self.objective)[0]
+
+    # ---------------------------------------------------------------- flying
+    def choose(self, uav: str, at: str | None, ctx: PatrolContext) -> str:
+        follower = self.followers.get(uav)
+        if follower is None:
+            follower = self.followers[uav] = TourFollower(Tour.of([], ctx.cost_m))
+        follower.arrived(ctx.index.get(at) if at is not None else None)
+        g = self.group_of.get(uav)
+        if g is None:
+            return ctx.target_ids[follower.next_stop(ctx, uav, at)]
+        group = self.plan.groups[g]
+        if follower.place is None:
+            step = self._join(uav, at, ctx, g, follower)
+            if step is not None:
+                return ctx.target_ids[step]
+        order = follower.tour.order
+        succ = order[(follower.place + 1) % len(order)] if follower.place is not None else None
+        costs = ctx.costs_from(uav, at)
+        here = ctx.index.get(at) if at is not None else None
+        if succ is not None and _unconstrained(ctx, uav) and succ != here and np.isfinite(costs[succ]):
+            step = follower.expected = succ  # the tour rule's answer, without scanning the tour
+        else:
+            step = follower.next_stop(ctx, uav, at)
+        if (len(group.uavs) > 1 and group.paced and ctx.cost_m is self._planned_cost and step == succ
+                and uav in self.slot):
+            flight_s = float(costs[step]) / ctx.speed_mps[uav]
+            due = self._next_slot(g, self.slot[uav], follower.tour, step, ctx.time_s + flight_s)
+            ctx.hold_s[uav] = max(0.0, due - ctx.time_s - flight_s)
+        return ctx.target_ids[step]
+
+    def _period(self, g: int) -> float:
+        grp = self.plan.groups[g]
+        return grp.period_s
+
+    def _next_slot(self, g: int, slot: int, tour: Tour, stop: int, earliest_s: float) -> float:
+        """The first time ≥ ``earliest_s`` (less the lateness allowance) member ``slot`` is due at ``stop``."""
+        grp = self.plan.groups[g]
+        period = self._period(g)
+        lap = period * len(grp.uavs)
+        base = self.anchor_s[g] + tour.arc_m[tour.position[stop]] / grp.pace_mps + slot * period
+        if lap <= 0 or not math.isfinite(lap):
+            return earliest_s
+        laps = math.ceil((earliest_s - LATE_FRACTION * period - base) / lap)
+        return base + laps * lap
+
+    def _join(self, uav: str, at: str | None, ctx: PatrolContext, g: int, follower: TourFollower) -> int | None:
+        """Board the group's tour: the first member fixes the schedule, later ones take a free slot."""
+        grp = self.plan.groups[g]
+        tour = follower.tour
+        allowed = ctx.allowed_next(uav, at)
+        costs = ctx.costs_from(uav, at)
+        stops = [t for t in tour.order if allowed[t] and np.isfinite(costs[t])]
+        if not stops:
+            return None
+        v = ctx.speed_mps[uav]
+        if len(grp.uavs) == 1 or not grp.paced or ctx.cost_m is not self._planned_cost:
+            step = min(stops, key=lambda t: (costs[t], t))
+            follower.expected = step
+            return step
+        if g not in self.anchor_s:
+            step = min(stops, key=lambda t: (costs[t], t))
+            arrive = ctx.time_s + float(costs[step]) / v
+            self.anchor_s[g] = arrive - tour.arc_m[tour.position[step]] / grp.pace_mps
+            self.slot[uav] = 0
+            follower.expected = step
+            return step
+        taken = {self.slot[u] for u in grp.uavs if u in self.slot}
+        free = [j for j in range(len(grp.uavs)) if j not in taken] or [0]
+        best: tuple[float, int, int] | None = None
+        for t in stops:
+            arrive = ctx.time_s + float(costs[t]) / v
+            for j in free:
+                due = self._next_slot(g, j, tour, t, arrive + LATE_FRACTION * self._period(g))
+                if best is None or due < best[0]:
+                    best = (due, t, j)
+        assert best is not None
+        due, step, j = best
+        self.slot[uav] = j
+        ctx.hold_s[uav] = max(0.0, due - ctx.time_s - float(costs[step]) / v)
+        follower.expected = step
+        return step
+
+
+def _unconstrained(ctx: PatrolContext, uav: str) -> bool:
+    """Whether ``uav`` has no no-flight target, no-flight path nor desired path."""
+    c = ctx.constraints.get(uav)
+    return c is None or not (c.no_targets or c.no_paths or c.desired)
