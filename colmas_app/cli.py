@@ -81,9 +81,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     if (args.plan or args.kml) and terrain is None:
         raise ColmasError("--plan/--kml need a geographic scenario (GeoJSON on a terrain), not a benchmark graph")
     strategy = check_strategy(args.strategy or settings.learning.strategy)
-    scenario = space.scenario  # the targets' current priorities reach the planners (events may change them)
-    policy = make_policy(strategy, settings.learning,
-                         lambda: {t.id: t.priority for t in scenario.targets} if scenario is not None else {})
+    policy = make_policy(strategy, settings.learning)
     result = run_headless(space, policy, strategy=strategy, settings=settings, sim_time_s=args.sim_time,
                           until_converged=args.until_converged, seed=args.seed,
                           progress=_progress_bar(args.json))

@@ -198,7 +198,8 @@ class Engine:
             uav_ids=list(s.uavs), speed_mps={u: spec.speed_mps for u, spec in s.uavs.items()},
             heading={u: (self.legs[u].target if u in self.legs else None) for u in s.uavs},
             constraints=constraints_of(s.constraints, list(s.uavs)), idleness_integral=self.ledger.integral(self.time_s),
-            horizon_s=self.settings.horizon_s, version=s.version, perceive=self._perceive)
+            horizon_s=self.settings.horizon_s, version=s.version, perceive=self._perceive,
+            priority={t.id: t.priority for t in s.scenario.targets} if s.scenario is not None else {})
 
     def _perceive(self, uav: str) -> list[str]:
         return self.space.perceive(uav, self.position(uav))

@@ -238,8 +238,7 @@ def feature_scales(table: LegTable) -> FeatureScales:
 
 
 def _priority(world: World, target_id: str) -> float:
-    value = world.scenario.target(target_id).extra.get("priority", 1.0)
-    return float(value) if isinstance(value, (int, float)) and not isinstance(value, bool) else 1.0
+    return world.scenario.target(target_id).priority
 
 
 def plans_of(table: LegTable, stats: Sequence[CycleStats], phases_s: Mapping[str, float] | None = None

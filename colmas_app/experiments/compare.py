@@ -183,11 +183,7 @@ def compare(space_factory: Callable[[], Space], strategies: list[str], *, seeds:
             space = space_factory()
             result.objective = settings.learning.objective
             t0 = time.perf_counter()
-
-            def priority(space: Space = space) -> dict[str, float]:  # the current ones: events may change them
-                return {t.id: t.priority for t in space.scenario.targets} if space.scenario is not None else {}
-
-            engine = Engine(space, make_policy(name, settings.learning, priority), settings=settings, seed=seed)
+            engine = Engine(space, make_policy(name, settings.learning), settings=settings, seed=seed)
             engine.run(horizon_s)
             wall = time.perf_counter() - t0
             whole = engine.ledger.summary(engine.time_s, steady_from_s=warmup_fraction * engine.time_s)

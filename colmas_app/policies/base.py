@@ -62,6 +62,9 @@ class PatrolContext:
     hold_s: dict[str, float] = field(default_factory=dict)
     """A policy may set ``hold_s[uav]`` in :meth:`Policy.choose` to make that UAV loiter where it is for so
     many seconds before it leaves for the chosen target (e.g. to take its slot on a shared tour)."""
+    priority: dict[str, float] = field(default_factory=dict)
+    """Target id → its ``priority`` (the ``weighted`` objective's weight; 1 when absent), as the space's
+    scenario has it now (timed events and live edits included)."""
     rewards: dict[str, float] = field(default_factory=dict)
     """The environment's reward for each UAV's transition that has just ended, set at its decision point
     (absent after a start or a world change); see :mod:`colmas_app.engine.rewards`. Learners read it."""

@@ -85,6 +85,7 @@ class TeamLearner(TeamPolicy):
         """Measured ÷ closed-form value of the plan chosen by the last trials (None before any)."""
 
     def _plan(self, ctx: PatrolContext, *, keep: bool) -> None:
+        self._ctx_priority = ctx.priority
         uavs = list(ctx.uav_ids)
         nodes = np.flatnonzero(patrol_set(ctx, uavs)).tolist()
         banned = {u: {ctx.index[t] for t in c.no_targets if t in ctx.index} for u, c in ctx.constraints.items()}

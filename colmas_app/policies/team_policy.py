@@ -52,8 +52,10 @@ class TeamPolicy:
         self.objective = objective
         self.polish = polish
         self.priority_source = priority
-        """Target priorities: a mapping, or a function giving the current ones (read at every re-plan, so a
-        timed event or live edit that changes a target's ``priority`` re-plans for it)."""
+        """Target priorities: a mapping, or a function giving the current ones; None: the context's
+        (``PatrolContext.priority``, read at every re-plan, so a timed event or live edit that changes a
+        target's ``priority`` re-plans for it)."""
+        self._ctx_priority: Mapping[str, float] = {}
         self.shape = shape
         if shape != "any":
             self.name = {"shared": "cyclic_paced", "own": "partition_time"}[shape]
@@ -79,12 +81,15 @@ class TeamPolicy:
     @property
     def priority(self) -> Mapping[str, float]:
         source = self.priority_source
+        if source is None:
+            return self._ctx_priority
         return (source() if callable(source) else source) or {}
 
     def weights(self, ctx: PatrolContext) -> np.ndarray:
         return np.array([float(self.priority.get(t, 1.0)) for t in ctx.target_ids], dtype=float)
 
     def _plan(self, ctx: PatrolContext, *, keep: bool) -> None:
+        self._ctx_priority = ctx.priority
         uavs = list(ctx.uav_ids)
         nodes = np.flatnonzero(patrol_set(ctx, uavs)).tolist()
         banned = {u: {ctx.index[t] for t in c.no_targets if t in ctx.index} for u, c in ctx.constraints.items()}

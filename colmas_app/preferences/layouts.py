@@ -42,7 +42,7 @@ def random_layout(seed: int, *, targets: int = 12, uavs: int = 3, danger_zones: 
         lon, lat = t.to_lonlat(float(p[0]), float(p[1]))
         return float(lon), float(lat)
 
-    items = tuple(Target(id=f"t-{i + 1}", position=lonlat(p), extra={"priority": priority} if i in chosen else {})
+    items = tuple(Target(id=f"t-{i + 1}", position=lonlat(p), priority=priority if i in chosen else 1.0)
                   for i, p in enumerate(xy))
     ring = [np.array([cx, cy]) + 1.1 * half_width_m * np.array([np.cos(a), np.sin(a)])
             for a in np.linspace(0.0, 2.0 * np.pi, uavs, endpoint=False) + rng.uniform(0.0, np.pi)]

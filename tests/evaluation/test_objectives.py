@@ -57,20 +57,13 @@ def test_priority_and_objective_are_read_written_and_checked(small_doc) -> None:
 
 
 def test_compare_ranks_by_the_scenarios_objective() -> None:
-    from dataclasses import replace
-
-    from colmas_app.evaluation.compare import compare, format_table, to_json
-
+    from colmas_app.engine.space import EngineSettings
+    from colmas_app.experiments.compare import compare, format_table, to_json
     from colmas_app.scenario.model import LearningSettings
     from tests.policies.test_team_plans import CLUSTERS, space_of
 
-    def make():  # type: ignore[no-untyped-def]
-        space = space_of(CLUSTERS, [0, 7], [10.0, 20.0])
-        settings = replace(space.scenario.settings, learning=LearningSettings(objective="worst"))
-        space.scenario = replace(space.scenario, settings=settings)
-        return space
-
-    result = compare(make, ["cyclic", "teams"], seeds=[0], horizon_s=20_000, warmup_fraction=0.5)
+    result = compare(lambda: space_of(CLUSTERS, [0, 7], [10.0, 20.0]), ["cyclic", "teams"], seeds=[0],
+                     horizon_s=20_000, settings=EngineSettings(learning=LearningSettings(objective="worst")))
     assert result.objective == "worst" and result.best() == "teams"
     # the hand-computed optimum of tests/policies/test_team_plans.py: both tours take 40 s
     assert result.strategies["teams"].mean("steady_worst_idleness_s") == pytest.approx(40.0, abs=1e-6)

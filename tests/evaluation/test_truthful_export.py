@@ -2,9 +2,8 @@
 
 from __future__ import annotations
 
-from colmas_app.engine.headless import run_headless
-from colmas_app.evaluation.plans import FixedCyclePolicy
-
+from colmas_app.experiments.headless import run_headless
+from colmas_app.experiments.plans import FixedCyclePolicy
 from colmas_app.export.solution import solution_geojson
 from tests.policies.test_team_plans import space_of, square
 

@@ -46,8 +46,7 @@ def space_of(points: list[tuple[float, float]], starts: list[int], speeds: list[
     graph = build_graph("points", ids, edges, positions=dict(zip(ids, points, strict=True)))
     uavs = {f"u-{k + 1}": UavSpec(f"u-{k + 1}", points[s], v, 0.0, 0.0, "#000000")
             for k, (s, v) in enumerate(zip(starts, speeds, strict=True))}
-    scenario = Scenario(settings=Settings(simulation=SimulationSettings(horizon_s=1e5, visit_radius_m=1e-6)))
-    return GraphSpace(graph, scenario, uavs, start_nodes={u: ids[s] for u, s in zip(uavs, starts, strict=True)})
+    return GraphSpace(graph, uavs, start_nodes={u: ids[s] for u, s in zip(uavs, starts, strict=True)})
 
 
 def test_speeds_decide_who_takes_the_larger_cluster() -> None:
@@ -182,8 +181,7 @@ def test_a_priority_change_event_moves_the_spare_uav() -> None:
                                           learning=LearningSettings(objective="weighted")),
                         targets=targets, uavs=tuple(Uav(f"u-{k}", lonlat(0, 0)) for k in range(3)))
     world = build_world(scenario, terrain)
-    policy = make_policy("teams", scenario.settings.learning,
-                         lambda: {t.id: t.priority for t in world.scenario.targets})
+    policy = make_policy("teams", scenario.settings.learning)
     engine = Engine(world, policy, check_choices=True)
 
     def team_on_a() -> int:
