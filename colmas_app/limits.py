@@ -17,13 +17,13 @@ summarised in ``docs/limits.md``.
 | ``MAX_DEM_LON_SPAN_DEG`` | 6° | longitude span of a DEM: one UTM zone (the local frame's accuracy) |
 | ``MAX_STALLED_DECISIONS`` | 100 000 | decisions in a row without simulated time advancing (the run-loop watchdog) |
 | ``MAX_SCENARIO_UPLOAD_BYTES`` | 20 MiB | a scenario file uploaded to the editor |
+| ``MAX_IMPORT_BYTES`` | 10 MiB | a CSV / GeoJSON of points imported into the editor |
 | ``MAX_DEM_UPLOAD_BYTES`` | 200 MiB | a GeoTIFF uploaded to the editor, refused from its declared size or as soon as more arrives |
 | ``MAX_DEM_DECODED_BYTES`` | 512 MiB | bytes an uploaded DEM decompresses to, from its header |
 | ``MAX_TEXT_INPUT_CHARS`` | 10 000 | text a browser may type into an input |
 | ``MAX_UPLOAD_PARTS`` | 4 096 | parts one upload may announce |
 | ``MAX_UPLOADS_IN_FLIGHT`` | 2 | uploads one browser tab may stream at once |
 | ``MAX_LIVE_VISITS_KEPT`` | 20 000 | visits the live run keeps (older ones only count) |
-| ``WATCHDOG_DECISIONS`` | 20 000 | the live runner's watchdog: decisions in a row with simulated time standing still |
 """
 
 from __future__ import annotations
@@ -42,11 +42,11 @@ __all__ = [
     "MAX_DEM_DECODED_BYTES",
     "MAX_DEM_UPLOAD_BYTES",
     "MAX_SCENARIO_UPLOAD_BYTES",
+    "MAX_IMPORT_BYTES",
     "MAX_TEXT_INPUT_CHARS",
     "MAX_UPLOAD_PARTS",
     "MAX_UPLOADS_IN_FLIGHT",
     "MAX_LIVE_VISITS_KEPT",
-    "WATCHDOG_DECISIONS",
 ]
 
 MAX_SCENARIO_BYTES = 64 * 1024 * 1024
@@ -85,5 +85,6 @@ MAX_UPLOADS_IN_FLIGHT = 2
 """Uploads one browser tab may stream at once; more are refused until one finishes."""
 MAX_LIVE_VISITS_KEPT = 20_000
 """Visits the live run keeps (the newest; older ones only count), so memory stays flat in a long run."""
-WATCHDOG_DECISIONS = 20_000
-"""Decisions in a row without simulated time advancing before the live run stops with an error."""
+
+MAX_IMPORT_BYTES = 10 * 1024 * 1024
+"""Largest CSV / GeoJSON of points imported into the current scenario [bytes]."""

@@ -5,7 +5,8 @@ commands (start, pause, step, reset, speed, strategy, edit) and subscribe to :cl
 published at most ``snapshot_hz`` times per wall second. One lock serialises the engine.
 
 The thread never dies: an exception in the engine sets status ``error`` with a message (Reset
-recovers), and so does the watchdog when decisions keep coming while simulated time stands still.
+recovers), and so does the engine's watchdog (:mod:`colmas_app.engine.watchdog`) when decisions keep
+coming while simulated time stands still.
 Commands take effect within one decision even when the simulation is slow (the engine's ``stop``
 callback sees them). A live run pauses at ``simulation.horizon_s`` unless ``keep_running``, and it keeps
 only the newest :data:`~colmas_app.limits.MAX_LIVE_VISITS_KEPT` visits and the idleness history since
@@ -27,13 +28,13 @@ import numpy as np
 from colmas_app.engine.engine import Engine
 from colmas_app.engine.snapshot import PatternView, Snapshot, Trails, pattern_view, take_snapshot
 from colmas_app.errors import ColmasError
-from colmas_app.limits import MAX_LIVE_VISITS_KEPT, WATCHDOG_DECISIONS
+from colmas_app.limits import MAX_LIVE_VISITS_KEPT
 from colmas_app.scenario.model import Scenario
 
 if TYPE_CHECKING:
     from colmas_app.terrain import Terrain
 
-__all__ = ["SimulationRunner", "Status", "StalledError"]
+__all__ = ["SimulationRunner", "Status"]
 
 Status = Literal["idle", "running", "paused", "error"]
 PATTERN_CACHE_SIZE = 256
@@ -46,17 +47,13 @@ def default_policy_factory(name: str, scenario: Scenario) -> Any:
     return make_policy(name, scenario.settings.learning)
 
 
-class StalledError(ColmasError):
-    """The watchdog's finding: decisions keep coming but simulated time does not advance."""
-
-
 class SimulationRunner:
     """Owns one engine at a time; thread-safe commands; snapshots to subscribers."""
 
     def __init__(self, scenario: Scenario, terrain: Terrain, *, strategy: str | None = None,
                  snapshot_hz: float = 20.0, speed: float | None = None, keep_running: bool = False,
                  policy_factory: Callable[[str, Scenario], Any] = default_policy_factory,
-                 watchdog_decisions: int = WATCHDOG_DECISIONS, visits_kept: int = MAX_LIVE_VISITS_KEPT) -> None:
+                 visits_kept: int = MAX_LIVE_VISITS_KEPT) -> None:
         self.scenario = scenario
         self.terrain = terrain
         self.strategy = strategy or scenario.settings.learning.strategy
@@ -66,13 +63,11 @@ class SimulationRunner:
         self.keep_running = keep_running
         """Run past ``simulation.horizon_s`` (False: pause there)."""
         self.policy_factory = policy_factory
-        self.watchdog_decisions = watchdog_decisions
         self.visits_kept = visits_kept
         """Visits counted but no longer kept (the oldest)."""
         self._waiting = 0
         """Commands waiting for the lock: while any, the engine stops at its next decision."""
         self._waiting_lock = threading.Lock()
-        self._stalled_at = (-1.0, 0)
         self.lock = threading.RLock()
         self.status: Status = "idle"
         self.message = ""
@@ -97,7 +92,6 @@ class SimulationRunner:
         self._series_t.clear()
         self._series_v.clear()
         self._pattern_cache.clear()
-        self._stalled_at = (-1.0, 0)
 
     @property
     def horizon_s(self) -> float:
@@ -119,14 +113,7 @@ class SimulationRunner:
             self.lock.release()
 
     def _stop_now(self) -> bool:
-        """The engine's ``stop`` callback: a command is waiting, or the watchdog fired (raises)."""
-        e = self.engine
-        t, n = self._stalled_at
-        if e.time_s > t:
-            self._stalled_at = (e.time_s, e.decisions)
-        elif e.decisions - n > self.watchdog_decisions:
-            raise StalledError(f"no progress in simulated time: {e.decisions - n:,} decisions at t = {e.time_s:,.1f} s "
-                               "(targets at the same point? a UAV that cannot leave?); fix the scenario, then Reset")
+        """The engine's ``stop`` callback: a command is waiting (or the runner is closing)."""
         return self._waiting > 0 or self._closed
 
     def start(self) -> None:

@@ -25,6 +25,7 @@ import viser
 from colmas_app.engine.runner import SimulationRunner
 from colmas_app.engine.snapshot import Snapshot
 from colmas_app.errors import ColmasError
+from colmas_app.limits import MAX_IMPORT_BYTES, MAX_SCENARIO_UPLOAD_BYTES
 from colmas_app.scenario.geojson_io import read_scenario
 from colmas_app.scenario.model import Scenario
 from colmas_app.terrain import Terrain, default_terrain
@@ -110,6 +111,9 @@ class ViewerApp:
             self.preferences = PreferencesPanel(self.server, self.session, self.scene, self.notices,
                                                 before_drawing=lambda: setattr(self.editor.mode, "value", "select"),
                                                 tolerance_m=self.editor._tolerance_m)
+        # every upload button has a limit: the guard refuses uploads to buttons it does not know
+        self.uploads.limit(self.scenario_panel.import_file, MAX_IMPORT_BYTES, "points file")
+        self.uploads.limit(self.preferences.upload, MAX_SCENARIO_UPLOAD_BYTES, "expert solution")
         self.problems = ProblemsPanel(self.server)
         self.live = LiveLayer(self.server, self.scene, lambda: self.session.scenario,
                               trail_sample_s=self.runner.trails.every_s)

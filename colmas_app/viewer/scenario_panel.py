@@ -15,6 +15,7 @@ from typing import Any
 import viser
 
 from colmas_app.errors import ScenarioError
+from colmas_app.limits import MAX_IMPORT_BYTES
 from colmas_app.scenario.model import Scenario
 from colmas_app.terrain import Terrain
 from colmas_app.viewer.authoring import default_zone_radius_m
@@ -30,10 +31,9 @@ from colmas_app.viewer.messages import Notices, problems_markdown
 from colmas_app.viewer.scene import MapScene
 from colmas_app.viewer.session import EditSession
 
-__all__ = ["IMPORT_KINDS", "MAX_IMPORT_BYTES", "ScenarioPanel"]
+__all__ = ["IMPORT_KINDS", "ScenarioPanel"]
 
 IMPORT_KINDS: tuple[ImportKind, ...] = ("targets", "no-flight zones", "danger zones")
-MAX_IMPORT_BYTES = 10 * 1024 * 1024
 
 
 class ScenarioPanel:

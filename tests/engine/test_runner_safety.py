@@ -10,6 +10,7 @@ from typing import Any
 import pytest
 
 from colmas_app.engine.runner import SimulationRunner, default_policy_factory
+from colmas_app.limits import MAX_STALLED_DECISIONS
 from colmas_app.scenario.geojson_io import scenario_from_dict
 from colmas_app.scenario.model import Scenario
 from colmas_app.terrain import default_terrain
@@ -85,20 +86,13 @@ def test_an_engine_exception_becomes_an_error_status_and_reset_recovers(scenario
 
 
 def test_the_watchdog_stops_a_run_whose_simulated_time_stands_still(scenario: Scenario) -> None:
-    runner = SimulationRunner(scenario, default_terrain(), watchdog_decisions=500)
+    runner = SimulationRunner(scenario, default_terrain())
     try:
         e = runner.engine
-
-        def stalled_run(until_s: float, *, stop: Any = None) -> None:
-            while True:  # decisions at one instant, as with two targets at the same point
-                e.decisions += 1
-                if stop is not None and stop():
-                    return
-
-        e.run = stalled_run  # type: ignore[method-assign]
+        e.watchdog.max_decisions, e.watchdog.min_step_s = 50, 1e9  # any run now counts as standing still
         runner.start()
         _wait(lambda: runner.status == "error", "the watchdog")
-        assert "no progress in simulated time: 501 decisions at t = 0.0 s" in runner.message
+        assert "the simulation stalled" in runner.message
         assert runner._thread.is_alive()
         runner.reset()
         assert runner.status == "idle" and runner.engine is not e
@@ -172,7 +166,7 @@ def test_two_targets_at_one_point_trip_the_watchdog_instead_of_running_away() ->
     try:
         runner.start()
         _wait(lambda: runner.status != "running", "the watchdog")
-        assert runner.status == "error" and "no progress in simulated time" in runner.message
-        assert len(runner.engine.visits) < 2 * runner.watchdog_decisions
+        assert runner.status == "error" and "the simulation stalled" in runner.message
+        assert runner.engine.visit_count < 2 * MAX_STALLED_DECISIONS
     finally:
         runner.close()

@@ -117,17 +117,20 @@ def test_a_hostile_feature_id_in_a_loaded_scenario_renders_as_text(make_app: Cal
 
 def test_a_stalled_simulation_is_shown_and_reset_recovers(make_app: Callable[[Scenario], ViewerApp],
                                                           open_page: Any) -> None:
-    doc = {"type": "FeatureCollection", "colmas": {"schema": 1, "name": "co-located"},
-           "features": [point_feature("t-1", "target", 500, 0), point_feature("t-2", "target", 500, 0),
+    doc = {"type": "FeatureCollection", "colmas": {"schema": 1, "name": "stalls"},
+           "features": [point_feature("t-1", "target", 500, 0), point_feature("t-2", "target", -500, 0),
                         point_feature("u-1", "uav", 0, 0, speed_mps=20)]}
     app = make_app(scenario_from_dict(doc))
+    # validation refuses the known causes (co-located targets): make the engine's watchdog see any run as stalled
+    app.runner.engine.watchdog.max_decisions, app.runner.engine.watchdog.min_step_s = 50, 1e9
     page = open_page(app)
     page.tab("Run")
     page.page.get_by_role("button", name="Start").click()
     page.page.get_by_text("Simulation stopped", exact=True).wait_for(timeout=30_000)  # the notification
-    assert "no progress in simulated time" in page.page.inner_text("body")
-    assert "no progress in simulated time" in app.notices.last
+    assert "the simulation stalled" in page.page.inner_text("body")
+    assert "the simulation stalled" in app.notices.last
     page.page.get_by_role("button", name="Reset").click()
+    page.page.get_by_role("dialog").get_by_role("button", name="Reset").click()  # it asks first
     wait_for(lambda: app.runner.status == "idle" and app.runner.engine.time_s == 0.0, what="the reset")
 
 
