@@ -412,6 +412,9 @@ class Engine:
                 self._fly(u, leg.target, xy)
             else:
                 self._queue.append((u, xy))
+        # UAVs that have not flown yet (still queued at their start) are queued again below, from their
+        # start as the edit has it; one removed before its first decision just leaves
+        self._queue = [(u, xy) for u, xy in self._queue if u in old_legs]
         for u in self.space.uavs:
             if u not in old_legs:
                 self.last_target[u] = None
