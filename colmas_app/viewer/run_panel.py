@@ -295,8 +295,11 @@ class RunPanel:
         self._unfollow = runner.subscribe(self.watch)
 
     def watch(self, snap: Snapshot) -> None:
-        """Pause the run at the scenario's horizon or on convergence, unless Keep running is ticked."""
-        if snap.status != "running" or self.keep_running.value:
+        """Pause the run at the scenario's horizon or on convergence, unless Keep running is ticked (the
+        runner pauses itself exactly at the horizon: its paused snapshot gets the reason too)."""
+        if snap.status not in ("running", "paused") or self.keep_running.value or self.stopped:
+            return
+        if snap.status == "paused" and snap.time_s < self.session.scenario.settings.simulation.horizon_s:
             return
         horizon_s = self.session.scenario.settings.simulation.horizon_s
         if snap.time_s >= horizon_s:

@@ -174,3 +174,15 @@ def test_core_never_imports_viser():
             "print('viser' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"
+
+
+def test_an_edit_before_the_first_decision_drops_a_removed_uav_and_moves_a_waiting_one(small_doc):
+    w = world_of(small_doc)
+    e = Engine(w, RoundRobin(), check_choices=True)  # no decision made yet: every UAV waits at its start
+    first, *rest = w.scenario.uavs
+    moved = rest[0].__class__(**{**rest[0].__dict__, "position": first.position})
+    e.apply_scenario(w.scenario.without(first.id).with_feature(moved))
+    assert set(e.legs) == {u.id for u in rest}  # the removed UAV never flies
+    assert np.allclose(e.legs[moved.id].path.points[0], e.space.uavs[moved.id].start_xy)  # from its new start
+    e.run(5_000)
+    assert {v.uav for v in e.visits} <= {u.id for u in rest}
