@@ -120,7 +120,9 @@ def test_running_shows_coloured_patterns_and_a_moving_plot(app, open_page) -> No
     t, v = app.run_panel.plot.data
     assert np.all(np.diff(t) > 0) and np.all(np.asarray(v) >= 0)
     assert app.scene._targets is not None
-    page.page.get_by_role("button", name="Pause").click(force=True)  # no waiting for a still frame at 3 fps
+    pause = page.page.get_by_role("button", name="Pause")
+    wait_for(lambda: not pause.is_disabled(), what="Pause enabled while running")  # a disabled button's click is dropped
+    pause.click(force=True)  # no waiting for a still frame at 3 fps
     wait_for(lambda: app.runner.status == "paused", what="the pause")
     wait_for(lambda: "paused" in app.run_panel.status.content, what="the status line to say paused")
 

@@ -56,7 +56,9 @@ def test_the_run_stops_at_its_horizon(scenario, make_app, open_page) -> None:
     wait_for(lambda: app.run_panel.keep_running.value, what="Keep running to reach the server")
     start.click()
     wait_for(lambda: app.runner.snapshot().time_s > t_s + 2000.0, what="the run past its horizon")
-    page.page.get_by_role("button", name="Pause").click(force=True)
+    pause = page.page.get_by_role("button", name="Pause")
+    wait_for(lambda: not pause.is_disabled(), what="Pause enabled while running")  # a disabled button's click is dropped
+    pause.click()
     wait_for(lambda: app.runner.status == "paused", what="the pause")
     # Reset would forget the learning: it asks first; Cancel keeps the run.
     paused_at = app.runner.snapshot().time_s
