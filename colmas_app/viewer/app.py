@@ -206,7 +206,7 @@ class ViewerApp:
         if self.autosave is not None:
             try:
                 self.autosave.save(change.scenario)
-            except OSError as exc:
+            except (OSError, ColmasError) as exc:  # a full or read-only disk must not stop the editing
                 self.notices.show(f"Autosave to {self.autosave.folder} failed: {exc}", error=True)
         with self.lock:
             self.scene.draw(change.scenario)

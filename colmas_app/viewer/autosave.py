@@ -18,11 +18,11 @@ from __future__ import annotations
 import json
 import os
 import re
-import tempfile
 import time
 from dataclasses import dataclass, replace
 from pathlib import Path
 
+from colmas_app.scenario.atomic import write_text_atomic
 from colmas_app.scenario.geojson_io import dumps_scenario, read_scenario
 from colmas_app.scenario.model import Scenario
 
@@ -54,19 +54,6 @@ class CrashedSession:
     scenario: Scenario
     saved_at: float
     """When it was written [s since the epoch]."""
-
-
-def _write_atomic(path: Path, text: str) -> None:
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(text)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 class Autosaver:
@@ -111,7 +98,7 @@ class Autosaver:
         """Mark the folder in use by this server (call after reading :meth:`crashed_session`)."""
         self.folder.mkdir(parents=True, exist_ok=True)
         self.base_dir = base_dir
-        _write_atomic(self.marker, json.dumps({"pid": os.getpid(), "started": time.time(),
+        write_text_atomic(self.marker, json.dumps({"pid": os.getpid(), "started": time.time(),
                                                "base_dir": base_dir}))
 
     def save(self, scenario: Scenario) -> Path:
@@ -119,7 +106,7 @@ class Autosaver:
         self.folder.mkdir(parents=True, exist_ok=True)
         versions = self.versions()
         path = self.folder / f"autosave-{(_number(versions[-1]) if versions else 0) + 1:06d}.geojson"
-        _write_atomic(path, dumps_scenario(scenario))
+        write_text_atomic(path, dumps_scenario(scenario))
         for old in self.versions()[:-self.keep]:
             old.unlink(missing_ok=True)
         return path
