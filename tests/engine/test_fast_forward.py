@@ -22,7 +22,6 @@ from colmas_app.policies.qlearning import MostIdleCandidatePolicy, QLearningPoli
 from colmas_app.world.load import open_scenario
 
 ROOT = Path(__file__).resolve().parents[2]
-needs_numba = pytest.mark.skipif(not fast_forward.available(), reason="numba is not installed")
 
 STATIC = {
     "exp1": ROOT / "scenarios" / "exp1_1uav_4targets.geojson",
@@ -91,7 +90,6 @@ def fast_decisions(e: Engine) -> int:
     return 0 if e._fast is None else e._fast.decisions
 
 
-@needs_numba
 @pytest.mark.parametrize("name", list(STATIC))
 def test_same_visits_and_state_as_the_slow_loop(name: str) -> None:
     slow, fast = run_both(STATIC[name], 6e4)
@@ -102,7 +100,6 @@ def test_same_visits_and_state_as_the_slow_loop(name: str) -> None:
     assert a == b
 
 
-@needs_numba
 @pytest.mark.parametrize(("learner", "rule"), [("paper", "softmax"), ("colmas", "epsilon_greedy"),
                                                ("paper", "greedy")])
 def test_same_for_the_paper_design_and_every_exploration_rule(learner: str, rule: str) -> None:
@@ -111,7 +108,6 @@ def test_same_for_the_paper_design_and_every_exploration_rule(learner: str, rule
     assert state_of(slow) == state_of(fast)
 
 
-@needs_numba
 def test_same_across_random_blocks_and_chunks(monkeypatch: pytest.MonkeyPatch) -> None:
     # small blocks: every UAV refills its draws many times inside one compiled call; small chunks: many calls
     monkeypatch.setattr(exploration, "BLOCK", 64)
@@ -122,7 +118,6 @@ def test_same_across_random_blocks_and_chunks(monkeypatch: pytest.MonkeyPatch) -
     assert state_of(slow) == state_of(fast)
 
 
-@needs_numba
 def test_same_through_a_timed_event_and_a_live_edit() -> None:
     slow, fast = run_both(ROOT / "scenarios" / "exp3_zone_appears.geojson", 1.6e5, steps=2)  # event at 1e5 s
     assert not fast.events and fast_decisions(fast) > 0
@@ -137,7 +132,6 @@ def test_same_through_a_timed_event_and_a_live_edit() -> None:
     assert pair[0] == pair[1]
 
 
-@needs_numba
 def test_a_patrolling_graph_stays_on_the_plain_loop() -> None:
     """Legs on a graph fly over nodes that count as visits, which the compiled loop does not model."""
     ids = [f"n{r}{c}" for r in range(4) for c in range(4)]
@@ -157,7 +151,6 @@ def test_a_patrolling_graph_stays_on_the_plain_loop() -> None:
     assert pair[0][0] == pair[1][0]
 
 
-@needs_numba
 def test_falls_back_when_it_cannot_apply() -> None:
     moving = engine_for(ROOT / "scenarios" / "moving_targets.geojson", fast=True)
     moving.run(600)
@@ -193,7 +186,6 @@ def test_the_engine_runs_without_numba() -> None:
     assert out.stdout.strip() == repr([(v.time_s, v.uav, v.target) for v in reference.visits])
 
 
-@needs_numba
 def test_auto_switches_to_the_compiled_path_mid_run_with_the_same_result() -> None:
     """``fast_forward="auto"`` (the default) starts on the plain loop and hands over after AUTO_FAST_AFTER
     decisions, inside one ``run`` call; the run is the plain loop's bit for bit."""
