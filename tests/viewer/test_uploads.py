@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import asyncio
 import json
+import os
 from collections.abc import Iterator
 from dataclasses import replace
 from pathlib import Path
@@ -23,6 +24,9 @@ from colmas_app.viewer.app import ViewerApp
 from colmas_app.viewer.files_panel import dem_header_problem
 from tests.viewer.conftest import wait_for
 from tests.viewer.raw_client import open_socket, register, send, upload
+
+SCALE = int(os.environ.get("COLMAS_FUZZ_SCALE", "1"))
+"""Multiplies the examples of the upload fuzz tests (``benchmarks/bench_upload_fuzz.py`` sets it; CI runs 1)."""
 
 PAYLOADS = ['<img src=x onerror="window.__xss=1">.geojson', '<iframe srcdoc="<script>parent.__xss=2</script>">',
             "[click](javascript:alert(1))", "**bold** `code` # heading", "../../etc/passwd", "a\nb\r\n- item"]
@@ -170,7 +174,7 @@ def _variants(doc: dict[str, Any]) -> st.SearchStrategy[bytes]:
 def test_fuzzed_scenario_uploads_are_loaded_or_refused_cleanly(app: ViewerApp, small_doc: dict[str, Any]) -> None:
     outcomes: set[bool] = set()
 
-    @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+    @settings(max_examples=150 * SCALE, deadline=None, suppress_health_check=[HealthCheck.too_slow])
     @given(name=st.one_of(st.sampled_from(PAYLOADS), st.text(max_size=80)), content=_variants(small_doc))
     def check(name: str, content: bytes) -> None:
         _hand(app, app.files.load, name, content)
@@ -191,7 +195,7 @@ def test_fuzzed_dem_uploads_are_used_or_refused_cleanly(app: ViewerApp, tmp_path
     valid = _hill_tiff(tmp_path / "hill.tif")
     outcomes: set[bool] = set()
 
-    @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+    @settings(max_examples=60 * SCALE, deadline=None, suppress_health_check=[HealthCheck.too_slow])
     @given(name=st.one_of(st.sampled_from(PAYLOADS), st.text(max_size=40)),
            content=st.one_of(st.binary(max_size=2000), st.integers(0, len(valid)).map(lambda n: valid[:n]),
                              st.tuples(st.integers(0, len(valid) - 1), st.binary(min_size=1, max_size=8)).map(
@@ -208,7 +212,7 @@ def test_fuzzed_dem_uploads_are_used_or_refused_cleanly(app: ViewerApp, tmp_path
     assert outcomes == {True, False}
 
 
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=300 * SCALE, deadline=None)
 @given(events=st.lists(st.tuples(st.sampled_from(["start", "part"]), st.integers(0, 3), st.integers(-2, 6),
                                  st.integers(-5, 2**31), st.integers(0, 3 * 2**20)), max_size=12))
 def test_fuzzed_transfer_messages_never_buffer_beyond_the_limits(events: list[tuple[str, int, int, int, int]],
