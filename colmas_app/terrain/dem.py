@@ -22,7 +22,9 @@ from numpy.typing import NDArray
 from pyproj import CRS, Transformer
 from pyproj.aoi import AreaOfInterest
 from pyproj.database import query_utm_crs_info
-from rasterio.errors import RasterioIOError
+from pyproj.exceptions import ProjError
+from rasterio._err import CPLE_BaseError
+from rasterio.errors import RasterioError, RasterioIOError
 from rasterio.io import DatasetReader
 from rasterio.warp import Resampling, calculate_default_transform, reproject
 from scipy.ndimage import distance_transform_edt
@@ -60,6 +62,9 @@ def load_dem(path: str | os.PathLike[str], *, cell_m: float | None = None) -> Te
     except RasterioIOError as exc:
         raise ScenarioError(Problem(place, "", f"not a readable raster ({exc}): give a single-band "
                                                "GeoTIFF of elevations in metres")) from exc
+    except (RasterioError, CPLE_BaseError, ProjError) as exc:  # a damaged header: no usable grid or CRS
+        raise ScenarioError(Problem(place, "", f"the raster's georeferencing cannot be used ({exc}): give a "
+                                               "single-band GeoTIFF with a valid CRS and geotransform")) from exc
 
 
 @functools.cache

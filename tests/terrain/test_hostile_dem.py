@@ -90,3 +90,17 @@ def test_cell_m_applies_to_the_default_terrain():
     doc["colmas"]["terrain"] = {"cell_m": 400}
     terrain = load_terrain(scenario_from_dict(doc))
     assert terrain.cell_m == 400 and terrain.shape[0] < 100
+
+
+@pytest.mark.parametrize("offset", [150, 300])
+def test_a_damaged_georeferencing_header_is_a_clear_refusal(tmp_path, offset):
+    # found by benchmarks/bench_upload_fuzz.py: one zeroed byte in the GeoTIFF tags left a grid that
+    # cannot be inverted (rasterio) or a CRS pyproj cannot transform, which escaped load_dem as a traceback
+    path = _dem(tmp_path, "hill.tif", width=60, height=50, west=-84.30, north=36.32, pixel_deg=0.001)
+    data = bytearray(path.read_bytes())
+    data[offset] = 0
+    path.write_bytes(bytes(data))
+    try:
+        load_dem(path)
+    except ScenarioError as exc:
+        assert str(path) in str(exc)
