@@ -23,9 +23,8 @@ from collections.abc import Mapping
 import numpy as np
 
 from colmas_app.policies.base import PatrolContext
-from colmas_app.policies.team_plans import TeamPlan, candidate_plans, plan_value
+from colmas_app.policies.team_plans import TeamPlan, plan_value
 from colmas_app.policies.team_policy import Priority, TeamPolicy
-from colmas_app.policies.tours import patrol_set
 
 __all__ = ["TRUST", "TeamLearner", "window_objective"]
 
@@ -85,14 +84,7 @@ class TeamLearner(TeamPolicy):
         """Measured ÷ closed-form value of the plan chosen by the last trials (None before any)."""
 
     def _plan(self, ctx: PatrolContext, *, keep: bool) -> None:
-        self._ctx_priority = ctx.priority
-        uavs = list(ctx.uav_ids)
-        nodes = np.flatnonzero(patrol_set(ctx, uavs)).tolist()
-        banned = {u: {ctx.index[t] for t in c.no_targets if t in ctx.index} for u, c in ctx.constraints.items()}
-        start = self._previous(ctx, nodes) if keep else None
-        plans = candidate_plans(ctx.cost_m, nodes, uavs, ctx.speed_mps, weights=self.weights(ctx),
-                                objective=self.objective, banned=banned, seed=self.seed, start=start,
-                                refined=self.count, polish=self.polish)
+        plans = self._candidates(ctx, keep=keep, refined=self.count)
         unique: list[TeamPlan] = []
         for p in plans:
             if all(_shape(p) != _shape(q) for q in unique):

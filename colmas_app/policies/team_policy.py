@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Mapping
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 
@@ -88,16 +88,20 @@ class TeamPolicy:
     def weights(self, ctx: PatrolContext) -> np.ndarray:
         return np.array([float(self.priority.get(t, 1.0)) for t in ctx.target_ids], dtype=float)
 
-    def _plan(self, ctx: PatrolContext, *, keep: bool) -> None:
+    def _candidates(self, ctx: PatrolContext, *, keep: bool, **options: Any) -> list[TeamPlan]:
+        """The planner's plans for the context (seeded from the plan being flown when ``keep``)."""
         self._ctx_priority = ctx.priority
         uavs = list(ctx.uav_ids)
         nodes = np.flatnonzero(patrol_set(ctx, uavs)).tolist()
         banned = {u: {ctx.index[t] for t in c.no_targets if t in ctx.index} for u, c in ctx.constraints.items()}
         start = self._previous(ctx, nodes) if keep else None
-        self.plan = candidate_plans(ctx.cost_m, nodes, uavs, ctx.speed_mps, weights=self.weights(ctx),
-                                    objective=self.objective, banned=banned, seed=self.seed, start=start,
-                                    group_counts={"any": None, "shared": [1], "own": [len(uavs)]}[self.shape],
-                                    polish=self.polish)[0]
+        return candidate_plans(ctx.cost_m, nodes, uavs, ctx.speed_mps, weights=self.weights(ctx),
+                               objective=self.objective, banned=banned, seed=self.seed, start=start,
+                               polish=self.polish, **options)
+
+    def _plan(self, ctx: PatrolContext, *, keep: bool) -> None:
+        counts = {"any": None, "shared": [1], "own": [len(ctx.uav_ids)]}[self.shape]
+        self.plan = self._candidates(ctx, keep=keep, group_counts=counts)[0]
         self._boarding(ctx)
 
     def _boarding(self, ctx: PatrolContext) -> None:
