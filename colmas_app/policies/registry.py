@@ -1,7 +1,7 @@
 """Strategy names → policies: what ``LearningSettings.strategy``, ``colmas run --strategy`` and
 ``colmas compare --strategies`` accept.
 
-``teams`` (the default) flies the best team plan for the chosen objective
+``teams`` (the strongest planner; the default strategy is ``qlearning``) flies the best team plan for the chosen objective
 (:class:`colmas_app.policies.team_policy.TeamPolicy`); ``cyclic_paced`` and ``partition_time`` are
 its two extreme shapes (one shared tour with even spacing at the slowest pace; one tour per UAV, the
 partition on time); ``teams_learned`` tries the planner's best three plans in flight and keeps the best
