@@ -163,10 +163,10 @@ class EditSession:
 
     def _set(self, scenario: Scenario, label: str) -> None:
         previous = self._scenario
-        self._scenario = scenario
-        self._problems = tuple(self._validator(scenario, self._terrain))
-        change = Change(scenario, previous, label, self._problems)
+        problems = tuple(self._validator(scenario, self._terrain))  # before anyone sees the new scenario
+        self._scenario, self._problems = scenario, problems
         if self._selected is not None and scenario.get(self._selected) is None:
             self.select(None)
+        change = Change(scenario, previous, label, self._problems)
         for cb in list(self._on_change):
             cb(change)
