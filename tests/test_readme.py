@@ -19,8 +19,9 @@ def test_first_lines_are_the_two_commands():
     assert "bash scripts/test.sh" in ci
 
 
-def test_python_api_example_runs(capsys):
-    block = re.search(r"## Python API\s+```python\n(.*?)```", README, re.S)
+def _run_block(pattern: str, capsys) -> tuple[str, str]:
+    """Run the README's Python block found by ``pattern`` from the project root; (its code, what it printed)."""
+    block = re.search(pattern, README, re.S)
     assert block is not None
     cwd = os.getcwd()
     os.chdir(ROOT)
@@ -28,21 +29,17 @@ def test_python_api_example_runs(capsys):
         exec(compile(block.group(1), "README.md", "exec"), {})
     finally:
         os.chdir(cwd)
-    out = capsys.readouterr().out
+    return block.group(1), capsys.readouterr().out
+
+
+def test_python_api_example_runs(capsys):
+    _code, out = _run_block(r"## Python API\s+```python\n(.*?)```", capsys)
     assert "Visit(" in out
 
 
 def test_pettingzoo_example_runs_the_learner_and_a_random_agent(capsys):
-    block = re.search(r"## Reinforcement learning \(PettingZoo\).*?```python\n(.*?)```", README, re.S)
-    assert block is not None
-    assert len(block.group(1).strip().splitlines()) <= 20
-    cwd = os.getcwd()
-    os.chdir(ROOT)
-    try:
-        exec(compile(block.group(1), "README.md", "exec"), {})
-    finally:
-        os.chdir(cwd)
-    out = capsys.readouterr().out
+    code, out = _run_block(r"## Reinforcement learning \(PettingZoo\).*?```python\n(.*?)```", capsys)
+    assert len(code.strip().splitlines()) <= 20
     got = dict(re.findall(r"^(learner|random): steady average idleness (\d+) s$", out, re.M))
     assert set(got) == {"learner", "random"}
     assert int(got["learner"]) < int(got["random"]), out  # learning beats choosing at random
