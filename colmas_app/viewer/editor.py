@@ -6,8 +6,12 @@ volumes and tops, nearest to the camera): a click on a drawn feature selects it 
 uses the target in the constraint modes). Only a click on bare terrain, found by
 :meth:`SceneFrame.pick`, places something in the current mode: add a target / UAV / zone there,
 a polygon corner; in select mode it clears the selection, as does a click off the map. Pickable
-nodes also carry a click handler so viser outlines them under the cursor. Shift+click moves the selected feature to the clicked place; the selected point feature
-also gets a drag handle. Undo/redo and delete are here too. Every edit goes through the session.
+nodes also carry a click handler so viser outlines them under the cursor. Shift+click on a drawn
+feature adds it to the selection or takes it out (viser sends the held modifiers with a scene
+click); shift+click on bare terrain moves the one selected feature there. The selected point
+feature also gets a drag handle. Delete removes every selected feature in one undoable step. The
+**inspect** and **measure** modes answer a click with the terrain under it
+(:mod:`colmas_app.viewer.measure`). Undo/redo are here too. Every edit goes through the session.
 """
 
 from __future__ import annotations
@@ -32,23 +36,27 @@ from colmas_app.viewer.authoring import (
     move_feature,
     pick_feature,
 )
+from colmas_app.viewer.measure import MeasureTool, point_readout
 from colmas_app.viewer.messages import Notices, escape_md
 from colmas_app.viewer.picking import pick_ray
-from colmas_app.viewer.scene import MapScene
+from colmas_app.viewer.scene import MapScene, flight_altitude_m
 from colmas_app.viewer.session import EditSession
 
 __all__ = ["MODES", "Editor", "Mode"]
 
-Mode = Literal["select", "add target", "add UAV", "add no-flight zone", "add danger zone",
+Mode = Literal["select", "inspect", "measure", "add target", "add UAV", "add no-flight zone", "add danger zone",
                "draw no-flight polygon", "draw danger polygon", "desired path", "no-flight path", "no-flight target"]
-MODES: tuple[Mode, ...] = ("select", "add target", "add UAV", "add no-flight zone", "add danger zone",
+MODES: tuple[Mode, ...] = ("select", "inspect", "measure", "add target", "add UAV", "add no-flight zone", "add danger zone",
                            "draw no-flight polygon", "draw danger polygon", "desired path", "no-flight path",
                            "no-flight target")
 _POLYGON_KIND: dict[str, ZoneKind] = {"draw no-flight polygon": "no_flight_zone", "draw danger polygon": "danger_zone"}
 _CONSTRAINT_OF: dict[str, ConstraintKind] = {"desired path": "desired_path", "no-flight path": "no_flight_path",
                                              "no-flight target": "no_flight_target"}
 _HINTS: dict[str, str] = {
-    "select": "Click a feature to select it; shift+click moves the selection there.",
+    "select": "Click a feature to select it; shift+click adds it to the selection (or takes it out); "
+              "shift+click on bare terrain moves the one selected feature there.",
+    "inspect": "Click the terrain: its lon/lat, elevation AMSL and the height of the flight altitude above it.",
+    "measure": "Click points on the terrain to measure the ground distance along them; Esc clears.",
     "add target": "Click the terrain to add a target.",
     "add UAV": "Click the terrain to add a UAV start.",
     "add no-flight zone": "Click the terrain to add a no-flight zone (red).",
@@ -61,6 +69,8 @@ _HINTS: dict[str, str] = {
 }
 PICK_PIXELS = 18.0
 """How far from a target (in screen pixels) a constraint click on the ground still takes it."""
+_TERRAIN_TOOLS = ("inspect", "measure")
+SELECTION_COLOUR = (255, 255, 255)
 SLACK_PIXELS = 6.0
 """How many screen pixels beyond a marker's drawn edge a click still hits it."""
 NO_UAV = "(no UAV)"
@@ -80,6 +90,10 @@ class Editor:
         self.mode = gui.add_dropdown("Mode", MODES, initial_value="select", hint="What a click on the map does")
         self.uav = gui.add_dropdown("Constraint UAV", (NO_UAV,), hint="The UAV a drawn constraint applies to")
         self.hint = gui.add_markdown(_HINTS["select"])
+        self.readout = gui.add_markdown("", visible=False)
+        """What inspect and measure clicks found."""
+        self.measure = MeasureTool(server, scene, self.readout)
+        self._marks: viser.LineSegmentsHandle | None = None
         self.undo_button = gui.add_button("Undo", icon=viser.Icon.ARROW_BACK_UP, disabled=True, hint="Ctrl+Z")
         self.redo_button = gui.add_button("Redo", icon=viser.Icon.ARROW_FORWARD_UP, disabled=True, hint="Ctrl+Y")
         self.delete_button = gui.add_button("Delete selected", icon=viser.Icon.TRASH, color="red", disabled=True,
@@ -111,13 +125,30 @@ class Editor:
         s = self.session
         self.undo_button.disabled = not s.can_undo
         self.redo_button.disabled = not s.can_redo
-        self.delete_button.disabled = s.selected is None
+        self.delete_button.disabled = not s.selection
         ids = tuple(u.id for u in s.scenario.uavs) or (NO_UAV,)
         if tuple(self.uav.options) != ids:
             current = self.uav.value
             self.uav.options = ids
             self.uav.value = current if current in ids else ids[0]  # type: ignore[misc]  # viser's setter
         self._place_drag_handle()
+        self._mark_selection()
+
+    def _mark_selection(self) -> None:
+        """A white ring around every feature selected besides the primary one (which the scene highlights)."""
+        if self._marks is not None:
+            self._marks.remove()
+            self._marks = None
+        m = self.map.frame.marker_m
+        centres = [p for fid in self.session.selection[:-1] if (p := self.map.anchor_point(fid, above_m=m)) is not None]
+        if not centres:
+            return
+        a = np.linspace(0.0, 2.0 * math.pi, 25)
+        circle = 2.6 * m * np.stack([np.cos(a), np.sin(a), np.zeros_like(a)], axis=1)
+        rings = np.array(centres)[:, None, :] + circle[None, :, :]
+        segs = np.stack([rings[:, :-1], rings[:, 1:]], axis=2).reshape(-1, 2, 3).astype(np.float32)
+        self._marks = self.server.scene.add_line_segments("/selection_extra", points=segs, colors=SELECTION_COLOUR,
+                                                          thickness=3.0, thickness_units="screen")
 
     def _undo(self, _: object) -> None:
         before = self.session.scenario
@@ -137,12 +168,17 @@ class Editor:
         """Esc: drop the selection and whatever is half-drawn (polygon corners, a path's first target)."""
         self.pending = None
         self._set_corners([])
+        self.measure.clear()
+        self.readout.content = ""
         self.session.select(None)
         self.hint.content = _HINTS[self.mode.value]
 
     def _mode_changed(self, _: object) -> None:
         self.pending = None
         self._set_corners([])
+        self.measure.clear()
+        self.readout.content = ""
+        self.readout.visible = self.mode.value in _TERRAIN_TOOLS
         self.hint.content = _HINTS[self.mode.value]
 
     # ------------------------------------------------------------------ polygon zones
@@ -188,6 +224,14 @@ class Editor:
         self._last_ray = (key, now)
         f = self.map.frame
         xy = f.pick(event.ray_origin, event.ray_direction)
+        if self.mode.value in _TERRAIN_TOOLS:
+            if xy is None:
+                self.hint.content = "That click missed the terrain."
+            elif self.mode.value == "inspect":
+                self.inspect(xy)
+            else:
+                self.measure.add(xy)
+            return
         hit = None
         if self.mode.value not in _POLYGON_KIND:
             terrain_t = None
@@ -215,9 +259,26 @@ class Editor:
         if mode != "select":
             self.hint.content = f"Selected {fid} (click bare terrain to place)."
 
+    def inspect(self, xy: tuple[float, float]) -> None:
+        """The readout of the terrain at local ``xy`` [m], for the selected UAV's altitude (else the default)."""
+        s = self.session.scenario
+        uav = self.session.selected if isinstance(s.get(self.session.selected or ""), Uav) else None
+        altitude = flight_altitude_m(s, self.session.terrain, uav)
+        readout = point_readout(self.session.terrain, xy, altitude)
+        self.readout.content = readout.markdown(f"UAV {escape_md(uav)}" if uav else "The flight altitude")
+
     def _on_shift_click(self, event: viser.SceneClickEvent) -> None:
-        xy = self.map.frame.pick(event.ray_origin, event.ray_direction)
-        if xy is not None and self.session.selected is not None:
+        """Shift+click: a drawn feature joins (or leaves) the selection; bare terrain moves the one selected."""
+        f = self.map.frame
+        xy = f.pick(event.ray_origin, event.ray_direction)
+        terrain_t = None if xy is None else float(np.linalg.norm(f.ground(xy[0], xy[1]) - np.asarray(event.ray_origin)))
+        hit = pick_ray(self.map.pick_shapes(), event.ray_origin, event.ray_direction, terrain_t=terrain_t,
+                       slack_rad=SLACK_PIXELS * _radians_per_pixel(event.client))
+        if hit is not None:
+            self.session.toggle(hit)
+            n = len(self.session.selection)
+            self.hint.content = f"{n} feature{'s' if n != 1 else ''} selected (shift+click adds or removes)."
+        elif xy is not None and len(self.session.selection) == 1:
             self.move_selected(xy)
 
     def _tolerance_m(self, event: viser.SceneClickEvent, xy: tuple[float, float]) -> float:
@@ -300,9 +361,13 @@ class Editor:
             self.notices.show(f"Moved {fid} to {at[0]:.5f}, {at[1]:.5f}.")
 
     def delete_selected(self) -> None:
-        fid = self.session.selected
-        if fid is not None and self.session.apply(self.session.scenario.without(fid), f"delete {fid}"):
-            self.notices.show(f"Deleted {fid} (and the constraints naming it).")
+        """Delete every selected feature (and the constraints naming them): one undo step brings all back."""
+        ids = self.session.selection
+        scenario = self.session.scenario
+        for fid in ids:
+            scenario = scenario.without(fid)
+        if ids and self.session.apply(scenario, f"delete {', '.join(ids)}"):
+            self.notices.show(f"Deleted {', '.join(ids)} (and the constraints naming {'them' if len(ids) > 1 else 'it'}).")
 
     def _place_drag_handle(self) -> None:
         """A drag handle (x/y only) on the selected target, UAV start or circular zone."""

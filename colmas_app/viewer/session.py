@@ -68,6 +68,8 @@ class EditSession:
         self._redo: list[Scenario] = []
         self._problems: tuple[Problem, ...] = tuple(validator(scenario, terrain))
         self._selected: str | None = None
+        self._also: tuple[str, ...] = ()
+        """Features selected with shift besides :attr:`selected` (in the order they were added)."""
         self._on_change: list[Callable[[Change], None]] = []
         self._on_select: list[Callable[[str | None], None]] = []
 
@@ -95,6 +97,11 @@ class EditSession:
     @property
     def selected(self) -> str | None:
         return self._selected
+
+    @property
+    def selection(self) -> tuple[str, ...]:
+        """Every selected feature id, the primary one (:attr:`selected`, the last added) last."""
+        return (*self._also, self._selected) if self._selected is not None else self._also
 
     @property
     def can_undo(self) -> bool:
@@ -152,21 +159,40 @@ class EditSession:
             self._set(new, "terrain")
 
     def select(self, feature_id: str | None) -> None:
+        """Select one feature (None: nothing); a shift-built selection is dropped."""
         with self.lock:
             if feature_id is not None and self._scenario.get(feature_id) is None:
                 feature_id = None
-            if feature_id == self._selected:
+            if feature_id == self._selected and not self._also:
                 return
-            self._selected = feature_id
+            self._selected, self._also = feature_id, ()
+        self._tell_selection()
+
+    def toggle(self, feature_id: str) -> None:
+        """Shift+click: add a feature to the selection (it becomes the primary one), or take it out."""
+        with self.lock:
+            if self._scenario.get(feature_id) is None:
+                return
+            ids = list(self.selection)
+            if feature_id in ids:
+                ids.remove(feature_id)
+            else:
+                ids.append(feature_id)
+            self._also, self._selected = tuple(ids[:-1]), (ids[-1] if ids else None)
+        self._tell_selection()
+
+    def _tell_selection(self) -> None:
         for cb in list(self._on_select):
-            cb(feature_id)
+            cb(self._selected)
 
     def _set(self, scenario: Scenario, label: str) -> None:
         previous = self._scenario
         problems = tuple(self._validator(scenario, self._terrain))  # before anyone sees the new scenario
         self._scenario, self._problems = scenario, problems
-        if self._selected is not None and scenario.get(self._selected) is None:
-            self.select(None)
+        kept = tuple(i for i in self.selection if scenario.get(i) is not None)
+        if kept != self.selection:
+            self._also, self._selected = kept[:-1], (kept[-1] if kept else None)
+            self._tell_selection()
         change = Change(scenario, previous, label, self._problems)
         for cb in list(self._on_change):
             cb(change)
