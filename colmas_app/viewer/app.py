@@ -30,7 +30,9 @@ from colmas_app.scenario.geojson_io import read_scenario
 from colmas_app.scenario.model import Scenario
 from colmas_app.terrain import Terrain, default_terrain
 from colmas_app.viewer.autosave import Autosaver, CrashedSession
+from colmas_app.viewer.camera_steps import CameraSteps
 from colmas_app.viewer.editor import Editor
+from colmas_app.viewer.feature_table import FeatureTable
 from colmas_app.viewer.files_panel import FilesPanel
 from colmas_app.viewer.keyboard import install_shortcuts
 from colmas_app.viewer.live import LiveLayer, SnapshotPump
@@ -38,6 +40,7 @@ from colmas_app.viewer.map_panel import UPDATE_RATES, MapPanel, frame_camera
 from colmas_app.viewer.messages import Notices, ProblemsPanel, escape_md
 from colmas_app.viewer.mission_export import MissionExport
 from colmas_app.viewer.preferences_panel import PreferencesPanel
+from colmas_app.viewer.profile import ProfilePanel
 from colmas_app.viewer.properties_panel import PropertiesPanel
 from colmas_app.viewer.run_panel import RunPanel
 from colmas_app.viewer.scenario_panel import ScenarioPanel
@@ -93,10 +96,12 @@ class ViewerApp:
         with tabs.add_tab("Edit", viser.Icon.PENCIL):
             self.editor = Editor(self.server, self.session, self.scene, self.notices)
             self.properties = PropertiesPanel(self.server, self.session, self.notices)
+            self.table = FeatureTable(self.server, self.session, self.notices)
             self.scenario_panel = ScenarioPanel(self.server, self.session, self.scene, self.notices,
                                                 reframe=self.reframe)
         with tabs.add_tab("Run", viser.Icon.PLAYER_PLAY):
             self.run_panel = RunPanel(self.server, lambda: self.runner, self.session, self.notices)
+            self.profile = ProfilePanel(self.server, lambda: self.runner, self.session, self.notices)
         with tabs.add_tab("Files", viser.Icon.FOLDER):
             self.files = FilesPanel(self.server, self.session, lambda: self.runner, self.notices,
                                     load_scenario=self.load_scenario, use_terrain=self.use_terrain,
@@ -107,6 +112,7 @@ class ViewerApp:
             self.map_panel = MapPanel(self.server, self.scene, self.notices, self._redraw_live,
                                       scenario=lambda: self.session.scenario, set_rate=self._set_rate,
                                       initial_rate=min(UPDATE_RATES, key=lambda r: abs(float(r) - update_hz)))
+            self.camera_steps = CameraSteps(self.server, self.scene, self.notices)
         with tabs.add_tab("Preferences", viser.Icon.ADJUSTMENTS):
             self.preferences = PreferencesPanel(self.server, self.session, self.scene, self.notices,
                                                 before_drawing=lambda: setattr(self.editor.mode, "value", "select"),
@@ -120,7 +126,7 @@ class ViewerApp:
         self.pump = SnapshotPump(self.server, hz=update_hz, lock=self.lock)
         self._last_error = ""
         self._set_rate(float(self.map_panel.rate.value))
-        self.pump.consumers += [self.live.show, self.run_panel.show, self._watch]
+        self.pump.consumers += [self.live.show, self.run_panel.show, self.profile.show, self._watch]
         self.session.on_change(self._changed)
         self.session.on_select(self._selected)
         self.scene.draw(self.session.scenario)
@@ -212,6 +218,8 @@ class ViewerApp:
             self.scene.draw(change.scenario)
             self.editor.refresh()
             self.properties.scenario_changed()
+            self.table.refresh()
+            self.profile.scenario_changed()
             self.run_panel.sync()
             self.live.refresh()
         self._push(change.scenario, restart=change.label in RESTART_LABELS)
@@ -230,6 +238,7 @@ class ViewerApp:
         with self.lock:
             self.scene.show_selection(feature_id)
             self.properties.selection_changed(feature_id)
+            self.table.selection_changed(feature_id)
             self.editor.refresh()
 
     def _set_rate(self, hz: float) -> None:

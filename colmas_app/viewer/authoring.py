@@ -45,6 +45,8 @@ __all__ = [
     "move_feature",
     "next_colour",
     "pick_feature",
+    "with_radius",
+    "with_speed",
 ]
 
 PickKind = Literal["target", "uav", "zone", "constraint"]
@@ -156,6 +158,22 @@ def move_feature(scenario: Scenario, feature_id: str, at: LonLat) -> Scenario:
                 line = (moved.target(c.from_target).position, moved.target(c.to_target).position)
                 moved = moved.with_feature(replace(c, line=line))
     return moved
+
+
+def with_speed(feature: Feature, speed_mps: float) -> Feature:
+    """A UAV's flight speed, or a target's motion speed, set to ``speed_mps`` (other kinds unchanged)."""
+    if isinstance(feature, Uav):
+        return replace(feature, speed_mps=float(speed_mps))
+    if isinstance(feature, Target):
+        return replace(feature, motion=replace(feature.motion, speed_mps=float(speed_mps)))
+    return feature
+
+
+def with_radius(feature: Feature, radius_m: float) -> Feature:
+    """A circular zone's radius set to ``radius_m`` (other features unchanged)."""
+    if isinstance(feature, Zone) and feature.is_circle:
+        return replace(feature, radius_m=float(radius_m))
+    return feature
 
 
 def anchor_xy(feature: Feature, scenario: Scenario, frame: SceneFrame) -> tuple[float, float] | None:

@@ -15,7 +15,7 @@ from typing import Any
 import viser
 
 from colmas_app.scenario.model import Constraint, Feature, Motion, Target, Uav, Zone
-from colmas_app.viewer.authoring import KIND_LABELS, kind_label, move_feature
+from colmas_app.viewer.authoring import KIND_LABELS, kind_label, move_feature, with_radius, with_speed
 from colmas_app.viewer.messages import Notices, escape_md
 from colmas_app.viewer.session import EditSession
 from colmas_app.viewer.shapes import hex_rgb
@@ -130,7 +130,7 @@ class PropertiesPanel:
                                             path=path))
 
         self._bind(model, set_model)
-        self._bind(speed, lambda f, v: replace(f, motion=replace(f.motion, speed_mps=float(v))))
+        self._bind(speed, with_speed)
 
     def _uav_widgets(self, u: Uav) -> None:
         gui = self.server.gui
@@ -144,7 +144,7 @@ class PropertiesPanel:
             perception = gui.add_number("Perception radius (m)", u.perception_radius_m, min=1.0, step=50.0)
             colour = gui.add_rgb("Colour", hex_rgb(u.colour))
         self.widgets.update(speed=speed, own_altitude=own, altitude=alt, perception=perception, colour=colour)
-        self._bind(speed, lambda f, v: replace(f, speed_mps=float(v)))
+        self._bind(speed, with_speed)
         self._bind(own, lambda f, v: replace(f, altitude_m=float(alt.value) if v else None))
         self._bind(alt, lambda f, v: replace(f, altitude_m=float(v)) if own.value else f)
         self._bind(perception, lambda f, v: replace(f, perception_radius_m=float(v)))
@@ -159,7 +159,7 @@ class PropertiesPanel:
                 self.widgets["radius"] = gui.add_number("Radius (m)", float(z.radius_m or 0.0), min=1.0, step=50.0)
         self._bind(kind, lambda f, v: replace(f, kind=_ZONE_KIND_OF[v]))
         if "radius" in self.widgets:
-            self._bind(self.widgets["radius"], lambda f, v: replace(f, radius_m=float(v)))
+            self._bind(self.widgets["radius"], with_radius)
 
     def _coordinates(self, at: tuple[float, float]) -> None:
         """Longitude / latitude fields of a point feature (or a circle's centre); edits move it like a drag."""

@@ -130,9 +130,11 @@ class RunPanel:
         self.status = gui.add_markdown("**idle**")
         self.plot = gui.add_uplot(
             data=(np.zeros(1), np.zeros(1)),
-            series=(uplot.Series(label="simulated time (h)"),
-                    uplot.Series(label="average idleness per target (s)", stroke="#d62728", width=2)),
+            series=(uplot.Series(label="time (h)"),
+                    uplot.Series(label="average idleness (s)", stroke="#d62728", width=2)),
             scales={"x": uplot.Scale(time=False, auto=True), "y": uplot.Scale(auto=True)},
+            # The legend under the plot is the hover readout: live values at the cursor's nearest point.
+            legend=uplot.Legend(show=True, live=True), cursor=uplot.Cursor(show=True, x=True, y=True),
             title="Average idleness", aspect=1.6)
         self._plotted_at = 0.0
         self._plotted_t = -1.0
