@@ -31,6 +31,8 @@ ROWS = 8
 FILTERS: dict[str, tuple[type, ...]] = {"all": (Target, Uav, Zone, Constraint), "targets": (Target,),
                                         "UAVs": (Uav,), "zones": (Zone,), "constraints": (Constraint,)}
 Column = Literal["lonlat", "value"]
+SELECTED_COLOUR = "orange"
+"""Rows of selected features (the others keep viser's default blue)."""
 
 
 class CellError(ValueError):
@@ -202,7 +204,7 @@ class FeatureTable:
                 return
             if old is None or old.label != row.label:
                 slot.button.label = row.label
-            slot.button.color = "blue" if selected else None
+            slot.button.color = SELECTED_COLOUR if selected else None
             slot.button.visible = True
             slot.lonlat.visible = row.lonlat is not None
             if row.lonlat is not None:

@@ -120,7 +120,7 @@ def test_table_pages_and_row_clicks_select(app) -> None:
     page = int(table.page.value)
     assert [r.fid for r in table_rows(scenario)].index("t-30") // ROWS + 1 == page
     slot = next(s for s in table.slots if s.row is not None and s.row.fid == "t-30")
-    assert slot.button.color == "blue"
+    assert slot.button.color == "orange"
     other = next(s for s in table.slots if s.row is not None and s.row.fid != "t-30")
     other.button.value = True  # a click on the row
     assert app.session.selected == other.row.fid
