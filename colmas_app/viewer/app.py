@@ -239,6 +239,7 @@ class ViewerApp:
             self.scene.show_selection(feature_id)
             self.properties.selection_changed(feature_id)
             self.table.selection_changed(feature_id)
+            self.profile.follow_selection(feature_id)
             self.editor.refresh()
 
     def _set_rate(self, hz: float) -> None:
@@ -270,6 +271,7 @@ class ViewerApp:
         scenario = s.with_settings(replace(s.settings, terrain=replace(s.settings.terrain, dem=name)))
         with self.lock:
             self.scene.set_terrain(terrain)
+            self.editor.measure.clear()  # its points are metres on the old terrain
             self.map_panel.refresh()
         self.session.set_terrain(terrain, scenario)
         old = self.runner

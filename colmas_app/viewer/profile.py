@@ -1,6 +1,6 @@
 """Terrain clearance along a UAV's pattern: the altitude profile plot of the Run tab.
 
-For the chosen UAV, the current pattern's closed path (the legs flown between its targets, from the
+For the chosen UAV (the dropdown, or the UAV last selected on the map), the current pattern's closed path (the legs flown between its targets, from the
 runner's snapshot) is sampled every half DEM cell or closer; :func:`altitude_profile` gives the
 terrain elevation there (the DEM's bilinear value) and the UAV's flight altitude AMSL, against the
 distance flown. The panel plots both (uPlot) and prints the minimum clearance and where it is. It is
@@ -113,6 +113,11 @@ class ProfilePanel:
             self.uav.options = ids
             self.uav.value = current if current in ids else ids[0]  # type: ignore[misc]  # viser's setter
         self.show(self.runner().snapshot())
+
+    def follow_selection(self, fid: str | None) -> None:
+        """A UAV selected on the map (or in the table) becomes the profiled one."""
+        if fid is not None and fid in self.uav.options and fid != self.uav.value:
+            self.uav.value = fid  # type: ignore[misc]  # viser's setter; its callback redraws
 
     def show(self, snap: Snapshot) -> None:
         """Snapshot consumer: redraw when the chosen UAV's pattern or altitude changed."""

@@ -144,3 +144,12 @@ def test_shift_selection_deletes_in_one_undo_step(app) -> None:
     s.toggle("t-2")
     app.editor.escape()
     assert s.selection == ()
+
+
+def test_the_profile_follows_the_uav_selected_on_the_map(app) -> None:
+    assert tuple(app.profile.uav.options) == ("u-1", "u-2") and app.profile.uav.value == "u-1"
+    assert "u-1 has no pattern yet" in app.profile.summary.content  # nothing has run
+    app.session.select("u-2")
+    assert app.profile.uav.value == "u-2" and "u-2 has no pattern yet" in app.profile.summary.content
+    app.session.select("t-1")
+    assert app.profile.uav.value == "u-2"
