@@ -370,8 +370,8 @@ class Editor:
             self.notices.show(f"Deleted {', '.join(ids)} (and the constraints naming {'them' if len(ids) > 1 else 'it'}).")
 
     def _place_drag_handle(self) -> None:
-        """A drag handle (x/y only) on the selected target, UAV start or circular zone."""
-        fid = self.session.selected
+        """A drag handle (x/y only) on the selected target, UAV start or circular zone (one selected only)."""
+        fid = self.session.selected if len(self.session.selection) == 1 else None
         feature = self.session.scenario.get(fid) if fid else None
         movable = isinstance(feature, (Target, Uav)) or (isinstance(feature, Zone) and feature.is_circle)
         p = self.map.anchor_point(fid, above_m=2.0 * self.map.frame.marker_m) if fid and movable else None

@@ -135,6 +135,7 @@ def test_shift_selection_deletes_in_one_undo_step(app) -> None:
     s.toggle("u-2")
     assert s.selection == ("t-1", "nfz-1")
     assert app.editor._marks is not None  # t-1 ringed besides the primary selection
+    assert app.editor._drag is None  # a drag would move one of two: no handle
     assert not app.editor.delete_button.disabled
     app.editor.delete_selected()
     assert s.scenario.get("t-1") is None and s.scenario.get("nfz-1") is None and s.selection == ()
