@@ -133,6 +133,7 @@ class Editor:
             self.uav.value = current if current in ids else ids[0]  # type: ignore[misc]  # viser's setter
         self._place_drag_handle()
         self._mark_selection()
+        self.measure.follow_frame()
 
     def _mark_selection(self) -> None:
         """A white ring around every feature selected besides the primary one (which the scene highlights)."""

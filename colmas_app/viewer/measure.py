@@ -81,6 +81,7 @@ class MeasureTool:
         self.points: list[tuple[float, float]] = []
         """Local (x, y) [m] of the measured path's points."""
         self._line: viser.LineSegmentsHandle | None = None
+        self._drawn_on: SceneFrame | None = None
 
     @property
     def frame(self) -> SceneFrame:
@@ -106,10 +107,16 @@ class MeasureTool:
         self.points = []
         self._draw()
 
+    def follow_frame(self) -> None:
+        """Redraw the path when the scene frame changed (another vertical exaggeration)."""
+        if self._line is not None and self._drawn_on is not self.frame:
+            self._draw()
+
     def _draw(self) -> None:
         if self._line is not None:
             self._line.remove()
             self._line = None
+        self._drawn_on = self.frame
         if len(self.points) < 2:
             return
         # Each segment is sampled so the line follows the ground instead of cutting through ridges.

@@ -154,3 +154,16 @@ def test_the_profile_follows_the_uav_selected_on_the_map(app) -> None:
     assert app.profile.uav.value == "u-2" and "u-2 has no pattern yet" in app.profile.summary.content
     app.session.select("t-1")
     assert app.profile.uav.value == "u-2"
+
+
+def test_the_measure_path_follows_the_vertical_exaggeration(app) -> None:
+    f = app.scene.frame
+    for dx in (-1000.0, 1000.0):
+        app.editor.measure.add((f.centre_x_m + dx, f.centre_y_m + 1200.0))
+    z_before = float(app.editor.measure._line.points[0, 0, 2])
+    app.map_panel.exaggeration.value = 4.0
+    z_after = float(app.editor.measure._line.points[0, 0, 2])
+    f2 = app.scene.frame
+    assert f2.exaggeration == 4.0 and z_after == pytest.approx(
+        float(f2.ground(f.centre_x_m - 1000.0, f.centre_y_m + 1200.0, above_m=0.5 * f2.marker_m)[2]), abs=0.01)
+    assert z_after != pytest.approx(z_before)
