@@ -125,7 +125,7 @@ class Engine:
         self.events: list[Event] = list(self.settings.events)
         self._decisions_at_change: dict[str, int] = {}
         self.watchdog = Watchdog()
-        self.reward: Reward = make_reward(self.settings.reward_name)
+        self.reward: Reward = make_reward(self.settings.reward_name, space=space, settings=self.settings)
         self.ctx = self._make_context()
         self.reward.reset(self.ctx)
         self.reward_state = RewardBook(self.ctx)

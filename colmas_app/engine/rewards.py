@@ -15,24 +15,34 @@ objective, a learned preference), write a class with ``reset`` and ``__call__`` 
         def __call__(self, t, ctx): return ...
 
 Shipped: ``team`` (the paper's r = −I(t_k)·Δt_k/T, exactly the growth of ∫I dt over the UAV's leg,
-over T) and ``colmas`` (the default design's "what the prior predicted, as it turned out":
-r = [(1 + b·own)·(g − leg) − κ·leg] / S). Both are divided by their size under a random walk so
-temperatures mean the same on every scenario (:func:`colmas_app.policies.scales.reward_scales`).
+over T), ``colmas`` (the default design's "what the prior predicted, as it turned out":
+r = [(1 + b·own)·(g − leg) − κ·leg] / S) and ``weighted`` (``colmas`` priced by the scenario's
+``colmas.preferences``, :class:`WeightedReward`; the default when the preferences are not the defaults). All are divided by their size under a random walk so temperatures mean the same on
+every scenario (:func:`colmas_app.policies.scales.reward_scales`).
+
+A factory is called with the engine's space and settings as keywords when it accepts them (the
+``weighted`` reward needs the geometry of the legs and the weights); ``team`` and ``colmas`` take none.
 """
 
 from __future__ import annotations
 
+import inspect
 import math
 from collections.abc import Callable
-from typing import NamedTuple, Protocol, TypeVar
+from dataclasses import fields
+from typing import TYPE_CHECKING, Any, NamedTuple, Protocol, TypeVar
 
 import numpy as np
 
 from colmas_app.policies.base import PatrolContext
 from colmas_app.policies.scales import TERRITORY_WEIGHT, TRAVEL_WEIGHT, reward_scales
+from colmas_app.scenario.model import PreferenceSettings
 
-__all__ = ["REWARDS", "ColmasReward", "Reward", "RewardBook", "TeamReward", "Transition", "make_reward",
-           "register_reward"]
+if TYPE_CHECKING:
+    from colmas_app.engine.space import EngineSettings, Space
+
+__all__ = ["REWARDS", "ColmasReward", "Reward", "RewardBook", "TeamReward", "Transition", "WeightedReward",
+           "make_reward", "register_reward"]
 
 
 class Transition(NamedTuple):
@@ -65,7 +75,7 @@ class Reward(Protocol):
         ...
 
 
-REWARDS: dict[str, Callable[[], Reward]] = {}
+REWARDS: dict[str, Callable[..., Reward]] = {}
 """Reward designs by name."""
 
 _R = TypeVar("_R")
@@ -81,12 +91,15 @@ def register_reward(name: str) -> Callable[[_R], _R]:
     return add
 
 
-def make_reward(name: str) -> Reward:
+def make_reward(name: str, *, space: Space | None = None, settings: EngineSettings | None = None) -> Reward:
+    """The reward design ``name``; ``space`` and ``settings`` reach factories that take them."""
     try:
         factory = REWARDS[name]
     except KeyError:
         raise ValueError(f"unknown reward {name!r}: expected one of {', '.join(sorted(REWARDS))}") from None
-    return factory()
+    params = inspect.signature(factory).parameters
+    given: dict[str, Any] = {k: v for k, v in (("space", space), ("settings", settings)) if k in params}
+    return factory(**given)
 
 
 @register_reward("team")
@@ -121,6 +134,122 @@ class ColmasReward:
     def __call__(self, t: Transition, ctx: PatrolContext) -> float:
         gain = t.found_s - t.leg_s
         return ((gain + TERRITORY_WEIGHT * gain if t.own else gain) - self.travel * t.leg_s) * self.inv_scale
+
+
+WORST_CAP = 4.0
+"""The ``worst_idleness`` emphasis g/S of a visit is capped at this (one neglected target must not swamp Q̃)."""
+CLEARANCE_SCALE_M = 100.0
+"""Metres of clearance one unit of the ``clearance`` weight stands for (as in the solution features)."""
+
+
+@register_reward("weighted")
+class WeightedReward:
+    """The ``colmas`` reward priced by ``colmas.preferences``: each transition scored by the weights of the
+    solution features (:mod:`colmas_app.evaluation.features`), in the reward's unit (seconds of idleness ÷ S).
+
+    With W = w_avg + w_weighted + w_worst (the idleness weights), g the idleness found [s], leg the
+    leg's time [s], p the target's priority (p̄ the mean), b = ``TERRITORY_WEIGHT`` and κ = ``TRAVEL_WEIGHT``·M/n::
+
+        r = [ m·(1 + b'·own)·(g − leg) − κ·leg − κ·(w_dt·d/v + w_dl·d/v̄ + w_cl·c·leg) / W ] / S
+
+    * idleness, m = (w_avg + w_weighted·p/p̄ + w_worst·min(g/S, :data:`WORST_CAP`)) / W  [1]: the
+      ``colmas`` gain counted at the target's priority for the weighted idleness, and more for a target
+      left long (g/S, a proxy for the worst idleness, which only the longest gap moves);
+    * territory overlap, b' = b·(1 + w_overlap / W)  [1]: a UAV's own targets count more, so
+      territories stay apart;
+    * time inside danger zones, d/v [s]: d the leg's length inside danger zones [m] (flown straight
+      through, as the features count it) at the UAV's speed v; length inside danger zones, d/v̄ [s] at the
+      team's mean speed v̄ (the feature is a share of the team's distance, so it is priced per metre);
+    * clearance, c·leg [s]: c = (best leg clearance − this leg's clearance) ÷ :data:`CLEARANCE_SCALE_M`
+      [1], every second flown lower than the best leg costs its deficit (a proxy for the lowest clearance);
+    * distance flown per hour: no term; a UAV that never loiters flies at full speed all the time, so
+      the feature is the same whatever it chooses. Desired paths: no term; the engine enforces them.
+
+    Why a danger second is priced κ·w_dt/W: in a cycle of period P = 2·ref (the cyclic reference of
+    the normalisation), one second more raises the average-idleness term by w_avg/(2·n·ref) and one
+    second inside danger raises the danger-time term by w_dt/(n·P), the same amount: a second in danger
+    is worth w_dt/w_avg seconds of flight, and the learner prices a second of flight at κ seconds of
+    idleness. With the default weights (average idleness alone) r is exactly the ``colmas`` reward.
+
+    Leg figures come from :class:`colmas_app.evaluation.features.LegTable` on a geographic space (a graph
+    has no danger zones or terrain: those terms are 0). ``weights`` overrides the settings' preferences.
+    """
+
+    def __init__(self, *, space: Space | None = None, settings: EngineSettings | None = None,
+                 weights: PreferenceSettings | None = None) -> None:
+        prefs = weights or (settings.preferences if settings is not None else PreferenceSettings())
+        self.space = space
+        self.w = {f.name: float(getattr(prefs, f.name)) for f in fields(prefs)}
+        idle = self.w["average_idleness"] + self.w["weighted_idleness"] + self.w["worst_idleness"]
+        self.idle_weight = idle if idle > 0 else 1.0
+        """W of the class docstring (1 when every idleness weight is 0: the penalties alone then speak)."""
+        self.bonus = TERRITORY_WEIGHT * (1.0 + self.w["overlap"] / self.idle_weight)
+        self.inv_scale = 1.0
+        self.scale_s = 1.0
+        self.travel = 0.0
+        self.priority: list[float] = []
+        self.danger_m: dict[str, list[list[float]]] = {}
+        """Per UAV, (M, M) length [m] of each leg inside danger zones, in ``ctx.target_ids`` order."""
+        self.deficit: dict[str, list[list[float]]] = {}
+        """Per UAV, (M, M) clearance deficit c of each leg [1] (see the class docstring)."""
+        self.mean_speed_mps = 1.0
+        self.speed_mps: dict[str, float] = {}
+
+    def reset(self, ctx: PatrolContext) -> None:
+        self.scale_s = reward_scales(ctx)[0]
+        self.inv_scale = 1.0 / self.scale_s
+        self.travel = TRAVEL_WEIGHT * len(ctx.target_ids) / max(1, len(ctx.uav_ids))
+        p = [float(ctx.priority.get(t, 1.0)) for t in ctx.target_ids]
+        mean = sum(p) / len(p) if p else 1.0
+        self.priority = [v / mean for v in p] if mean > 0 else [1.0] * len(p)
+        speeds = [v for v in ctx.speed_mps.values() if v > 0]
+        self.mean_speed_mps = sum(speeds) / len(speeds) if speeds else 1.0
+        self.speed_mps = dict(ctx.speed_mps)
+        self.danger_m, self.deficit = self._legs(ctx)
+
+    def _legs(self, ctx: PatrolContext) -> tuple[dict[str, list[list[float]]], dict[str, list[list[float]]]]:
+        m = len(ctx.target_ids)
+        zeros = np.zeros((m, m))
+        world = self.space if self.space is not None and self.space.scenario is not None else None
+        wants_danger = self.w["danger_time"] > 0 or self.w["danger_length"] > 0
+        wants_clearance = self.w["clearance"] > 0
+        if world is None or not (wants_danger and getattr(world, "danger", None) or wants_clearance):
+            return {u: zeros.tolist() for u in ctx.uav_ids}, {u: zeros.tolist() for u in ctx.uav_ids}
+        from colmas_app.evaluation.features import LegTable  # at call time: the engine sits above evaluation/
+
+        table = LegTable(world)  # type: ignore[arg-type]  # a geographic space is a World
+        order = [table.index[t] for t in ctx.target_ids]
+        danger, deficit = {}, {}
+        for u in ctx.uav_ids:
+            _length, d, c = table.legs(u)
+            d = d[np.ix_(order, order)]
+            c = c[np.ix_(order, order)]
+            finite = np.isfinite(c)
+            best = float(c[finite].max()) if finite.any() else 0.0
+            danger[u] = d.tolist()
+            deficit[u] = np.where(finite, (best - c) / CLEARANCE_SCALE_M, 0.0).tolist()
+        return danger, deficit
+
+    def terms(self, t: Transition) -> dict[str, float]:
+        """The transition's terms before the division by S [s of idleness] (what :meth:`__call__` sums)."""
+        w, k = self.w, self.travel
+        gain = t.found_s - t.leg_s
+        m = (w["average_idleness"] + w["weighted_idleness"] * self.priority[t.at]
+             + w["worst_idleness"] * min(t.found_s * self.inv_scale, WORST_CAP)) / self.idle_weight
+        d = self.danger_m[t.uav][t.came_from][t.at] if t.uav in self.danger_m else 0.0
+        v = max(self.speed_mps.get(t.uav, self.mean_speed_mps), 1e-9)
+        c = self.deficit[t.uav][t.came_from][t.at] if t.uav in self.deficit else 0.0
+        per_w = k / self.idle_weight
+        return {
+            "idleness": m * (1.0 + self.bonus) * gain if t.own else m * gain,
+            "travel": -k * t.leg_s,
+            "danger_time": -per_w * w["danger_time"] * d / v,
+            "danger_length": -per_w * w["danger_length"] * d / self.mean_speed_mps,
+            "clearance": -per_w * w["clearance"] * c * t.leg_s,
+        }
+
+    def __call__(self, t: Transition, ctx: PatrolContext) -> float:
+        return sum(self.terms(t).values()) * self.inv_scale
 
 
 class RewardBook:

@@ -12,12 +12,12 @@ settings (:class:`EngineSettings`) are passed to it explicitly, so a space needs
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 
-from colmas_app.scenario.model import Constraint, Event, LearningSettings, Scenario
+from colmas_app.scenario.model import Constraint, Event, LearningSettings, PreferenceSettings, Scenario
 
 if TYPE_CHECKING:  # a type only: the world package imports this module, never the other way at run time
     from colmas_app.world.geometry import Path as Route
@@ -63,13 +63,20 @@ class EngineSettings:
     """Timed scenario edits (need a space built from a scenario)."""
     reward: str | None = None
     """Name of the reward object (:data:`colmas_app.engine.rewards.REWARDS`); None: the one the learner's
-    design was made for (``team`` for ``paper``, ``colmas`` otherwise)."""
+    design was made for (``team`` for ``paper``; for ``colmas``, ``colmas`` under the default preferences
+    and ``weighted`` under any others)."""
+    preferences: PreferenceSettings = field(default_factory=PreferenceSettings)
+    """The objective's weights (``colmas.preferences``), which the ``weighted`` reward prices transitions by."""
 
     @property
     def reward_name(self) -> str:
         if self.reward is not None:
             return self.reward
-        return "team" if self.learning.learner == "paper" else "colmas"
+        if self.learning.learner == "paper":
+            return "team"
+        p = self.preferences
+        default = all(getattr(p, f.name) == 0 for f in fields(p) if f.name != "average_idleness")
+        return "colmas" if default else "weighted"
 
     @classmethod
     def for_space(cls, space: Space) -> EngineSettings:
@@ -84,7 +91,8 @@ class EngineSettings:
         sim = s.simulation
         return cls(name=s.name, seed=sim.seed if seed is None else seed,
                    horizon_s=sim.horizon_s if horizon_s is None else horizon_s, dt_s=sim.dt_s,
-                   warmup_fraction=sim.warmup_fraction, learning=s.learning, events=s.events)
+                   warmup_fraction=sim.warmup_fraction, learning=s.learning, events=s.events,
+                   preferences=s.preferences)
 
 
 class Space(Protocol):
