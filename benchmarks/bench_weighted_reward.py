@@ -30,7 +30,6 @@ from colmas_app.scenario.model import PreferenceSettings, Scenario
 from colmas_app.world.load import build_world
 
 
-
 def danger_s_per_h(engine: Engine, table: LegTable, from_s: float) -> float:
     """Team seconds inside danger zones per hour over the visits after ``from_s`` (legs between visits)."""
     last: dict[str, str] = {}
