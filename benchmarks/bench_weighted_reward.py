@@ -9,7 +9,7 @@ run, over the run's second half: time inside danger zones per hour (every leg fl
 visits, its length inside danger zones from the leg table at the UAV's speed) and the average
 idleness per target; then the means over seeds. Wall times are on a shared CPU.
 
-    python benchmarks/bench_weighted_reward.py [--layout ring|random] [--danger-weight 4] [--seeds 11,12,13]
+    python benchmarks/bench_weighted_reward.py [--layout random|ring] [--danger-weight 4] [--seeds 12,...,17]
                                                [--targets 12] [--uavs 3] [--sim-s 400000]
 """
 
@@ -21,31 +21,12 @@ from dataclasses import replace
 
 import numpy as np
 
-from colmas_app.engine.engine import Engine
-from colmas_app.evaluation.features import LegTable
+from colmas_app.evaluation.features import LegTable, flown_danger_s_per_h
 from colmas_app.experiments.headless import run_headless
 from colmas_app.policies.registry import make_policy
 from colmas_app.preferences.layouts import random_layout, ring_layout
 from colmas_app.scenario.model import PreferenceSettings, Scenario
 from colmas_app.world.load import build_world
-
-
-def danger_s_per_h(engine: Engine, table: LegTable, from_s: float) -> float:
-    """Team seconds inside danger zones per hour over the visits after ``from_s`` (legs between visits)."""
-    last: dict[str, str] = {}
-    inside_s, start = 0.0, None
-    for v in engine.visits:
-        if v.time_s < from_s:
-            last[v.uav] = v.target
-            continue
-        start = v.time_s if start is None else start
-        prev = last.get(v.uav)
-        if prev is not None and prev != v.target:
-            d = table.legs(v.uav)[1][table.index[prev], table.index[v.target]]
-            inside_s += d / table.world.uavs[v.uav].speed_mps
-        last[v.uav] = v.target
-    span = engine.time_s - (start if start is not None else engine.time_s)
-    return 3600.0 * inside_s / span if span > 0 else 0.0
 
 
 def measure(scenario: Scenario, sim_s: float, seed: int) -> tuple[float, float, str, float]:
@@ -56,18 +37,17 @@ def measure(scenario: Scenario, sim_s: float, seed: int) -> tuple[float, float, 
                           sim_time_s=sim_s, seed=seed, evaluate_plan=False)
     wall = time.perf_counter() - t0
     e = result.engine
-    table = LegTable(world)
-    steady = e.settings.warmup_fraction * e.time_s
-    return (danger_s_per_h(e, table, steady), result.online.average_idleness_s, e.settings.reward_name, wall)
+    danger = flown_danger_s_per_h(e.visits, LegTable(world), e.settings.warmup_fraction * e.time_s, e.time_s)
+    return danger, result.online.average_idleness_s, e.settings.reward_name, wall
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--seeds", default="11,12,13", help="layout seeds (each also the run's seed)")
+    ap.add_argument("--seeds", default="12,13,14,15,16,17", help="layout seeds (each also the run's seed)")
     ap.add_argument("--targets", type=int, default=12)
     ap.add_argument("--uavs", type=int, default=3)
     ap.add_argument("--sim-s", type=float, default=400_000.0)
-    ap.add_argument("--layout", choices=("ring", "random"), default="ring",
+    ap.add_argument("--layout", choices=("ring", "random"), default="random",
                     help="ring: targets around one danger zone; random: danger zones across a random scatter")
     ap.add_argument("--danger-weight", type=float, default=4.0,
                     help="danger_time weight next to average_idleness 1 (4: the recovery tests' danger-averse profile)")

@@ -34,7 +34,7 @@ team's flight time, clearance as −clearance ÷ :data:`CLEARANCE_SCALE_M`.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, fields
 from typing import TYPE_CHECKING
 
@@ -54,6 +54,7 @@ __all__ = [
     "MIXED_PERIODS",
     "TERRITORY_BUFFER_M",
     "feature_scales",
+    "flown_danger_s_per_h",
     "Cycles",
     "CycleStats",
     "FeatureScales",
@@ -340,3 +341,18 @@ def solution_features(table: LegTable, cycles: Cycles, *, phases_s: Mapping[str,
     stats = [table.cycle(u, [table.index[t] for t in walk]) for u, walk in cycles.items()]
     avg, worst = target_idleness(plans_of(table, stats, phases_s), table.target_ids)
     return team_features(table, stats, avg, worst)
+
+
+def flown_danger_s_per_h(visits: Iterable[tuple[float, str, str]], table: LegTable, from_s: float, to_s: float
+                         ) -> float:
+    """Team seconds inside danger zones per hour over [``from_s``, ``to_s``] of a run, from its visits
+    (time [s], UAV, target) in time order: every leg between two visits of one UAV that ends in the
+    window counts its length inside danger zones (:meth:`LegTable.legs`) at the UAV's speed."""
+    last: dict[str, str] = {}
+    inside_s = 0.0
+    for time_s, uav, target in visits:
+        prev = last.get(uav)
+        last[uav] = target
+        if from_s <= time_s <= to_s and prev is not None and prev != target:
+            inside_s += table.legs(uav)[1][table.index[prev], table.index[target]] / table.world.uavs[uav].speed_mps
+    return 3600.0 * inside_s / (to_s - from_s) if to_s > from_s else 0.0

@@ -2,13 +2,19 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
 from colmas_app.engine.engine import Engine
 from colmas_app.engine.rewards import ColmasReward, Transition, WeightedReward, make_reward
 from colmas_app.engine.space import EngineSettings
+from colmas_app.evaluation.features import LegTable, flown_danger_s_per_h
+from colmas_app.experiments.headless import run_headless
 from colmas_app.policies.base import PatrolContext
+from colmas_app.policies.registry import make_policy
+from colmas_app.preferences.layouts import random_layout
 from colmas_app.scenario.model import PreferenceSettings, Scenario, SimulationSettings, Target, Uav, Zone
 from colmas_app.scenario.model import Settings as ScenarioSettings
 from colmas_app.terrain import default_terrain
@@ -113,3 +119,20 @@ def test_the_engine_uses_the_weighted_reward_when_the_preferences_are_not_the_de
     engine = Engine(build_world(averse), None, settings=settings)
     assert isinstance(engine.reward, WeightedReward) and engine.reward.w["danger_time"] == 4.0
     assert EngineSettings(preferences=PreferenceSettings(danger_time=1.0), reward="team").reward_name == "team"
+
+
+def test_danger_averse_weights_keep_the_learner_out_of_danger() -> None:
+    """The Q-learner under the weighted reward (a layout and seed of benchmarks/bench_weighted_reward.py)."""
+    base = random_layout(17, targets=12, uavs=3, danger_zones=2)
+    runs = {}
+    for name, prefs in (("default", PreferenceSettings()), ("averse", PreferenceSettings(danger_time=20.0))):
+        world = build_world(base.with_settings(replace(base.settings, preferences=prefs)))
+        result = run_headless(world, make_policy("qlearning"), strategy="qlearning", sim_time_s=400_000.0, seed=17,
+                              evaluate_plan=False)
+        e = result.engine
+        assert isinstance(e.reward, WeightedReward if name == "averse" else ColmasReward)
+        danger = flown_danger_s_per_h(e.visits, LegTable(world), 0.5 * e.time_s, e.time_s)
+        runs[name] = (danger, result.online.average_idleness_s)
+    assert runs["default"][0] > 100.0  # the default learner crosses a danger zone on this layout
+    assert runs["averse"][0] < 0.5 * runs["default"][0]
+    assert runs["averse"][1] < 1.25 * runs["default"][1]  # at a bounded idleness cost
