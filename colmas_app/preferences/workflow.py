@@ -2,7 +2,9 @@
 
 :func:`learn_into_scenario` recovers weights from an expert and returns the scenario with them in
 ``colmas.preferences``; :func:`plan_side_by_side` plans a scenario under its weights and under the
-defaults (the transfer view); :func:`features_table` lays candidates out as aligned text.
+defaults (the transfer view); :func:`learn_side_by_side` runs the Q-learner under the weights (the
+``weighted`` reward) and under the defaults and evaluates the patterns each settles on;
+:func:`features_table` lays candidates out as aligned text.
 """
 
 from __future__ import annotations
@@ -19,7 +21,8 @@ from colmas_app.preferences.expert import Expert
 from colmas_app.preferences.irl import FitMethod, LearnResult, learn_preferences
 from colmas_app.scenario.model import PreferenceSettings, Scenario
 
-__all__ = ["FEATURE_LABELS", "WEIGHT_MEANINGS", "features_table", "learn_into_scenario", "plan_side_by_side"]
+__all__ = ["FEATURE_LABELS", "WEIGHT_MEANINGS", "features_table", "learn_into_scenario", "learn_side_by_side",
+           "plan_side_by_side"]
 
 WEIGHT_MEANINGS: dict[str, str] = {
     "average_idleness": "keep every target recently visited (mean idleness)",
@@ -71,6 +74,33 @@ def plan_side_by_side(ctx: PreferenceContext, prefs: PreferenceSettings, *, seed
     default = ctx.plan(w0, name="default weights", seeds=[first.cycles], seed=seed)
     mine = ctx.plan(w, name="these weights", seeds=[first.cycles, default.cycles], seed=seed)
     return mine, default
+
+
+def learn_side_by_side(ctx: PreferenceContext, prefs: PreferenceSettings, *, sim_time_s: float | None = None,
+                       seed: int = 0) -> tuple[Candidate, Candidate]:
+    """(learner under ``prefs``, learner under the default weights) on ``ctx``'s world: the ``qlearning``
+    strategy run headless until it converges or ``sim_time_s`` (default: the scenario's horizon) passes,
+    the first with the ``weighted`` reward, the second with the default one (``colmas``); each run's
+    patterns, with any target they miss inserted where it adds the least length, as a candidate."""
+    from colmas_app.engine.space import EngineSettings
+    from colmas_app.experiments.headless import run_headless
+    from colmas_app.experiments.plans import cover_targets
+    from colmas_app.policies.registry import make_policy
+
+    if not weight_vector(prefs).any():
+        raise ColmasError("colmas.preferences: every weight is 0; give at least one weight a value above 0")
+    scenario = ctx.world.scenario
+    base = EngineSettings.from_scenario(scenario)
+    out = []
+    for name, weights, reward in (("learner, these weights", prefs, "weighted"),
+                                  ("learner, default weights", PreferenceSettings(), None)):
+        settings = replace(base, preferences=weights, reward=reward)
+        result = run_headless(ctx.world, make_policy("qlearning", scenario.settings.learning), strategy="qlearning",
+                              settings=settings, sim_time_s=sim_time_s, until_converged=True, seed=seed,
+                              evaluate_plan=False)
+        cycles = cover_targets(result.cycles, ctx.table.legs(next(iter(ctx.world.uavs)))[0], ctx.table.target_ids)
+        out.append(ctx.candidate(name, cycles))
+    return out[0], out[1]
 
 
 def _fmt(v: float) -> str:

@@ -110,7 +110,7 @@ class ViewerApp:
         with tabs.add_tab("Preferences", viser.Icon.ADJUSTMENTS):
             self.preferences = PreferencesPanel(self.server, self.session, self.scene, self.notices,
                                                 before_drawing=lambda: setattr(self.editor.mode, "value", "select"),
-                                                tolerance_m=self.editor._tolerance_m)
+                                                tolerance_m=self.editor._tolerance_m, run_patterns=self._run_patterns)
         # every upload button has a limit: the guard refuses uploads to buttons it does not know
         self.uploads.limit(self.scenario_panel.import_file, MAX_IMPORT_BYTES, "points file")
         self.uploads.limit(self.preferences.upload, MAX_SCENARIO_UPLOAD_BYTES, "expert solution")
@@ -151,6 +151,12 @@ class ViewerApp:
         s.scene.configure_environment_map(None)
         s.scene.configure_default_lights(True, cast_shadow=False)
         s.scene.set_up_direction("+z")
+
+    def _run_patterns(self) -> tuple[str, dict[str, tuple[str, ...]]] | None:
+        """The run's current patterns for the Preferences tab (None before any UAV repeats a tour)."""
+        snap = self.runner.snapshot()
+        cycles = {u: p.targets for u, p in snap.patterns.items() if p.targets}
+        return (f"the {snap.status} run at {snap.time_s:,.0f} s", cycles) if cycles else None
 
     def _make_runner(self, scenario: Scenario, terrain: Terrain) -> SimulationRunner:
         """A runner on the scenario if it is valid, else on its settings alone (nothing to simulate yet)."""

@@ -2,13 +2,18 @@
 
 *Draw patrol*: choose a UAV, press **Draw patrol**, click its targets in order on the map, press
 **Close cycle** (the walk returns to its first target); repeat for other UAVs. Each drawn walk is shown
-in its UAV's colour. **Load expert solution** takes a solution GeoJSON's patterns instead (then
-redraw a UAV to edit). **Learn preferences** recovers the weights under which the drawn solution is
-optimal (:mod:`colmas_app.preferences.irl`) and sets the sliders; each slider is labelled with its
-meaning in words. **Plan with these weights** runs the weighted planner on the current scenario and
-shows its patterns (dashed in the UAV colours) and its features next to the default weights' plan;
+in its UAV's colour. **Load expert solution** takes a solution GeoJSON's patterns instead; *Edit
+patrols* (:mod:`colmas_app.viewer.patrol_editing`) takes the current patterns (the running
+simulation's, or the last plan's) and reorders targets or moves them between UAVs.
+**Learn preferences** recovers the weights under which the drawn solution is optimal
+(:mod:`colmas_app.preferences.irl`) and sets the sliders; each slider is labelled with its meaning in
+words. **Plan with these weights** runs the weighted planner on the current scenario and shows its
+patterns (thin lines in the UAV colours) and its features next to the default weights' plan;
+**Re-run learner with these weights** runs the Q-learner (strategy ``qlearning``) headless under the
+weights with the ``weighted`` reward and under the default weights, and shows the patterns each
+settles on the same way (:func:`colmas_app.preferences.workflow.learn_side_by_side`).
 **Save weights to scenario** writes them into ``colmas.preferences`` (undoable like any edit).
-Learning and planning run in a background thread; the status line says when they finish.
+Learning, planning and re-running run in a background thread; the status line says when they finish.
 """
 
 from __future__ import annotations
@@ -24,12 +29,14 @@ import viser
 from colmas_app.errors import ScenarioError
 from colmas_app.evaluation.features import FEATURE_NAMES, weight_vector
 from colmas_app.preferences.candidates import Candidate, PreferenceContext, preferences_of
+from colmas_app.preferences.editing import Walks
 from colmas_app.preferences.expert import drawn_expert, expert_from_document
 from colmas_app.preferences.irl import learn_preferences
-from colmas_app.preferences.workflow import FEATURE_LABELS, WEIGHT_MEANINGS
+from colmas_app.preferences.workflow import FEATURE_LABELS, WEIGHT_MEANINGS, learn_side_by_side
 from colmas_app.scenario.model import PreferenceSettings
 from colmas_app.viewer.authoring import pick_feature
 from colmas_app.viewer.messages import Notices
+from colmas_app.viewer.patrol_editing import PatrolEditing, Patterns
 from colmas_app.viewer.scene import MapScene
 from colmas_app.viewer.session import EditSession
 from colmas_app.viewer.shapes import hex_rgb
@@ -49,7 +56,8 @@ class PreferencesPanel:
 
     def __init__(self, server: viser.ViserServer, session: EditSession, scene: MapScene, notices: Notices,
                  *, before_drawing: Callable[[], None] = lambda: None,
-                 tolerance_m: Callable[[viser.SceneClickEvent, tuple[float, float]], float] | None = None) -> None:
+                 tolerance_m: Callable[[viser.SceneClickEvent, tuple[float, float]], float] | None = None,
+                 run_patterns: Patterns = lambda: None) -> None:
         self.server = server
         self.session = session
         self.map = scene
@@ -78,6 +86,10 @@ class PreferencesPanel:
                                                 hint="A solution GeoJSON (exported, or edited in QGIS): its "
                                                      "patterns become the drawn patrols")
             self.drawn_text = gui.add_markdown("_No patrol drawn yet._")
+        self.editing = PatrolEditing(server, notices, walks=lambda: self.drawn, set_walks=self._set_walks,
+                                     status=lambda text: setattr(self.status, "content", text),
+                                     positions=self._positions, sources=(run_patterns, self._last_patterns),
+                                     uav_ids=lambda: tuple(u.id for u in self.session.scenario.uavs))
         with gui.add_folder("Weights"):
             self.learn_button = gui.add_button("Learn preferences", icon=viser.Icon.BULB,
                                                hint="Recover the weights under which the drawn patrol is best")
@@ -86,6 +98,9 @@ class PreferencesPanel:
                                               initial_value=min(1.0, float(getattr(prefs, n))), hint=n)
                             for n in FEATURE_NAMES}
             self.plan_button = gui.add_button("Plan with these weights", icon=viser.Icon.PLAYER_PLAY)
+            self.rerun_button = gui.add_button("Re-run learner with these weights", icon=viser.Icon.BRAIN,
+                                               hint="The Q-learner under these weights (weighted reward), "
+                                                    "next to it under the default weights")
             self.save_button = gui.add_button("Save weights to scenario", icon=viser.Icon.DEVICE_FLOPPY)
         self.status = gui.add_markdown("")
         self.result = gui.add_markdown("")
@@ -95,9 +110,11 @@ class PreferencesPanel:
         self.upload.on_upload(notices.guard(lambda _: self.load_expert(self.upload.value.content)))
         self.learn_button.on_click(notices.guard(lambda _: self.learn()))
         self.plan_button.on_click(notices.guard(lambda _: self.plan()))
+        self.rerun_button.on_click(notices.guard(lambda _: self.rerun()))
         self.save_button.on_click(notices.guard(lambda _: self.save()))
         server.scene.on_click()(notices.guard(self._on_click))
         session.on_change(lambda _change: self.refresh())
+        session.on_select(self.editing.select)
         self.refresh()
 
     # ------------------------------------------------------------------ following the session
@@ -192,7 +209,29 @@ class PreferencesPanel:
         self.close_button.disabled = True
         self._show_drawn()
 
+    def _positions(self) -> dict[str, tuple[float, float]]:
+        """Local positions [m] of the scenario's targets."""
+        s = self.session.scenario
+        terrain = self.map.frame.terrain
+        out = {}
+        for t in s.targets:
+            x, y = terrain.to_xy(*t.position)
+            out[t.id] = (float(x), float(y))
+        return out
+
+    def _last_patterns(self) -> tuple[str, dict[str, tuple[str, ...]]] | None:
+        plan = self.planned
+        return None if plan is None else (f"the last plan ({plan.name})", plan.cycles)
+
+    def _set_walks(self, walks: Walks, message: str) -> None:
+        self.drawn = {u: list(w) for u, w in walks.items()}
+        self.drawing = None
+        self.close_button.disabled = True
+        self.status.content = message
+        self._show_drawn()
+
     def _show_drawn(self) -> None:
+        self.editing.refresh()
         lines = [f"- **{u}**: {' → '.join(w)}{' → …' if u == self.drawing else ' ↺'}" for u, w in self.drawn.items() if w]
         self.drawn_text.content = "\n".join(lines) if lines else "_No patrol drawn yet._"
         self._draw_lines("drawn", {u: w for u, w in self.drawn.items() if len(w) >= 2},
@@ -275,17 +314,33 @@ class PreferencesPanel:
             ctx = self._context()
             mine = ctx.plan(w, name="these weights")
             default = ctx.plan(weight_vector(PreferenceSettings()), name="default weights", seeds=[mine.cycles])
-            self.planned, self.default_plan = mine, default
-            self._draw_lines("planned", {u: list(c) for u, c in mine.cycles.items() if len(c) >= 2}, closed={})
-            rows = ["| feature | these weights | default weights |", "|---|---|---|"]
-            for key, label in FEATURE_LABELS.items():
-                a, b = getattr(mine.features, key), getattr(default.features, key)
-                rows.append(f"| {label} | {a:,.3g} | {b:,.3g} |")
-            self.result.content = "\n".join(rows)
-            self.status.content = "Planned with these weights: " + "; ".join(
-                f"{u}: {' → '.join(c)}" for u, c in mine.cycles.items() if c)
+            self._show_result(mine, default, "Planned with these weights")
 
         self._background("Planning", job)
+
+    def rerun(self) -> None:
+        """Run the Q-learner under the sliders' weights (weighted reward) and under the defaults; show both."""
+        prefs = preferences_of(self.weights())
+        if not self.weights().any():
+            self.status.content = "Give at least one weight a value above 0."
+            return
+
+        def job() -> None:
+            mine, default = learn_side_by_side(self._context(), prefs)
+            self._show_result(mine, default, "The learner under these weights (weighted reward) settled on")
+
+        self._background("Re-running the learner", job)
+
+    def _show_result(self, mine: Candidate, default: Candidate, what: str) -> None:
+        """``mine``'s patterns on the map, both candidates' features side by side, its walks in the status."""
+        self.planned, self.default_plan = mine, default
+        self._draw_lines("planned", {u: list(c) for u, c in mine.cycles.items() if len(c) >= 2}, closed={})
+        rows = [f"| feature | {mine.name} | {default.name} |", "|---|---|---|"]
+        for key, label in FEATURE_LABELS.items():
+            a, b = getattr(mine.features, key), getattr(default.features, key)
+            rows.append(f"| {label} | {a:,.3g} | {b:,.3g} |")
+        self.result.content = "\n".join(rows)
+        self.status.content = f"{what}: " + "; ".join(f"{u}: {' → '.join(c)}" for u, c in mine.cycles.items() if c)
 
     def save(self) -> None:
         s = self.session.scenario
