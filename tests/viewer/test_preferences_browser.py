@@ -57,3 +57,50 @@ def test_draw_two_patrols_learn_and_replan(make_app, open_page) -> None:
     wait_for(lambda: app.session.scenario.settings.preferences.average_idleness == round(float(weights[0]), 4)
              or app.session.scenario.settings.preferences != scenario.settings.preferences,
              what="the weights saved into the scenario")
+
+
+def test_take_the_runs_patterns_move_and_reorder_then_learn(make_app, open_page) -> None:
+    scenario = random_layout(31, targets=6, uavs=2, danger_zones=1)
+    app = make_app(scenario)
+    page = open_page(app)
+    # run briefly: until both UAVs repeat a tour, then pause
+    page.tab("Run")
+    page.choose("Speed", "x10000")
+    page.page.get_by_role("button", name="Start").click()
+    wait_for(lambda: len(app.runner.snapshot().patterns) == 2 and app.runner.snapshot().time_s > 10_000,
+             timeout_s=60, what="both UAVs' patterns")
+    pause = page.page.get_by_role("button", name="Pause")
+    wait_for(lambda: not pause.is_disabled(), what="Pause enabled while running")
+    pause.click()
+    wait_for(lambda: app.runner.status == "paused", what="the pause")
+    run = {u: list(p.targets) for u, p in app.runner.snapshot().patterns.items()}
+    page.tab("Preferences")
+    page.page.get_by_role("button", name="Take current patterns").click()
+    panel = app.preferences
+    wait_for(lambda: "Took the patterns of the paused run" in panel.status.content, what="the patterns taken")
+    taken = {u: list(w) for u, w in panel.drawn.items()}
+    assert {u: [t for t in w if t in run[u]] for u, w in taken.items()} == run
+    page.page.get_by_text("Took the patterns of the paused run").wait_for(timeout=20_000)
+    # move one of u-1's targets to u-2
+    target = next(t for t in taken["u-1"] if taken["u-1"].count(t) == 1)
+    page.choose("Edit target", target)
+    wait_for(lambda: panel.editing.target.value == target, what=f"{target} chosen on the server")
+    page.choose("To UAV", "u-2")
+    wait_for(lambda: panel.editing.to_uav.value == "u-2", what="u-2 chosen on the server")
+    page.page.get_by_role("button", name="Move target").click()
+    wait_for(lambda: target in panel.drawn["u-2"] and target not in panel.drawn["u-1"],
+             what=f"{target} moved to u-2 ({panel.status.content})")
+    page.page.get_by_text(f"Moved {target} from u-1 to u-2").wait_for(timeout=20_000)
+    # and one stop earlier in u-2's cycle
+    walk = list(panel.drawn["u-2"])
+    k = walk.index(target)
+    page.page.get_by_role("button", name="Earlier").click()
+    wait_for(lambda: panel.drawn["u-2"].index(target) == (k - 1) % len(walk), what=f"{target} one stop earlier")
+    page.page.get_by_text(f"u-2: {' → '.join(panel.drawn['u-2'])}").wait_for(timeout=20_000)
+    assert {k.split("/")[-1] for k in panel._lines if k.startswith("drawn/")} == {"u-1", "u-2"}
+    # learn from the edited patterns and see the weights
+    page.page.get_by_role("button", name="Learn preferences").click()
+    wait_for(lambda: "Learned in" in panel.status.content, timeout_s=120, what="the learned weights")
+    weights = panel.weights()
+    assert weights.sum() == pytest.approx(1.0, abs=0.05) and np.all(weights >= 0)
+    page.page.get_by_text("Learned in").wait_for(timeout=20_000)
