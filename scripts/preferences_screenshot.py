@@ -1,8 +1,8 @@
 """Take the README's screenshot of the Preferences tab (Playwright + Debian's Chromium).
 
 Starts the editor on a generated layout (8 targets, 2 UAVs, one danger zone), draws a danger-avoiding
-patrol for each UAV through the panel, learns the weights, plans with them, and saves the browser
-view to docs/preferences.png.
+patrol for each UAV through the panel, learns the weights, re-runs the Q-learner with them (weighted
+reward, next to the default weights), and saves the browser view to docs/preferences.png.
 
     python scripts/preferences_screenshot.py [OUT.png]
 """
@@ -39,7 +39,7 @@ def main() -> None:
                 x, y = terrain.to_xy(*scenario.target(t).position)
                 panel.click_at((float(x), float(y)))
             panel.close_cycle()
-        for step in (panel.learn, panel.plan):
+        for step in (panel.learn, panel.rerun):
             step()
             while panel.busy:
                 time.sleep(0.2)
