@@ -3,14 +3,14 @@
 On generated layouts, targets on a ring around a danger zone (shortcuts across the ring enter it,
 :func:`colmas_app.preferences.layouts.ring_layout`) or danger zones across a random scatter
 (:func:`~colmas_app.preferences.layouts.random_layout`), the ``qlearning`` strategy runs headless twice
-per layout seed, once under the default weights (the ``colmas`` reward) and once under danger-averse
+per layout seed and run seed (``--runs``), once under the default weights (the ``colmas`` reward) and once under danger-averse
 weights (the ``weighted`` reward, chosen because the preferences are not the defaults). Printed per
 run, over the run's second half: time inside danger zones per hour (every leg flown between two
 visits, its length inside danger zones from the leg table at the UAV's speed) and the average
-idleness per target; then the means over seeds. Wall times are on a shared CPU.
+idleness per target; then the means over all runs. Wall times are on a shared CPU.
 
     python benchmarks/bench_weighted_reward.py [--layout random|ring] [--danger-weight 4] [--seeds 12,...,17]
-                                               [--targets 12] [--uavs 3] [--sim-s 400000]
+                                               [--runs 1] [--targets 12] [--uavs 3] [--sim-s 400000]
 """
 
 from __future__ import annotations
@@ -47,6 +47,8 @@ def main() -> None:
     ap.add_argument("--targets", type=int, default=12)
     ap.add_argument("--uavs", type=int, default=3)
     ap.add_argument("--sim-s", type=float, default=400_000.0)
+    ap.add_argument("--runs", type=int, default=1,
+                    help="learner runs per layout (run seeds: the layout seed + 1000·k, k = 0 … runs − 1)")
     ap.add_argument("--layout", choices=("ring", "random"), default="random",
                     help="ring: targets around one danger zone; random: danger zones across a random scatter")
     ap.add_argument("--danger-weight", type=float, default=4.0,
@@ -57,15 +59,16 @@ def main() -> None:
     for s in (int(x) for x in args.seeds.split(",")):
         base = (ring_layout(s, targets=args.targets, uavs=args.uavs) if args.layout == "ring"
                 else random_layout(s, targets=args.targets, uavs=args.uavs, danger_zones=2))
-        for name, prefs in (("default", PreferenceSettings()), ("danger-averse", averse)):
-            scenario = base.with_settings(replace(base.settings, preferences=prefs))
-            danger, idle, reward, wall = measure(scenario, args.sim_s, s)
-            rows[name].append((danger, idle))
-            print(f"seed {s:3d}  {name:13s} reward {reward:8s}  danger {danger:8.1f} s/h  "
-                  f"average idleness {idle:8.1f} s  ({wall:.1f} s wall)", flush=True)
+        for run_seed in (s + 1000 * k for k in range(args.runs)):
+            for name, prefs in (("default", PreferenceSettings()), ("danger-averse", averse)):
+                scenario = base.with_settings(replace(base.settings, preferences=prefs))
+                danger, idle, reward, wall = measure(scenario, args.sim_s, run_seed)
+                rows[name].append((danger, idle))
+                print(f"layout {s:3d} run seed {run_seed:5d}  {name:13s} reward {reward:8s}  danger {danger:8.1f} s/h  "
+                      f"average idleness {idle:8.1f} s  ({wall:.1f} s wall)", flush=True)
     for name, r in rows.items():
         a = np.array(r)
-        print(f"mean over {len(r)} seeds  {name:13s}  danger {a[:, 0].mean():8.1f} s/h  "
+        print(f"mean over {len(r)} runs  {name:13s}  danger {a[:, 0].mean():8.1f} s/h  "
               f"average idleness {a[:, 1].mean():8.1f} s")
 
 

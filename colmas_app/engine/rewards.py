@@ -17,8 +17,9 @@ objective, a learned preference), write a class with ``reset`` and ``__call__`` 
 Shipped: ``team`` (the paper's r = −I(t_k)·Δt_k/T, exactly the growth of ∫I dt over the UAV's leg,
 over T), ``colmas`` (the default design's "what the prior predicted, as it turned out":
 r = [(1 + b·own)·(g − leg) − κ·leg] / S) and ``weighted`` (``colmas`` priced by the scenario's
-``colmas.preferences``, :class:`WeightedReward`; the default when the preferences are not the defaults). All are divided by their size under a random walk so temperatures mean the same on
-every scenario (:func:`colmas_app.policies.scales.reward_scales`).
+``colmas.preferences``, :class:`WeightedReward`; the ``colmas`` learner's default when the preferences
+are not the defaults). All are divided by their size under a random walk so temperatures mean the
+same on every scenario (:func:`colmas_app.policies.scales.reward_scales`).
 
 A factory is called with the engine's space and settings as keywords when it accepts them (the
 ``weighted`` reward needs the geometry of the legs and the weights); ``team`` and ``colmas`` take none.

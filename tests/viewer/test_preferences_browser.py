@@ -104,3 +104,8 @@ def test_take_the_runs_patterns_move_and_reorder_then_learn(make_app, open_page)
     weights = panel.weights()
     assert weights.sum() == pytest.approx(1.0, abs=0.05) and np.all(weights >= 0)
     page.page.get_by_text("Learned in").wait_for(timeout=20_000)
+    # re-run the learner with these weights: its patterns beside the default weights' run
+    page.page.get_by_role("button", name="Re-run learner with these weights").click()
+    wait_for(lambda: panel.planned is not None and panel.planned.name == "learner, these weights" and not panel.busy,
+             timeout_s=120, what=f"the learner's re-run ({panel.status.content})")
+    page.page.get_by_text("learner, default weights").first.wait_for(timeout=20_000)
