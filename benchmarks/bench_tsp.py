@@ -1,9 +1,10 @@
 """Benchmark the TSP solvers: time and tour length on random points and on the classic patrol maps.
 
-Prints, for 25 / 100 / 500 uniform random points in a 1 km square (median over seeds), the wall time
-and the percentage above the best tour found by any method, for fast-tsp (0.1 s budget), the numpy
-local search, and networkx's Christofides for reference; then each SimPatrol map's tour length on
-its metric closure next to the best known value.
+Prints, for 25 / 100 / 500 uniform random points in a 1 km square (median over seeds), the wall time,
+the percentage above the best tour found by any method and how many seeds gave the same tour when
+solved a second time, for LKH (elkai, the default), fast-tsp (0.1 s budget), the numpy local search,
+and networkx's Christofides for reference; then each SimPatrol map's tour length on its metric
+closure next to the best known value.
 
     python benchmarks/bench_tsp.py [--seeds 3] [--no-christofides]
 """
@@ -32,10 +33,12 @@ def christofides(cost: np.ndarray) -> list[int]:
     return [int(v) for v in cycle[:-1]]
 
 
-def timed(solver: Callable[[np.ndarray], list[int]], cost: np.ndarray) -> tuple[float, float]:
+def timed(solver: Callable[[np.ndarray], list[int]], cost: np.ndarray) -> tuple[float, float, bool]:
+    """(wall time, tour length, whether a second solve gave the same tour)."""
     start = time.perf_counter()
     tour = solver(cost)
-    return time.perf_counter() - start, tour_length(cost, tour)
+    elapsed = time.perf_counter() - start
+    return elapsed, tour_length(cost, tour), solver(cost) == tour
 
 
 def main() -> None:
@@ -44,39 +47,44 @@ def main() -> None:
     parser.add_argument("--no-christofides", action="store_true", help="skip networkx (slow at 500)")
     args = parser.parse_args()
     solvers: dict[str, Callable[[np.ndarray], list[int]]] = {
+        "LKH (elkai), default": lambda c: solve_tour(c, method="lkh"),
         "fast_tsp 0.1 s": lambda c: solve_tour(c, method="fast_tsp", time_limit_s=0.1),
         "numpy 2-opt+Or-opt": lambda c: solve_tour(c, method="local"),
     }
     if not args.no_christofides:
         solvers["networkx christofides"] = christofides
-    print(f"{'points':>6}  {'method':<22} {'time s':>8} {'% above best':>13}  (median of {args.seeds} seeds)")
+    print(f"{'points':>6}  {'method':<22} {'time s':>8} {'% above best':>13} {'same tour twice':>16}"
+          f"  (median of {args.seeds} seeds)")
     for n in (25, 100, 500):
         times: dict[str, list[float]] = {name: [] for name in solvers}
         gaps: dict[str, list[float]] = {name: [] for name in solvers}
+        repeats: dict[str, int] = {name: 0 for name in solvers}
         for seed in range(args.seeds):
             pts = np.random.default_rng(np.random.SeedSequence([n, seed])).random((n, 2)) * 1000.0
             cost = np.hypot(*(pts[:, None, :] - pts[None, :, :]).transpose(2, 0, 1))
             results = {name: timed(solver, cost) for name, solver in solvers.items()}
-            best = min(length for _, length in results.values())
-            for name, (elapsed, length) in results.items():
+            best = min(length for _, length, _ in results.values())
+            for name, (elapsed, length, same) in results.items():
                 times[name].append(elapsed)
                 gaps[name].append(100.0 * (length / best - 1.0))
+                repeats[name] += same
         for name in solvers:
             print(
                 f"{n:>6}  {name:<22} {statistics.median(times[name]):>8.3f} "
-                f"{statistics.median(gaps[name]):>13.2f}"
+                f"{statistics.median(gaps[name]):>13.2f} {f'{repeats[name]} of {args.seeds}':>16}"
             )
     if not MAPS.is_dir():
         print(f"\n(no benchmark maps at {MAPS})")
         return
-    print(f"\n{'map':<14} {'nodes':>5} {'fast_tsp':>9} {'local':>9} {'best known':>11}")
+    print(f"\n{'map':<14} {'nodes':>5} {'LKH':>9} {'fast_tsp':>9} {'local':>9} {'best known':>11}")
     for path in sorted(MAPS.glob("*.xml")):
         closure = load_graph(path).distance_matrix()
+        lkh = tour_length(closure, solve_tour(closure, method="lkh"))
         fast = tour_length(closure, solve_tour(closure, method="fast_tsp"))
         local = tour_length(closure, solve_tour(closure, method="local"))
         known = BEST_KNOWN.get(path.stem)
         print(
-            f"{path.stem:<14} {len(closure):>5} {fast:>9.2f} {local:>9.2f} "
+            f"{path.stem:<14} {len(closure):>5} {lkh:>9.2f} {fast:>9.2f} {local:>9.2f} "
             f"{known if known is not None else '-':>11}"
         )
 

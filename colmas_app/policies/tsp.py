@@ -1,18 +1,25 @@
 """Closed TSP tours over a cost matrix, for the cyclic baselines and tour-based candidate sets.
 
-Two solvers (measured in notes/performance.md):
+Three solvers (measured by ``benchmarks/bench_tsp.py``):
 
+* ``lkh`` (the default for symmetric costs): Helsgaun's LKH-3 through the ``elkai`` package, one run of
+  at most 50 trials from LKH's fixed seed, with no time limit. The matrix is scaled to a maximum of
+  10⁶ and rounded, and the tour is priced on the real costs. It does not look at the clock, so the same
+  matrix gives the same tour every time, however loaded the CPU (``tests/policies/test_tsp.py``). On
+  500 uniform points it is as short as fast-tsp's 0.1 s tour (−0.2 % to +0.0 %) in about 0.5 s.
+  LKH itself is free for academic and non-commercial use (its author's terms, shipped by elkai).
 * ``fast_tsp`` (MIT; within 0.2 % of LKH on 500 points in 0.1 s): symmetric integer costs below
   65 536 only, so the matrix is scaled to a maximum of 60 000 and rounded; the tour is then priced on
-  the real costs. It has no seed and searches for ``time_limit_s``; its tours are reproducible when it
-  reaches the optimum (always for n ≤ 20, where it is exact), not guaranteed beyond.
+  the real costs. It has no seed and searches for ``time_limit_s`` of wall-clock time, so above 20
+  nodes its tour changes with the CPU load (seen at 200 and 500 points); kept for comparison.
 * ``local``: nearest-neighbour start, then 2-opt and Or-opt (segments of 1–3, either orientation)
   with every candidate move of the 10 nearest neighbours priced at once in numpy, then iterated
   double-bridge kicks drawn from ``seed`` until ``patience`` kicks in a row bring nothing. It handles
   asymmetric costs exactly (segment reversals are priced with prefix sums of both directions), does
   not look at the clock, and is deterministic under its seed. n ≤ 8 is solved exactly.
 
-``method="auto"`` takes fast-tsp for finite symmetric costs and the local search otherwise.
+``method="auto"`` takes LKH for finite symmetric costs over more than 8 nodes and the local search
+otherwise (also when elkai is missing, so ``auto`` never depends on the clock).
 Infinite costs (unreachable pairs) are allowed only if some tour avoids them; otherwise a ValueError
 names an unreachable pair.
 """
@@ -21,6 +28,7 @@ from __future__ import annotations
 
 import importlib
 import itertools
+import threading
 from collections.abc import Sequence
 from types import ModuleType
 from typing import Literal
@@ -30,22 +38,27 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.sparse.csgraph import connected_components
 
 
-def _load_fast_tsp() -> ModuleType | None:
+def _load(name: str) -> ModuleType | None:
     try:
-        return importlib.import_module("fast_tsp")
+        return importlib.import_module(name)
     except ImportError:  # a declared dependency, but the local search keeps working without it
         return None
 
 
-_FAST_TSP = _load_fast_tsp()
+_FAST_TSP = _load("fast_tsp")
+_ELKAI = _load("elkai._elkai")
+_LKH_LOCK = threading.Lock()
+"""LKH keeps its state in C globals: one solve at a time per process."""
 
 __all__ = ["solve_tour", "tour_length"]
 
-Method = Literal["auto", "fast_tsp", "local"]
+Method = Literal["auto", "lkh", "fast_tsp", "local"]
 _NEIGHBOURS = 10
 _PATIENCE = 30
 _EXACT_UP_TO = 8
 _FAST_TSP_MAX = 60_000
+_LKH_MAX = 1_000_000
+_LKH_TRIALS = 50
 
 
 def tour_length(cost: ArrayLike, tour: Sequence[int]) -> float:
@@ -69,8 +82,9 @@ def solve_tour(
 ) -> list[int]:
     """A short closed tour over all nodes of ``cost`` (row = from, column = to), starting at node 0.
 
-    ``time_limit_s`` is fast-tsp's search budget (the local search stops by itself, after
-    ``patience`` double-bridge kicks in a row bring nothing); ``seed`` drives those kicks. For
+    ``time_limit_s`` is fast-tsp's search budget, used only by ``method="fast_tsp"`` (LKH and the
+    local search stop by themselves; the local search after ``patience`` double-bridge kicks in a row
+    bring nothing, drawn from ``seed``). For
     symmetric costs the tour is oriented so that its second node is smaller than its last.
 
     >>> square = [[0, 1, 2, 1], [1, 0, 1, 2], [2, 1, 0, 1], [1, 2, 1, 0]]
@@ -84,19 +98,17 @@ def solve_tour(
     if not finite:
         _check_reachable(c)
     if method == "auto":
-        method = "fast_tsp" if _FAST_TSP is not None and symmetric and n > _EXACT_UP_TO else "local"
-    if method == "fast_tsp":
-        if _FAST_TSP is None:
-            raise ValueError("method='fast_tsp' needs the fast-tsp package: pip install fast-tsp")
-        if not finite:
-            raise ValueError("fast-tsp cannot price unreachable pairs (infinite costs): use method='local'")
-        if not symmetric:
-            raise ValueError("fast-tsp needs symmetric costs (cost[i, j] == cost[j, i]): use method='local'")
+        method = "lkh" if _ELKAI is not None and symmetric and n > _EXACT_UP_TO else "local"
+    if method in ("lkh", "fast_tsp"):
+        _check_symmetric_finite(method, finite, symmetric)
+    if method == "lkh":
+        tour = _lkh(c)
+    elif method == "fast_tsp":
         tour = _fast_tsp(c, time_limit_s)
     elif method == "local":
         tour = _local(c, seed, patience)
     else:
-        raise ValueError(f"method must be 'auto', 'fast_tsp' or 'local', got {method!r}")
+        raise ValueError(f"method must be 'auto', 'lkh', 'fast_tsp' or 'local', got {method!r}")
     tour = _normalised(tour, symmetric)
     if not finite:
         legs = np.asarray(tour)
@@ -149,6 +161,33 @@ def _normalised(tour: Sequence[int], symmetric: bool) -> list[int]:
     if symmetric and len(t) > 2 and t[1] > t[-1]:
         t = [t[0]] + t[:0:-1]
     return t
+
+
+def _check_symmetric_finite(method: str, finite: bool, symmetric: bool) -> None:
+    package, label = ("elkai", "LKH") if method == "lkh" else ("fast-tsp", "fast-tsp")
+    if (_ELKAI if method == "lkh" else _FAST_TSP) is None:
+        raise ValueError(f"method={method!r} needs the {package} package: pip install {package}")
+    if not finite:
+        raise ValueError(f"{label} cannot price unreachable pairs (infinite costs): use method='local'")
+    if not symmetric:
+        raise ValueError(f"{label} needs symmetric costs (cost[i, j] == cost[j, i]): use method='local'")
+
+
+def _lkh(c: NDArray[np.float64]) -> list[int]:
+    n = len(c)
+    top = float(c.max())
+    if n < 3 or top <= 0.0:
+        return list(range(n))
+    scaled = np.rint(c * (_LKH_MAX / top)).astype(np.int64)
+    params = (f"RUNS = 1\nMAX_TRIALS = {min(n, _LKH_TRIALS)}\nSEED = 1\nTRACE_LEVEL = 0\n"
+              "PROBLEM_FILE = :stdin:\n")
+    rows = "\n".join(" ".join(map(str, row)) for row in scaled.tolist())
+    problem = (f"TYPE : TSP\nDIMENSION : {n}\nEDGE_WEIGHT_TYPE : EXPLICIT\nEDGE_WEIGHT_FORMAT : FULL_MATRIX\n"
+               f"EDGE_WEIGHT_SECTION\n{rows}\nEOF\n")
+    assert _ELKAI is not None
+    with _LKH_LOCK:
+        tour = _ELKAI.solve_problem(params, problem)  # 1-based, each node once
+    return [int(i) - 1 for i in tour]
 
 
 def _fast_tsp(c: NDArray[np.float64], time_limit_s: float) -> list[int]:

@@ -1,8 +1,12 @@
-"""TSP tours: hand-checked instances, both solvers against each other, asymmetric and unreachable costs."""
+"""TSP tours: hand-checked instances, the solvers against each other, determinism under CPU load,
+asymmetric and unreachable costs."""
 
 from __future__ import annotations
 
 import itertools
+import multiprocessing
+import threading
+import time
 
 import numpy as np
 import pytest
@@ -29,7 +33,7 @@ def brute_force(c: np.ndarray) -> float:
     )
 
 
-@pytest.mark.parametrize("method", ["auto", "fast_tsp", "local"])
+@pytest.mark.parametrize("method", ["auto", "lkh", "fast_tsp", "local"])
 def test_square_tour_is_the_perimeter(method: tsp.Method) -> None:
     square = euclid(np.array([[0.0, 0.0], [1.0, 1.0], [1.0, 0.0], [0.0, 1.0]]))
     tour = solve_tour(square, method=method)
@@ -37,19 +41,48 @@ def test_square_tour_is_the_perimeter(method: tsp.Method) -> None:
     assert tour_length(square, tour) == pytest.approx(4.0)
 
 
-@pytest.mark.parametrize("method", ["auto", "fast_tsp", "local"])
+@pytest.mark.parametrize("method", ["auto", "lkh", "fast_tsp", "local"])
 def test_points_on_a_line_cost_twice_the_span(method: tsp.Method) -> None:
     xs = np.random.default_rng(np.random.SeedSequence(1)).permutation(np.linspace(0.0, 70.0, 15))
     c = np.abs(xs[:, None] - xs[None, :])
     assert tour_length(c, solve_tour(c, method=method)) == pytest.approx(140.0)
 
 
-def test_both_methods_agree_on_random_30_points() -> None:
+def test_the_methods_agree_on_random_30_points() -> None:
     c = euclid(random_points(30, 7))
+    lkh = tour_length(c, solve_tour(c, method="lkh"))
     fast = tour_length(c, solve_tour(c, method="fast_tsp"))
     local = tour_length(c, solve_tour(c, method="local"))
     assert abs(fast - local) <= 0.05 * local
     assert fast <= local * (1 + 1e-3)  # fast-tsp prices rounded costs: allow that rounding
+    assert lkh == pytest.approx(fast, rel=1e-6)  # both reach the optimum of this small instance
+
+
+def _spin(seconds: float) -> None:
+    end = time.perf_counter() + seconds
+    while time.perf_counter() < end:
+        pass
+
+
+def test_lkh_tour_is_the_same_under_cpu_load() -> None:
+    # a 200-point tour depends only on the matrix: not on the clock, so not on what else runs
+    c = euclid(random_points(200, 21))
+    quiet = solve_tour(c)
+    busy_thread = threading.Thread(target=_spin, args=(3.0,), daemon=True)
+    busy_procs = [multiprocessing.get_context("spawn").Process(target=_spin, args=(3.0,)) for _ in range(2)]
+    busy_thread.start()
+    for proc in busy_procs:
+        proc.start()
+    try:
+        loaded = [solve_tour(c) for _ in range(2)]
+    finally:
+        busy_thread.join()
+        for proc in busy_procs:
+            proc.join()
+    assert loaded == [quiet, quiet]
+    assert solve_tour(c, method="lkh") == quiet  # auto picked LKH
+    fast = tour_length(c, solve_tour(c, method="fast_tsp", time_limit_s=0.1))
+    assert tour_length(c, quiet) <= fast * 1.005
 
 
 def test_deterministic_under_seed() -> None:
@@ -87,8 +120,9 @@ def test_asymmetric_local_search_finds_the_one_way_ring() -> None:
     c[order, np.roll(order, -1)] = 1.0  # cheap only in one direction around the ring
     tour = solve_tour(c)  # asymmetric: auto picks the local search
     assert tour_length(c, tour) == pytest.approx(n)
-    with pytest.raises(ValueError, match="symmetric"):
-        solve_tour(c, method="fast_tsp")
+    for method in ("fast_tsp", "lkh"):
+        with pytest.raises(ValueError, match="symmetric"):
+            solve_tour(c, method=method)  # type: ignore[arg-type]
 
 
 def test_local_search_quality_on_100_points() -> None:
@@ -124,12 +158,15 @@ def test_sparse_costs_with_a_finite_tour_are_solved() -> None:
         solve_tour(line)
 
 
-def test_without_fast_tsp_auto_falls_back(monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(tsp, "_FAST_TSP", None)
+def test_without_the_packages_auto_falls_back(monkeypatch: pytest.MonkeyPatch) -> None:
     c = euclid(random_points(30, 9))
-    assert sorted(solve_tour(c)) == list(range(30))
+    monkeypatch.setattr(tsp, "_FAST_TSP", None)
     with pytest.raises(ValueError, match="needs the fast-tsp package"):
         solve_tour(c, method="fast_tsp")
+    monkeypatch.setattr(tsp, "_ELKAI", None)
+    assert solve_tour(c) == solve_tour(c, method="local")
+    with pytest.raises(ValueError, match="needs the elkai package"):
+        solve_tour(c, method="lkh")
 
 
 def test_bad_inputs() -> None:
@@ -152,7 +189,7 @@ def map_a_closure() -> np.ndarray:
     return load_map("map_a").distance_matrix()
 
 
-@pytest.mark.parametrize("method", ["fast_tsp", "local"])
+@pytest.mark.parametrize("method", ["lkh", "fast_tsp", "local"])
 def test_map_a_tour_is_near_best_known(map_a_closure: np.ndarray, method: tsp.Method) -> None:
     length = tour_length(map_a_closure, solve_tour(map_a_closure, method=method))
     assert 299.49 <= length <= 304.27 * 1.02  # Held–Karp bound ≤ L ≤ best known + 2 %
