@@ -1,7 +1,7 @@
 """Benchmark the TSP solvers: time and tour length on random points and on the classic patrol maps.
 
-Prints, for 25 / 100 / 500 uniform random points in a 1 km square (median over seeds), the wall time,
-the percentage above the best tour found by any method and how many seeds gave the same tour when
+Prints, for 25 / 100 / 500 uniform random points in a 1 km square (median over seeds), the wall and
+CPU time, the percentage above the best tour found by any method and how many seeds gave the same tour when
 solved a second time, for LKH (elkai, the default), fast-tsp (0.1 s budget), the numpy local search,
 and networkx's Christofides for reference; then each SimPatrol map's tour length on its metric
 closure next to the best known value.
@@ -33,12 +33,12 @@ def christofides(cost: np.ndarray) -> list[int]:
     return [int(v) for v in cycle[:-1]]
 
 
-def timed(solver: Callable[[np.ndarray], list[int]], cost: np.ndarray) -> tuple[float, float, bool]:
-    """(wall time, tour length, whether a second solve gave the same tour)."""
-    start = time.perf_counter()
+def timed(solver: Callable[[np.ndarray], list[int]], cost: np.ndarray) -> tuple[float, float, float, bool]:
+    """(wall time, CPU time, tour length, whether a second solve gave the same tour)."""
+    start, cpu = time.perf_counter(), time.process_time()
     tour = solver(cost)
-    elapsed = time.perf_counter() - start
-    return elapsed, tour_length(cost, tour), solver(cost) == tour
+    elapsed, cpu = time.perf_counter() - start, time.process_time() - cpu
+    return elapsed, cpu, tour_length(cost, tour), solver(cost) == tour
 
 
 def main() -> None:
@@ -53,24 +53,26 @@ def main() -> None:
     }
     if not args.no_christofides:
         solvers["networkx christofides"] = christofides
-    print(f"{'points':>6}  {'method':<22} {'time s':>8} {'% above best':>13} {'same tour twice':>16}"
+    print(f"{'points':>6}  {'method':<22} {'time s':>8} {'cpu s':>7} {'% above best':>13} {'same tour twice':>16}"
           f"  (median of {args.seeds} seeds)")
     for n in (25, 100, 500):
         times: dict[str, list[float]] = {name: [] for name in solvers}
+        cpus: dict[str, list[float]] = {name: [] for name in solvers}
         gaps: dict[str, list[float]] = {name: [] for name in solvers}
         repeats: dict[str, int] = {name: 0 for name in solvers}
         for seed in range(args.seeds):
             pts = np.random.default_rng(np.random.SeedSequence([n, seed])).random((n, 2)) * 1000.0
             cost = np.hypot(*(pts[:, None, :] - pts[None, :, :]).transpose(2, 0, 1))
             results = {name: timed(solver, cost) for name, solver in solvers.items()}
-            best = min(length for _, length, _ in results.values())
-            for name, (elapsed, length, same) in results.items():
+            best = min(length for _, _, length, _ in results.values())
+            for name, (elapsed, cpu, length, same) in results.items():
                 times[name].append(elapsed)
+                cpus[name].append(cpu)
                 gaps[name].append(100.0 * (length / best - 1.0))
                 repeats[name] += same
         for name in solvers:
             print(
-                f"{n:>6}  {name:<22} {statistics.median(times[name]):>8.3f} "
+                f"{n:>6}  {name:<22} {statistics.median(times[name]):>8.3f} {statistics.median(cpus[name]):>7.3f} "
                 f"{statistics.median(gaps[name]):>13.2f} {f'{repeats[name]} of {args.seeds}':>16}"
             )
     if not MAPS.is_dir():

@@ -155,9 +155,11 @@ class ReactivePolicy:
 class HpccPolicy:
     """Heuristic pathfinder cognitive coordinated: coordinated goals, routed through idle targets.
 
-    Per decision it computes the claimed targets once (goals and headings of the others, an array) and
-    keeps each UAV's no-flight mask per world version, so a decision costs a few vector operations over
-    the targets (measured: ``benchmarks/bench_hpcc.py``).
+    A decision is one compiled call (:func:`colmas_app.policies.hpcc_kernel.decide`) over arrays kept per
+    world version and cost matrix: for each (UAV, target it is at), the allowed next targets, the targets it may take as a
+    goal and the distance term ``max(d, 1e-9) ** p``; only the claimed targets (the others' goals and
+    headings) and the idleness are read afresh. The decisions are the plain reading's
+    (``tests/policies/hpcc_reference.py``), measured ``benchmarks/bench_hpcc.py``.
     """
 
     name = "hpcc"
@@ -168,70 +170,69 @@ class HpccPolicy:
         self.goals: dict[str, str] = {}
         self.budget_m: dict[str, float] = {}
         """Per UAV, how much further it may fly on its way to its goal (``(1 + slack)`` x the direct distance)."""
-        self._banned: dict[tuple[str, int], np.ndarray] = {}
+        self._rows: dict[tuple[str, int], tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = {}
+        """Per (UAV, index of the target it is at): costs, allowed, eligible, distance term (see :meth:`_masks`)."""
+        self._ctx: PatrolContext | None = None
+        self._version = -1
+        self._cost_m: np.ndarray | None = None
+        """The context, its version and its cost matrix (a new one while targets move) the rows were made for."""
+        self._others: dict[str, list[str]] = {}
 
     def reset(self, ctx: PatrolContext, seed: np.random.SeedSequence) -> None:
-        self.goals, self.budget_m, self._banned = {}, {}, {}
+        self.goals, self.budget_m, self._rows, self._ctx = {}, {}, {}, None
+        from colmas_app.policies.hpcc_kernel import decide  # numba: loaded only when hpcc runs
+
+        self._decide = decide
 
     def world_changed(self, ctx: PatrolContext) -> None:
         self.goals = {u: g for u, g in self.goals.items() if g in ctx.index and u in ctx.uav_ids}
-        self._banned = {}
+        self._rows, self._ctx = {}, None
 
     def choose(self, uav: str, at: str | None, ctx: PatrolContext) -> str:
-        costs = ctx.costs_from(uav, at)
-        claimed = self._claimed(uav, ctx)
-        idle = ctx.idleness()
-        goal = self.goals.get(uav)
-        if goal is None or goal == at or goal not in ctx.index or not np.isfinite(costs[ctx.index[goal]]):
-            goal = self.goals[uav] = self._new_goal(uav, at, ctx, costs, claimed, idle)
-            self.budget_m[uav] = (1.0 + self.slack) * float(costs[ctx.index[goal]])
-        step = self._step(uav, at, ctx, costs, ctx.index[goal], claimed, idle)
-        self.budget_m[uav] = self.budget_m.get(uav, 0.0) - float(costs[step])
-        return ctx.target_ids[step]
-
-    def _claimed(self, uav: str, ctx: PatrolContext) -> np.ndarray:
-        claimed = np.zeros(len(ctx.target_ids), dtype=bool)
+        if ctx is not self._ctx or ctx.version != self._version or ctx.cost_m is not self._cost_m:
+            self._rows, self._ctx, self._version, self._cost_m = {}, ctx, ctx.version, ctx.cost_m
+            self._others = {u: [v for v in ctx.uav_ids if v != u] for u in ctx.uav_ids}
         index = ctx.index
-        marks = [index[t] for u in ctx.uav_ids if u != uav
-                 for t in (self.goals.get(u), ctx.heading.get(u)) if t is not None and t in index]
-        claimed[marks] = True
-        return claimed
+        i = index.get(at, -1) if at is not None else -1
+        rows = self._rows.get((uav, i)) if i >= 0 else None
+        if rows is None:
+            rows = self._masks(uav, at, i, ctx)
+            if i >= 0:
+                self._rows[(uav, i)] = rows
+        costs, allowed, eligible, denominator = rows
+        claimed = np.zeros(costs.size, dtype=bool)
+        goals, heading = self.goals, ctx.heading
+        others = self._others.get(uav)
+        for u in others if others is not None else [v for v in ctx.uav_ids if v != uav]:
+            t = goals.get(u)
+            if t is not None and (j := index.get(t)) is not None:
+                claimed[j] = True
+            t = heading.get(u)
+            if t is not None and (j := index.get(t)) is not None:
+                claimed[j] = True
+        goal = goals.get(uav)
+        g = index.get(goal, -1) if goal is not None else -1
+        g, step, self.budget_m[uav] = self._decide(
+            ctx.cost_m, costs, ctx.last_visit_s, float(ctx.time_s), allowed, eligible, denominator, claimed, g, i,
+            self.budget_m.get(uav, 0.0), self.slack)
+        ids = ctx.target_ids
+        goals[uav] = ids[g]
+        return ids[step]
 
-    def _banned_mask(self, uav: str, ctx: PatrolContext) -> np.ndarray:
-        key = (uav, ctx.version)
-        mask = self._banned.get(key)
-        if mask is None or mask.size != len(ctx.target_ids):
-            c = ctx.constraints.get(uav)
-            mask = np.zeros(len(ctx.target_ids), dtype=bool)
-            if c is not None:
-                mask[[ctx.index[t] for t in c.no_targets if t in ctx.index]] = True
-            self._banned[key] = mask
-        return mask
-
-    def _new_goal(self, uav: str, at: str | None, ctx: PatrolContext, costs: np.ndarray, claimed: np.ndarray,
-                  idle: np.ndarray) -> str:
-        ok = np.isfinite(costs) & ~self._banned_mask(uav, ctx)
-        if at is not None and at in ctx.index:
-            ok[ctx.index[at]] = False
-        if not ok.any():
-            idx, _ = _allowed(ctx, uav, at)
-            return ctx.target_ids[int(idx[0])]
-        free = ok & ~claimed
-        cand = np.flatnonzero(free if free.any() else ok)
+    def _masks(self, uav: str, at: str | None, i: int,
+               ctx: PatrolContext) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(costs, allowed next, eligible as a goal, distance term) from where ``uav`` is; raises when nothing
+        is allowed."""
+        costs = ctx.costs_from(uav, at)
+        allowed = ctx.allowed_next(uav, at)
+        if not allowed.any():
+            raise ValueError(f"{uav} may not fly to any target from {at or 'its position'}")
+        eligible = np.isfinite(costs)
+        c = ctx.constraints.get(uav)
+        if c is not None:
+            eligible[[ctx.index[t] for t in c.no_targets if t in ctx.index]] = False
+        if i >= 0:
+            eligible[i] = False
         distance = np.maximum(costs, 1e-9)
-        utility = idle / (distance if self.distance_power == 1.0 else distance ** self.distance_power)
-        return ctx.target_ids[_best(cand, -utility, costs)]
-
-    def _step(self, uav: str, at: str | None, ctx: PatrolContext, costs: np.ndarray, goal: int,
-              claimed: np.ndarray, idle: np.ndarray) -> int:
-        """The pathfinder: the most idle unclaimed allowed stop that gets closer to ``goal`` within the budget."""
-        idx, _ = _allowed(ctx, uav, at)
-        to_goal = ctx.cost_m[:, goal]
-        budget = self.budget_m.get(uav, 0.0)
-        c, g = costs[idx], to_goal[idx]
-        on_way = idx[(c + g <= budget + 1e-9) & (g < costs[goal]) & (idx != goal) & ~claimed[idx]]
-        if on_way.size:
-            return _best(on_way, -idle, costs)
-        if goal in idx:
-            return goal
-        return _best(idx, costs + to_goal, costs)
+        denominator = distance if self.distance_power == 1.0 else distance ** self.distance_power
+        return costs, allowed, eligible, np.ascontiguousarray(denominator, dtype=np.float64)

@@ -6,7 +6,7 @@ Three solvers (measured by ``benchmarks/bench_tsp.py``):
   at most 50 trials from LKH's fixed seed, with no time limit. The matrix is scaled to a maximum of
   10⁶ and rounded, and the tour is priced on the real costs. It does not look at the clock, so the same
   matrix gives the same tour every time, however loaded the CPU (``tests/policies/test_tsp.py``). On
-  500 uniform points it is as short as fast-tsp's 0.1 s tour (−0.2 % to +0.0 %) in about 0.5 s.
+  500 uniform points it is as short as fast-tsp's 0.1 s tour (−0.3 % to +0.0 %) in about 0.3 s of CPU.
   LKH itself is free for academic and non-commercial use (its author's terms, shipped by elkai).
 * ``fast_tsp`` (MIT; within 0.2 % of LKH on 500 points in 0.1 s): symmetric integer costs below
   65 536 only, so the matrix is scaled to a maximum of 60 000 and rounded; the tour is then priced on
@@ -179,8 +179,9 @@ def _lkh(c: NDArray[np.float64]) -> list[int]:
     if n < 3 or top <= 0.0:
         return list(range(n))
     scaled = np.rint(c * (_LKH_MAX / top)).astype(np.int64)
-    params = (f"RUNS = 1\nMAX_TRIALS = {min(n, _LKH_TRIALS)}\nSEED = 1\nTRACE_LEVEL = 0\n"
-              "PROBLEM_FILE = :stdin:\n")
+    # half LKH's default ascent period above 200 nodes: 500 points in 0.3 s of CPU, tours as short
+    params = (f"RUNS = 1\nMAX_TRIALS = {min(n, _LKH_TRIALS)}\nINITIAL_PERIOD = {max(n // 4, 100)}\n"
+              "SEED = 1\nTRACE_LEVEL = 0\nPROBLEM_FILE = :stdin:\n")
     rows = "\n".join(" ".join(map(str, row)) for row in scaled.tolist())
     problem = (f"TYPE : TSP\nDIMENSION : {n}\nEDGE_WEIGHT_TYPE : EXPLICIT\nEDGE_WEIGHT_FORMAT : FULL_MATRIX\n"
                f"EDGE_WEIGHT_SECTION\n{rows}\nEOF\n")
