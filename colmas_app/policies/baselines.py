@@ -176,6 +176,7 @@ class HpccPolicy:
         self._version = -1
         self._cost_m: np.ndarray | None = None
         """The context, its version and its cost matrix (a new one while targets move) the rows were made for."""
+        self._cost = np.zeros((0, 0))
         self._others: dict[str, list[str]] = {}
 
     def reset(self, ctx: PatrolContext, seed: np.random.SeedSequence) -> None:
@@ -191,6 +192,7 @@ class HpccPolicy:
     def choose(self, uav: str, at: str | None, ctx: PatrolContext) -> str:
         if ctx is not self._ctx or ctx.version != self._version or ctx.cost_m is not self._cost_m:
             self._rows, self._ctx, self._version, self._cost_m = {}, ctx, ctx.version, ctx.cost_m
+            self._cost = np.array(ctx.cost_m, dtype=np.float64, order="C")  # writable, C order: one signature
             self._others = {u: [v for v in ctx.uav_ids if v != u] for u in ctx.uav_ids}
         index = ctx.index
         i = index.get(at, -1) if at is not None else -1
@@ -213,7 +215,7 @@ class HpccPolicy:
         goal = goals.get(uav)
         g = index.get(goal, -1) if goal is not None else -1
         g, step, self.budget_m[uav] = self._decide(
-            ctx.cost_m, costs, ctx.last_visit_s, float(ctx.time_s), allowed, eligible, denominator, claimed, g, i,
+            self._cost, costs, ctx.last_visit_s, float(ctx.time_s), allowed, eligible, denominator, claimed, g, i,
             self.budget_m.get(uav, 0.0), self.slack)
         ids = ctx.target_ids
         goals[uav] = ids[g]
@@ -223,8 +225,8 @@ class HpccPolicy:
                ctx: PatrolContext) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(costs, allowed next, eligible as a goal, distance term) from where ``uav`` is; raises when nothing
         is allowed."""
-        costs = ctx.costs_from(uav, at)
-        allowed = ctx.allowed_next(uav, at)
+        costs = np.array(ctx.costs_from(uav, at), dtype=np.float64, order="C")  # writable: one signature
+        allowed = np.array(ctx.allowed_next(uav, at), dtype=np.bool_, order="C")
         if not allowed.any():
             raise ValueError(f"{uav} may not fly to any target from {at or 'its position'}")
         eligible = np.isfinite(costs)
