@@ -68,14 +68,15 @@ def test_every_problem_of_a_study_at_once(tmp_path: Path) -> None:
         read_study(study(tmp_path, "scenarios = [", "broken.toml"))
 
 
-def test_a_cell_reports_what_compare_reports(tmp_path: Path) -> None:
-    # 1r5 has 12 nodes: its TSP tours are exact, so the learner's run is reproducible (maps beyond 20 nodes
-    # get fast-tsp's time-limited tours, which vary with the CPU load)
-    s = read_study(study(tmp_path, 'scenarios = ["1r5"]\nstrategies = ["qlearning"]\nseeds = [5]\n'
+@pytest.mark.parametrize("name", ["1r5", "map_a"])
+def test_a_cell_reports_what_compare_reports(tmp_path: Path, name: str) -> None:
+    # 1r5 has 12 nodes, map_a 50: the learner's candidate tour over 50 comes from LKH, which does not look at
+    # the clock, so the cell and the separate run agree figure for figure on a loaded machine too
+    s = read_study(study(tmp_path, f'scenarios = ["{name}"]\nstrategies = ["qlearning"]\nseeds = [5]\n'
                                    'uavs = [3]\nhorizon_s = 600\n'))
     row = run_cell(s.cells[0])
     assert row["status"] == "ok" and row["error"] == "" and row["uavs"] == 3
-    graph = load_map("1r5")
+    graph = load_map(name)
     ref = compare(lambda: graph_space(graph, 3, seed=0), ["qlearning"], seeds=[5], horizon_s=600.0,
                   settings=graph_settings(graph, horizon_s=600.0)).strategies["qlearning"].runs[0]
     for f in FIGURES:
