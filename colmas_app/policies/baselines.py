@@ -202,16 +202,16 @@ class HpccPolicy:
             if i >= 0:
                 self._rows[(uav, i)] = rows
         costs, allowed, eligible, denominator = rows
-        claimed = np.zeros(costs.size, dtype=bool)
+        claimed = bytearray(costs.size)  # the others' goals and headings (a bytearray: cheaper to fill)
         goals, heading = self.goals, ctx.heading
         others = self._others.get(uav)
         for u in others if others is not None else [v for v in ctx.uav_ids if v != uav]:
             t = goals.get(u)
             if t is not None and (j := index.get(t)) is not None:
-                claimed[j] = True
+                claimed[j] = 1
             t = heading.get(u)
             if t is not None and (j := index.get(t)) is not None:
-                claimed[j] = True
+                claimed[j] = 1
         goal = goals.get(uav)
         g = index.get(goal, -1) if goal is not None else -1
         g, step, self.budget_m[uav] = self._decide(

@@ -21,13 +21,13 @@ __all__ = ["decide"]
 
 @numba.njit(cache=True, nogil=True)
 def decide(cost_m: np.ndarray, costs: np.ndarray, last_visit_s: np.ndarray, time_s: float, allowed: np.ndarray,
-           eligible: np.ndarray, denominator: np.ndarray, claimed: np.ndarray, goal: int, at: int,
+           eligible: np.ndarray, denominator: np.ndarray, claimed: bytearray, goal: int, at: int,
            budget_m: float, slack: float) -> tuple[int, int, float]:
     """(goal, next stop, budget left after flying to it) for a UAV at target ``at`` (-1: elsewhere).
 
     ``costs`` are the distances from where it is; ``allowed`` the targets it may fly to next (at least one);
     ``eligible`` those it may take as a goal (reachable, not forbidden, not ``at``); ``denominator`` the
-    distance term of ``I / d**p``; ``claimed`` the others' goals and headings; ``goal`` its current goal
+    distance term of ``I / d**p``; ``claimed`` (non-zero) the others' goals and headings; ``goal`` its current goal
     (-1: none), kept unless it is ``at`` or unreachable, else replaced and the budget set to
     ``(1 + slack)`` × its distance.
     """
