@@ -187,8 +187,10 @@ def _lkh(c: NDArray[np.float64]) -> list[int]:
                f"EDGE_WEIGHT_SECTION\n{rows}\nEOF\n")
     assert _ELKAI is not None
     with _LKH_LOCK:
-        tour = _ELKAI.solve_problem(params, problem)  # 1-based, each node once
-    return [int(i) - 1 for i in tour]
+        tour = [int(i) - 1 for i in _ELKAI.solve_problem(params, problem)]  # LKH numbers nodes from 1
+    if sorted(tour) != list(range(n)):
+        raise RuntimeError(f"LKH returned a tour that is not a permutation of the {n} nodes: {tour[:20]}")
+    return tour
 
 
 def _fast_tsp(c: NDArray[np.float64], time_limit_s: float) -> list[int]:
