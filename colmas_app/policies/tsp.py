@@ -2,12 +2,14 @@
 
 Three solvers (measured by ``benchmarks/bench_tsp.py``):
 
-* ``lkh`` (the default for symmetric costs): Helsgaun's LKH-3 through the ``elkai`` package, one run of
+* ``lkh`` (the default for symmetric costs when the ``lkh`` extra is installed): Helsgaun's LKH-3 through
+  the ``elkai`` package, one run of
   at most 50 trials from LKH's fixed seed, with no time limit. The matrix is scaled to a maximum of
   10⁶ and rounded, and the tour is priced on the real costs. It does not look at the clock, so the same
   matrix gives the same tour every time, however loaded the CPU (``tests/policies/test_tsp.py``). On
   500 uniform points it is as short as fast-tsp's 0.1 s tour (−0.3 % to +0.0 %) in about 0.3 s of CPU.
-  LKH itself is free for academic and non-commercial use (its author's terms, shipped by elkai).
+  LKH itself is free for academic and non-commercial use only (its author's terms, shipped by elkai),
+  so it is an opt-in extra (``pip install -e '.[lkh]'``), never a core dependency of this MIT project.
 * ``fast_tsp`` (MIT; within 0.2 % of LKH on 500 points in 0.1 s): symmetric integer costs below
   65 536 only, so the matrix is scaled to a maximum of 60 000 and rounded; the tour is then priced on
   the real costs. It has no seed and searches for ``time_limit_s`` of wall-clock time, so above 20
