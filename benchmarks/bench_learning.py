@@ -1,9 +1,8 @@
 """Benchmark the learner on the 25-target / 5-UAV scenario (paper §6): speed, convergence, quality.
 
-Prints, for the paper's learner, the default (``colmas``) learner and the rule "most idle candidate no
-other UAV heads to", each run through the Engine until its patterns converge (or the horizon), the
-learners once on the compiled fast-forward path (``+ff``, :mod:`colmas_app.engine.fast_forward`) and
-once on the plain loop:
+Prints, for the paper's learner and the default (``colmas``) learner, each run through the Engine until
+its patterns converge (or the horizon), once on the compiled fast-forward path (``+ff``,
+:mod:`colmas_app.engine.fast_forward`) and once on the plain loop:
   - engine decisions per second and simulated seconds per wall second (convergence checked every 10⁴ s);
   - wall time (and simulated time) to convergence (``tracker.converged()``);
   - steady-state idleness per target (last half of the run) ÷ the cyclic reference L/(2nv),
@@ -15,7 +14,7 @@ and the policy's share per decision against a trivial "next on the tour" policy 
 a plain dt = 1 s stepping loop with the default learner (simulated seconds per wall second), a cProfile
 of the engine, and with ``--layouts N`` the lean-loop ratio on N seeded random layouts.
 
-    python benchmarks/bench_learning.py [--horizon 1e6] [--layouts 0] [--profile] [--compile]
+    python benchmarks/bench_learning.py [--horizon 1e6] [--layouts 0] [--profile] [--compile] [--speed-only]
 
 Uses scenarios/paper_25targets_5uavs.geojson when present, else builds the same kind of scenario on
 the default terrain (targets and starts from a seeded RNG in a 10 km square around its centre).
@@ -43,7 +42,7 @@ from colmas_app.engine import fast_forward
 from colmas_app.engine.engine import Engine
 from colmas_app.experiments.plans import cyclic_reference_s, evaluate_patterns
 from colmas_app.policies.base import PatrolContext, Policy, UavConstraints
-from colmas_app.policies.qlearning import MostIdleCandidatePolicy, QLearningPolicy, shared_tour
+from colmas_app.policies.qlearning import QLearningPolicy, shared_tour
 from colmas_app.scenario.model import LearningSettings, Scenario, Settings, SimulationSettings, Target, Uav
 from colmas_app.terrain import default_terrain
 from colmas_app.world.load import build_world, open_scenario
@@ -120,17 +119,19 @@ def raw_speed(world: World, horizon_s: float, load_s: float, repeats: int = 3) -
     for fast in (True, False):
         if fast and not fast_forward.available():
             continue
-        rates, walls = [], []
+        rates, walls, cpus = [], [], []
         for _ in range(repeats if fast else 1):
             gc.collect()
             engine = Engine(world, QLearningPolicy())
             engine.fast_forward = fast
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             engine.run(horizon_s)
             walls.append(time.perf_counter() - t0)
-            rates.append(engine.decisions / walls[-1])
-        print(f"  {'fast path' if fast else 'plain loop':10s} {float(np.median(rates)):11,.0f} dec/s "
-              f"({engine.decisions:,} decisions in {float(np.median(walls)):.2f} s"
+            cpus.append(time.process_time() - c0)
+            rates.append(engine.decisions / cpus[-1])
+        print(f"  {'fast path' if fast else 'plain loop':10s} {float(np.median(rates)):11,.0f} dec per CPU s "
+              f"({engine.decisions:,} decisions in {float(np.median(cpus)):.2f} CPU s, "
+              f"{float(np.median(walls)):.2f} s wall"
               f"{f'; {len(rates)} runs: ' + ' '.join(f'{r:,.0f}' for r in rates) if len(rates) > 1 else ''})")
     print(f"  first compiled call in this process (compile or cache load): {load_s:.2f} s")
 
@@ -248,6 +249,8 @@ def main() -> None:
     ap.add_argument("--horizon", type=float, default=1e6, help="simulated seconds per run (cap) [s]")
     ap.add_argument("--layouts", type=int, default=0, help="also the lean-loop ratio on this many random layouts")
     ap.add_argument("--profile", action="store_true", help="print a cProfile of one engine run (each path)")
+    ap.add_argument("--speed-only", action="store_true",
+                    help="only the engine's raw speed (decisions per CPU second, both paths)")
     ap.add_argument("--compile", action="store_true",
                     help="also time a compile of the fast path from an empty numba cache (subprocess)")
     args = ap.parse_args()
@@ -259,13 +262,15 @@ def main() -> None:
     reference = cyclic_reference_s(cost, n, speed)
     print(f"{world.scenario.settings.name or 'scenario'}: {len(world.target_ids)} targets, {n} UAVs at {speed:g} m/s; "
           f"cyclic reference L/(2nv) = {reference:.1f} s")
+    load_s = first_fast_call_s(world)
+    if args.speed_only:
+        raw_speed(world, args.horizon, load_s)
+        return
     print(f"  {'strategy':22s} {'dec/s':>9s} {'sim-s/wall-s':>12s}   {'to convergence':23s} {'online':>7s} "
           f"{'plan':>7s}   pattern sizes")
-    load_s = first_fast_call_s(world)
     runs: list[tuple[Policy, bool]] = [(QLearningPolicy(LearningSettings(learner="paper")), True),
                                        (QLearningPolicy(LearningSettings(learner="paper")), False),
-                                       (QLearningPolicy(), True), (QLearningPolicy(), False),
-                                       (MostIdleCandidatePolicy(), False)]
+                                       (QLearningPolicy(), True), (QLearningPolicy(), False)]
     for policy, fast in runs:
         engine_run(world, policy, args.horizon, reference, fast=fast)
     raw_speed(world, args.horizon, load_s)
@@ -277,7 +282,7 @@ def main() -> None:
     speeds = {u: s.speed_mps for u, s in world.uavs.items()}
     print("lean event loop over the same costs (no paths, no ledger, no tracker):")
     base_dec, base_wall, _ = lean_loop(TourNext(), lean_context(cost, start_cost, speeds), args.horizon)
-    for policy in (QLearningPolicy(), QLearningPolicy(LearningSettings(learner="paper")), MostIdleCandidatePolicy()):
+    for policy in (QLearningPolicy(), QLearningPolicy(LearningSettings(learner="paper"))):
         dec, wall, idle = lean_loop(policy, lean_context(cost, start_cost, speeds), args.horizon)
         share = (wall / dec - base_wall / base_dec) * 1e6
         print(f"  {policy.name:22s} {dec / wall:9,.0f} dec/s, {args.horizon / wall:11,.0f} sim-s/wall-s, "
@@ -302,7 +307,7 @@ def main() -> None:
 
     if args.layouts:
         print(f"lean loop on {args.layouts} random layouts (straight flight), ratio to cyclic:")
-        for policy_of in (lambda: QLearningPolicy(), lambda: MostIdleCandidatePolicy()):
+        for policy_of in (lambda: QLearningPolicy(),):
             ratios = []
             for seed in range(args.layouts):
                 rng = np.random.default_rng(seed)

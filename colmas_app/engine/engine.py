@@ -146,6 +146,16 @@ class Engine:
         return self.advance() if advance else None
 
     @property
+    def compiled_decisions(self) -> int:
+        """Decisions the compiled path has made in this run (0 while it has not run)."""
+        return 0 if self._fast is None else self._fast.decisions
+
+    @property
+    def compiled_calls(self) -> int:
+        """Compiled calls the compiled path has made in this run."""
+        return 0 if self._fast is None else self._fast.batches
+
+    @property
     def pending(self) -> Decision | None:
         """The decision point waiting for :meth:`act`, if any."""
         return self._pending

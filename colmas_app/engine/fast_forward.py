@@ -1,14 +1,15 @@
 """Fast-forward through static stretches: many arrivals in one compiled (numba) call, then written back.
 
-While nothing moves, no timed event falls inside the stretch and the policy offers a kernel
-(:meth:`colmas_app.policies.qlearning.QLearningPolicy.fast_kernel`), the engine's event loop
-(arrival → ledger visit → pattern record → learner decision → next leg) runs on arrays: per-UAV
-target-to-target leg times, lengths and danger-zone crossings of the cached paths, the learner's
-candidate rows and Q tables, last-visit times and each UAV's current leg. Afterwards the Python objects
-get the results exactly as the slow path would have left them: ledger events in time order, the
-pattern tracker's histories and checks, Q tables, exploration levels and random-number blocks,
-distances, crossings, ``engine.visits``, legs and the heap. Floating-point operations are written in
-the slow path's order, so both paths give the same visits bit for bit (tests/engine/test_fast_forward.py).
+While nothing moves, no timed event falls inside the stretch and the policy gives its state as arrays
+(:meth:`colmas_app.policies.qlearning.QLearningPolicy.to_arrays`), the engine's event loop
+(arrival → ledger visit → pattern record → learner decision → next leg) runs compiled
+(:mod:`colmas_app.engine.fast_kernel`, a driver over the same step functions the plain loop calls) on
+arrays: per-UAV target-to-target leg times, lengths and danger-zone crossings of the cached paths, the
+learner's arrays, last-visit times and each UAV's current leg. Afterwards the Python objects get the
+results through their public state: the ledger's :meth:`~colmas_app.evaluation.idleness.IdlenessLedger.extend_visits`,
+the tracker's tracks, the learner's ``from_arrays``, the explorers' positions in their blocks, distances,
+crossings, ``engine.visits``, legs and the heap. The steps being the same functions, both paths give the
+same visits bit for bit (tests/engine/test_fast_forward.py).
 
 Without numba, or when anything else holds (a ``stop`` callback, ``on_visit``, ``check_choices``, a policy
 without a kernel, an unsynchronised learner), :meth:`FastForward.advance` does nothing and the slow
@@ -19,7 +20,6 @@ from __future__ import annotations
 
 import gc
 from collections import deque
-from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
 import numpy as np
@@ -28,7 +28,7 @@ from colmas_app.engine.engine import MIN_LEG_S, Leg, Visit
 from colmas_app.engine.fast_kernel import CHUNK, FLOAT_STATE, INT_STATE, NUMBA, run_kernel
 from colmas_app.engine.rewards import ColmasReward, TeamReward
 from colmas_app.evaluation.patterns import Cycle, Track
-from colmas_app.policies.exploration import BLOCK, Explorer
+from colmas_app.policies.exploration import Explorer
 
 if TYPE_CHECKING:
     from colmas_app.engine.engine import Engine
@@ -39,15 +39,17 @@ __all__ = ["FastForward", "FastPolicy", "available"]
 
 @runtime_checkable
 class FastPolicy(Protocol):
-    """A policy with a compiled mirror here (today :class:`~colmas_app.policies.qlearning.QLearningPolicy`)."""
+    """A policy whose steps the compiled loop runs (today :class:`~colmas_app.policies.qlearning.QLearningPolicy`),
+    with its state as arrays."""
 
-    def fast_kernel(self, ctx: Any) -> LearnerArrays | None: ...
+    def to_arrays(self, ctx: Any) -> LearnerArrays | None: ...
 
-    def fast_store(self, arrays: LearnerArrays) -> None: ...
+    def from_arrays(self, arrays: LearnerArrays) -> None: ...
 
 
 _NATIVE_REWARD = (ColmasReward, TeamReward)
-"""The reward the compiled mirror computes for each learner design (``LearnerArrays.design``)."""
+"""The reward the compiled loop computes (with the reward's own step) for each learner design
+(``LearnerArrays.design``)."""
 
 
 def available() -> bool:
@@ -81,58 +83,41 @@ class _Pairs:
         self.finite = bool(np.isfinite(self.time).all())
 
 
-class _Uniforms:
-    """Each UAV's exploration draws: its current block, then more blocks drawn from its generator on demand.
-
-    Afterwards every explorer holds the block (and position) it would hold after the same decisions made one
-    by one, and its generator the state right after drawing that block.
-    """
+class _Draws:
+    """The explorers' unused draws as one array (a row per UAV). When the compiled loop needs more for a UAV,
+    its explorer refills itself (:meth:`~colmas_app.policies.exploration.Explorer.refill`, as on the plain
+    loop); afterwards each explorer's position in its block is where the compiled loop left it."""
 
     def __init__(self, explorers: list[Explorer], cached: dict[int, tuple[list[float], np.ndarray]]) -> None:
         self.explorers = explorers
-        self.first: list[np.ndarray] = []
-        for e in explorers:
-            hit = cached.get(id(e))
-            if hit is None or hit[0] is not e.block:
-                hit = cached[id(e)] = (e.block, np.array(e.block, dtype=float))
-            self.first.append(hit[1])
         self.cached = cached
-        self.blocks: list[list[np.ndarray]] = [[] for _ in explorers]
-        self.states: list[list[Mapping[str, Any]]] = [[] for _ in explorers]
-        self.start: list[Mapping[str, Any] | None] = [None] * len(explorers)
+        """Each explorer's block as an array, kept while the block is the same list."""
         self.pos = np.array([e.used for e in explorers], dtype=np.int64)
         self._pack()
 
+    def _row(self, e: Explorer) -> np.ndarray:
+        hit = self.cached.get(id(e))
+        if hit is None or hit[0] is not e.block:
+            hit = self.cached[id(e)] = (e.block, np.array(e.block, dtype=float))
+        return hit[1]
+
     def _pack(self) -> None:
-        rows = [np.concatenate([f, *b]) if b else f for f, b in zip(self.first, self.blocks, strict=True)]
+        rows = [self._row(e) for e in self.explorers]
         self.length = np.array([r.size for r in rows], dtype=np.int64)
         self.buf = np.zeros((len(rows), max(1, int(self.length.max()))))
         for u, r in enumerate(rows):
             self.buf[u, : r.size] = r
 
     def grow(self, u: int) -> None:
-        rng = self.explorers[u].rng
-        if self.start[u] is None:
-            self.start[u] = rng.bit_generator.state
-        self.blocks[u].append(rng.random(BLOCK))
-        self.states[u].append(rng.bit_generator.state)
+        e = self.explorers[u]
+        e.used = int(self.pos[u])
+        e.refill()
+        self.pos[u] = e.used
         self._pack()
 
     def store(self) -> None:
         for u, e in enumerate(self.explorers):
-            first = self.first[u].size
-            used = int(self.pos[u])
-            start = self.start[u]
-            if used <= first:
-                e.used = used
-                if start is not None:
-                    e.rng.bit_generator.state = start
-                continue
-            b = -(-(used - first) // BLOCK) - 1
-            e.block = self.blocks[u][b].tolist()
-            e.used = used - first - b * BLOCK
-            e.rng.bit_generator.state = self.states[u][b]
-            self.cached[id(e)] = (e.block, self.blocks[u][b])
+            e.used = int(self.pos[u])
 
 
 class _Symbols:
@@ -189,8 +174,8 @@ class FastForward:
                 return None
         if set(e.ledger.target_ids) != set(ctx.target_ids) or len(e.ledger.target_ids) != len(ctx.target_ids):
             return None
-        arrays = e.policy.fast_kernel(ctx)
-        if arrays is None or arrays.rule < 0 or type(e.reward) is not _NATIVE_REWARD[arrays.design]:
+        arrays = e.policy.to_arrays(ctx)
+        if arrays is None or type(e.reward) is not _NATIVE_REWARD[arrays.design]:
             return None
         return arrays if self._pairs_for(arrays).finite else None
 
@@ -244,7 +229,7 @@ class FastForward:
                 sup[u] = track.current.support
         tparams = np.array([tracker.check_every, window, tracker.min_repeats], dtype=np.int64)
 
-        uniforms = _Uniforms(arrays.explorers, self._buffers)
+        draws = _Draws(arrays.explorers, self._buffers)
         out_t = np.empty(CHUNK)
         out_f = np.empty((CHUNK, 2))
         out_i = np.empty((CHUNK, 2), dtype=np.int64)
@@ -255,17 +240,17 @@ class FastForward:
                 pairs.time, pairs.length, pairs.danger, led_last, ctx_last,
                 arrays.design, arrays.rule, arrays.params, arrays.ncand, arrays.cand, arrays.travel, arrays.legs_s,
                 arrays.q, arrays.has_q, arrays.new_q, arrays.counts, arrays.mine, arrays.last, arrays.prev,
-                arrays.prev_f, arrays.explore, uniforms.buf, uniforms.pos, uniforms.length,
+                arrays.prev_f, arrays.explore, draws.buf, draws.pos, draws.length,
                 hist, tint, cyc, sup, symbols.rank, tparams, tracker.threshold, out_t, out_f, out_i)
             if status != 2:
                 break
-            uniforms.grow(who)
+            draws.grow(who)
         self.batches += 1
         if done == 0:
             return 0
-        uniforms.store()
+        draws.store()
         assert isinstance(e.policy, FastPolicy)
-        e.policy.fast_store(arrays)
+        e.policy.from_arrays(arrays)
         self._store_ledger(out_t[:done], out_f[:done], out_i[:done], uavs, fstate)
         self._store_tracker(out_i[:done], uavs, symbols, hist, tint, cyc, sup)
         self._store_engine(done, out_t[:done], out_i[:done], uavs, cur_tgt, cur_f, cur_i, dist, danger,
@@ -274,7 +259,7 @@ class FastForward:
         return done
 
     def _store_rewards(self, arrays: LearnerArrays, uavs: list[str], seq_before: list[int]) -> None:
-        """The engine's reward book-keeping as the decisions of the stretch left it (the compiled mirror
+        """The engine's reward book-keeping as the decisions of the stretch left it (the compiled loop
         computed the same rewards from the learner's copy of it)."""
         e = self.engine
         state = e.reward_state

@@ -31,8 +31,21 @@ import numpy as np
 from colmas_app.policies.base import PatrolContext
 from colmas_app.policies.scales import TERRITORY_WEIGHT, TRAVEL_WEIGHT, reward_scales
 
-__all__ = ["REWARDS", "ColmasReward", "Reward", "RewardBook", "TeamReward", "Transition", "make_reward",
-           "register_reward"]
+__all__ = ["REWARDS", "ColmasReward", "Reward", "RewardBook", "TeamReward", "Transition", "colmas_reward",
+           "make_reward", "register_reward", "team_reward"]
+
+
+def team_reward(integral_delta: float, horizon_s: float, scale: float) -> float:
+    """The ``team`` reward of a leg over which ∫I dt grew by ``integral_delta`` (a plain function: the
+    engine's compiled path compiles it as it is)."""
+    return -(integral_delta / horizon_s) / scale
+
+
+def colmas_reward(found_s: float, leg_s: float, own: bool, travel: float, inv_scale: float) -> float:
+    """The ``colmas`` reward of a leg of ``leg_s`` that found idleness ``found_s`` (``own``: this UAV was the
+    target's last visitor; ``travel``: κ), a plain function like :func:`team_reward`."""
+    gain = found_s - leg_s
+    return ((gain + TERRITORY_WEIGHT * gain if own else gain) - travel * leg_s) * inv_scale
 
 
 class Transition(NamedTuple):
@@ -102,7 +115,7 @@ class TeamReward:
         self.scale = len(ctx.target_ids) * 0.5 * idle_s * leg_s / max(ctx.horizon_s, 1e-9)
 
     def __call__(self, t: Transition, ctx: PatrolContext) -> float:
-        return -(t.integral_delta / ctx.horizon_s) / self.scale
+        return team_reward(t.integral_delta, ctx.horizon_s, self.scale)
 
 
 @register_reward("colmas")
@@ -119,8 +132,7 @@ class ColmasReward:
         self.travel = TRAVEL_WEIGHT * len(ctx.target_ids) / max(1, len(ctx.uav_ids))
 
     def __call__(self, t: Transition, ctx: PatrolContext) -> float:
-        gain = t.found_s - t.leg_s
-        return ((gain + TERRITORY_WEIGHT * gain if t.own else gain) - self.travel * t.leg_s) * self.inv_scale
+        return colmas_reward(t.found_s, t.leg_s, t.own, self.travel, self.inv_scale)
 
 
 class RewardBook:

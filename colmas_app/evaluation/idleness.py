@@ -31,7 +31,29 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-__all__ = ["IdlenessLedger", "IdlenessSummary", "TargetStats", "idleness_series"]
+__all__ = ["IdlenessLedger", "IdlenessSummary", "TargetStats", "advance_running", "idleness_series",
+           "running_integral", "visit_value"]
+
+
+def advance_running(now_s: float, value: float, area: float, count: float, t_s: float) -> tuple[float, float]:
+    """(I(t), ∫I dt up to t) from the state (I, ∫I dt) at ``now_s`` with ``count`` targets and no event between.
+
+    This and :func:`visit_value` are the ledger's steps, plain functions over numbers that the engine's
+    compiled path (:mod:`colmas_app.engine.fast_kernel`) compiles as they are."""
+    dt = t_s - now_s
+    return value + count * dt, area + value * dt + 0.5 * count * dt * dt
+
+
+def running_integral(now_s: float, value: float, area: float, count: float, t_s: float) -> float:
+    """∫I dt up to ``t_s`` ≥ ``now_s`` from the state at ``now_s`` (the area part of :func:`advance_running`)."""
+    dt = t_s - now_s
+    return area + value * dt + 0.5 * count * dt * dt
+
+
+def visit_value(value: float, t_s: float, last_s: float) -> float:
+    """I(t) right after a visit at ``t_s`` of a target last visited at ``last_s`` (I(t) before: ``value``)."""
+    v = value - (t_s - last_s)
+    return v if not v < 0.0 else 0.0
 
 
 @dataclass(frozen=True)
@@ -133,7 +155,7 @@ class IdlenessLedger:
         t = self._advance(t_s)
         if target_id not in self._last:
             raise ValueError(f"visit of target {target_id!r} at t = {t} s, which does not exist then")
-        self._value = max(self._value - (t - self._last[target_id]), 0.0)
+        self._value = visit_value(self._value, t, self._last[target_id])
         self._last[target_id] = t
         self._visits[target_id].append(t)
         self._visit_uav.append(uav_id)
@@ -153,7 +175,7 @@ class IdlenessLedger:
         t = self._advance(t_s)
         if target_id not in self._last:
             raise ValueError(f"cannot remove target {target_id!r} at t = {t} s: it does not exist then")
-        self._value = max(self._value - (t - self._last.pop(target_id)), 0.0)
+        self._value = visit_value(self._value, t, self._last.pop(target_id))
         self._lives[target_id][-1][1] = t
         self._log()
 
@@ -199,9 +221,7 @@ class IdlenessLedger:
         t = float(t_s)
         if not t >= self._now:  # also refuses NaN
             raise ValueError(f"event at t = {t} s is before the previous event (t = {self._now} s)")
-        dt = t - self._now
-        self._area += self._value * dt + 0.5 * len(self._last) * dt * dt
-        self._value += len(self._last) * dt
+        self._value, self._area = advance_running(self._now, self._value, self._area, len(self._last), t)
         self._now = t
         return t
 
@@ -272,8 +292,7 @@ class IdlenessLedger:
     def integral(self, t_s: float) -> float:
         """∫_{t0}^{t} I(u) du, exact. ``t_s`` may lie in the past or after the latest event."""
         if t_s >= self._now:
-            dt = t_s - self._now
-            return float(self._area + self._value * dt + 0.5 * len(self._last) * dt * dt)
+            return float(running_integral(self._now, self._value, self._area, len(self._last), t_s))
         return float(self._series(np.asarray([t_s], dtype=np.float64))[1][0])
 
     def _check_time(self, t_s: float) -> float:
@@ -287,11 +306,10 @@ class IdlenessLedger:
             raise ValueError(f"times before the start of the ledger (t0 = {self.t0_s} s)")
         ev_t = np.frombuffer(self._ev_t, dtype=np.float64)
         k = np.searchsorted(ev_t, times, side="right") - 1
-        dt = times - ev_t[k]
         count = np.frombuffer(self._ev_count, dtype=np.float64)[k]
         value = np.frombuffer(self._ev_value, dtype=np.float64)[k]
         area = np.frombuffer(self._ev_area, dtype=np.float64)[k]
-        return value + count * dt, area + value * dt + 0.5 * count * dt * dt
+        return advance_running(ev_t[k], value, area, count, times)  # type: ignore[arg-type,return-value]
 
     # -- summaries ------------------------------------------------------------------------------
 

@@ -23,13 +23,16 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, MutableSequence, Sequence
 from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
 
 from colmas_app.evaluation.idleness import IdlenessLedger, IdlenessSummary
+
+Ints = MutableSequence[int]
+"""A list or an integer numpy array (:func:`periodic_cycle` runs on both)."""
 
 __all__ = [
     "Cycle",
@@ -40,6 +43,7 @@ __all__ = [
     "cycle_schedule",
     "evaluate_cyclic_plans",
     "extract_cycle",
+    "periodic_cycle",
 ]
 
 
@@ -90,29 +94,104 @@ def extract_cycle(
     if n < min_repeats:
         return None
     index: dict[str, int] = {}
-    codes = np.fromiter((index.setdefault(t, len(index)) for t in recent), dtype=np.int64, count=n)
+    codes = [index.setdefault(t, len(index)) for t in recent]
     symbols = list(index)
     k = len(symbols)
-    newest_first = codes[::-1]
-    position = np.arange(n)
-    p_max = n // min_repeats
-    # Cheap necessary condition: each position off its phase's target breaks at most two lag-p pairs,
-    # so a period scoring ``threshold`` has at least (n − p) − 2(1 − threshold)·n equal lag-p pairs.
-    i, j = np.nonzero(np.triu(codes[:, None] == codes[None, :], 1))
-    lag_matches = np.bincount(j - i, minlength=n)[1 : p_max + 1]
-    lags = np.arange(1, p_max + 1)
-    candidates = lags[lag_matches >= (n - lags) - 2.0 * (1.0 - threshold) * n - 1e-9]
-    for p in candidates.tolist():
-        counts = np.bincount((position % p) * k + newest_first, minlength=p * k).reshape(p, k)
-        best = counts.max(axis=1)
-        support = float(best.sum()) / n
-        if support >= threshold:
-            latest = newest_first[:p]
-            # ties go to the most recent target of the phase, so a fresh pattern wins over an old one
-            modes = np.where(counts[np.arange(p), latest] == best, latest, counts.argmax(axis=1))
-            walk = [symbols[c] for c in modes[::-1].tolist()]
-            return Cycle(canonical_cycle(walk), support, "periodic")
+    rank = [0] * k
+    for r, c in enumerate(sorted(range(k), key=symbols.__getitem__)):
+        rank[c] = r
+    found = [0] * n
+    p, support = periodic_cycle(codes, n, min_repeats, threshold, rank, [-1] * k, [0] * n, [0] * n,
+                                [0] * ((n // min_repeats) * k + 1), [0] * n, [0] * n, [0] * n, found)
+    if p:
+        return Cycle(tuple(symbols[c] for c in found[:p]), support, "periodic")
     return _frequent_loop(recent, min_repeats) if fallback else None
+
+
+def periodic_cycle(recent: Ints, n: int, min_repeats: int, threshold: float, rank: Ints, code_of: Ints, syms: Ints,
+                   codes: Ints, cnt: Ints, best: Ints, modes: Ints, walk: Ints, found: Ints) -> tuple[int, float]:
+    """The periodic search of :func:`extract_cycle` over the integer symbols ``recent[:n]``: (length, support)
+    of the canonical cycle written to ``found`` (length 0: none).
+
+    ``rank[s]``: the order of symbol s as a target id (the canonical rotation starts at the smallest);
+    ``code_of`` (one per symbol) must be all -1 and is left so; the rest is scratch space: ``cnt`` for
+    ``(n // min_repeats)·k`` counts (k distinct symbols), the others for ``n`` numbers. Plain Python over
+    lists or arrays: :func:`extract_cycle` calls it, and the engine's compiled path compiles it as it is.
+    """
+    if n < min_repeats:
+        return 0, 0.0
+    k = 0
+    for x in range(n):
+        s = recent[x]
+        if code_of[s] < 0:
+            code_of[s] = k
+            syms[k] = s
+            k += 1
+        codes[x] = code_of[s]
+    for c in range(k):
+        code_of[syms[c]] = -1
+    slack = 2.0 * (1.0 - threshold) * n
+    for p in range(1, n // min_repeats + 1):
+        need = (n - p) - slack - 1e-9
+        lag = 0
+        misses = 0
+        for x in range(n - p):
+            if codes[x] == codes[x + p]:
+                lag += 1
+            else:
+                misses += 1
+                if not (n - p) - misses >= need:  # even a perfect rest could not pass: same outcome, sooner
+                    break
+        if not lag >= need:
+            continue
+        for x in range(p * k):
+            cnt[x] = 0
+        for x in range(n):
+            cnt[(x % p) * k + codes[n - 1 - x]] += 1
+        covered = 0
+        for r in range(p):
+            b = 0
+            for c in range(k):
+                if cnt[r * k + c] > b:
+                    b = cnt[r * k + c]
+            best[r] = b
+            covered += b
+        support = float(covered) / n
+        if not support >= threshold:
+            continue
+        for r in range(p):
+            latest = codes[n - 1 - r]
+            if cnt[r * k + latest] == best[r]:
+                modes[r] = latest
+            else:
+                arg = 0
+                for c in range(1, k):
+                    if cnt[r * k + c] > cnt[r * k + arg]:
+                        arg = c
+                modes[r] = arg
+        for x in range(p):
+            walk[x] = syms[modes[p - 1 - x]]
+        start = -1
+        low = rank[walk[0]]
+        for x in range(1, p):
+            if rank[walk[x]] < low:
+                low = rank[walk[x]]
+        for s in range(p):
+            if rank[walk[s]] != low:
+                continue
+            if start < 0:
+                start = s
+                continue
+            for d in range(p):
+                a, b = rank[walk[(s + d) % p]], rank[walk[(start + d) % p]]
+                if a != b:
+                    if a < b:
+                        start = s
+                    break
+        for x in range(p):
+            found[x] = walk[(start + x) % p]
+        return p, support
+    return 0, 0.0
 
 
 def _frequent_loop(recent: list[str], min_repeats: int) -> Cycle | None:

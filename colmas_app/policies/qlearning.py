@@ -32,6 +32,8 @@ transition is computed by the environment (:mod:`colmas_app.engine.rewards`) and
 
 from __future__ import annotations
 
+import math
+from collections.abc import MutableSequence, Sequence
 from dataclasses import dataclass, field
 from typing import get_args
 
@@ -49,8 +51,11 @@ __all__ = [
     "TERRITORY_WEIGHT",
     "TRAVEL_WEIGHT",
     "LearnerArrays",
-    "MostIdleCandidatePolicy",
     "QLearningPolicy",
+    "colmas_td",
+    "colmas_values",
+    "paper_td",
+    "row_max",
     "reward_scales",
     "shared_tour",
 ]
@@ -63,6 +68,49 @@ differ by ~0.1 S, and at the default floor (0.02) a unit of 1 kept small territo
 (never converged in 3·10⁶ s on paper_25targets_5uavs); 0.1 converges there in ~10⁶ s."""
 
 State = tuple[str, ...]
+
+
+def colmas_values(t_s: float, n: int, cand: Sequence[int], travel: Sequence[float], last: Sequence[float],
+                  mine: Sequence[float], busy: Sequence[bool], q: Sequence[float], inv_scale: float,
+                  prior: MutableSequence[float], total: MutableSequence[float]) -> float:
+    """The ``colmas`` step at time ``t_s``: for each of the ``n`` actions (target ``cand[p]``, priced
+    ``travel[p]`` = κ·leg) its prior h into ``prior`` and h + Q̃ (less :data:`BUSY_PENALTY` when ``busy[p]``:
+    another UAV heads there) into ``total``; returns max(total). ``last``/``mine``: last visits by anyone /
+    by this UAV, per target.
+
+    This, :func:`colmas_td` and :func:`paper_td` are the learner's steps, plain functions over numbers and
+    sequences (lists here, arrays in the engine's compiled path, which compiles them as they are)."""
+    top = -math.inf
+    for p in range(n):
+        j = cand[p]
+        seen = last[j]
+        idle = t_s - seen
+        h = ((idle + TERRITORY_WEIGHT * idle if mine[j] == seen else idle) - travel[p]) * inv_scale
+        prior[p] = h
+        v = h + q[p] - BUSY_PENALTY if busy[p] else h + q[p]
+        total[p] = v
+        if p == 0 or v > top:
+            top = v
+    return top
+
+
+def colmas_td(q: float, reward: float, top: float, prior: float, alpha: float, gamma: float) -> float:
+    """Q̃(s,a) after the TD step r + γ max Q(s',·) − Q(s,a), with Q(s,a) = ``prior`` + ``q``."""
+    return q + alpha * (reward + gamma * top - prior - q)
+
+
+def paper_td(q: float, reward: float, top: float, alpha: float, gamma: float) -> float:
+    """Q(s,a) ← (1−α)Q(s,a) + α(r + γ max Q(s',·)) (the paper's update)."""
+    return (1.0 - alpha) * q + alpha * (reward + gamma * top)
+
+
+def row_max(values: Sequence[float], n: int) -> float:
+    """max(values[:n]) (n ≥ 1)."""
+    top = values[0]
+    for p in range(1, n):
+        if values[p] > top:
+            top = values[p]
+    return top
 
 
 def shared_tour(cost_m: np.ndarray) -> list[int]:
@@ -86,8 +134,8 @@ class _Agent:
     cands: tuple[tuple[int, ...], ...] = ()
     cand_ids: tuple[tuple[str, ...], ...] = ()
     legs_s: tuple[tuple[float, ...], ...] = ()
-    rows: tuple[tuple[tuple[int, str, float], ...], ...] = ()
-    """Per target, per candidate: (index, id, κ·leg time), packed for the hot path."""
+    travel: tuple[tuple[float, ...], ...] = ()
+    """Per target, per candidate: κ·leg time, the price of the leg in seconds of idleness."""
     q: dict[State, list[float]] = field(default_factory=dict)
     mine: dict[str, float] = field(default_factory=dict)
     """When this UAV last visited each target (its own memory), by id: kept across world changes."""
@@ -104,17 +152,19 @@ class _Agent:
 class LearnerArrays:
     """A :class:`QLearningPolicy`'s state as arrays, for a compiled stretch of decisions.
 
-    Made by :meth:`QLearningPolicy.fast_kernel`, changed in place by the compiled mirror of
-    :meth:`QLearningPolicy.choose` (:mod:`colmas_app.engine.fast_kernel`), stored back by
-    :meth:`QLearningPolicy.fast_store`. Indices: UAV ``u`` in ``ctx.uav_ids`` order, target ``i``, action ``p``.
+    Made by :meth:`QLearningPolicy.to_arrays`, changed in place by the compiled path
+    (:mod:`colmas_app.engine.fast_kernel`, which calls the same steps as :meth:`QLearningPolicy.choose`:
+    :func:`colmas_values`, :func:`colmas_td`, :func:`paper_td` and the explorer's
+    :func:`~colmas_app.policies.exploration.select_action`), taken back by :meth:`QLearningPolicy.from_arrays`.
+    Indices: UAV ``u`` in ``ctx.uav_ids`` order, target ``i``, action ``p``.
     """
 
     design: int
     """0: ``colmas``, 1: ``paper``."""
     rule: int
-    """0: greedy, 1: ε-greedy, 2: softmax."""
+    """The explorers' rule (:data:`~colmas_app.policies.exploration.RULES`)."""
     params: np.ndarray
-    """α, γ, Q₀, 1/S, κ, b, busy penalty, the paper's reward scale, T."""
+    """α, γ, Q₀, 1/S, κ, the paper's reward scale, T."""
     ncand: np.ndarray
     """(U, M) number of actions from each target."""
     cand: np.ndarray
@@ -205,8 +255,7 @@ class _CandidatePolicy:
             a.cand_ids = tuple(tuple(self._ids[j] for j in row) for row in a.cands)
             speed = max(ctx.speed_mps.get(u, 1.0), 1e-9)
             a.legs_s = tuple(tuple(float(cost[i, j]) / speed for j in row) for i, row in enumerate(a.cands))
-            a.rows = tuple(tuple((j, self._ids[j], self._travel * leg) for j, leg in zip(row, legs, strict=True))
-                           for row, legs in zip(a.cands, a.legs_s, strict=True))
+            a.travel = tuple(tuple(self._travel * leg for leg in legs) for legs in a.legs_s)
             a.mine_list = [a.mine.get(t, -np.inf) for t in self._ids]
             a.prev_q = None
         self._scales(ctx)
@@ -244,30 +293,6 @@ class _CandidatePolicy:
         near = pool[np.argsort(costs[pool], kind="stable")[: max(1, self.settings.actions)]]
         agent.prev_q = None
         return ctx.target_ids[int(near[int(np.argmin(ctx.last_visit_s[near]))])]
-
-
-class MostIdleCandidatePolicy(_CandidatePolicy):
-    """The rule of notes/learning.md: fly to the most idle candidate no other UAV is heading to (the most
-    idle candidate when all are taken). No learning; 3-nearest candidates unless told otherwise."""
-
-    name = "most_idle_candidate"
-
-    def __init__(self, settings: LearningSettings | None = None, *, candidates: CandidateMode = "nearest") -> None:
-        super().__init__(settings, candidates=candidates)
-
-    def choose(self, uav: str, at: str | None, ctx: PatrolContext) -> str:
-        self._sync(ctx)
-        i = self._index.get(at) if at is not None else None
-        if i is None:
-            return self._choose_away(uav, ctx)
-        agent = self.agents[uav]
-        self._arrive(agent, i, ctx.time_s)
-        last = self._last
-        cands = agent.cands[i]
-        ids = agent.cand_ids[i]
-        heads = set(ctx.heading.values())
-        best = min(range(len(cands)), key=lambda p: (ids[p] in heads, last[cands[p]]))
-        return ids[best]
 
 
 class QLearningPolicy(_CandidatePolicy):
@@ -310,7 +335,6 @@ class QLearningPolicy(_CandidatePolicy):
         """The UAV's Q table: state → one value per candidate (the learned part Q̃ for ``colmas``)."""
         return self.agents[uav].q
 
-    # mirrored operation for operation by colmas_app/engine/fast_kernel.py (_choose, _select): change both
     def choose(self, uav: str, at: str | None, ctx: PatrolContext) -> str:
         self._sync(ctx)
         i = self._index.get(at) if at is not None else None
@@ -328,8 +352,8 @@ class QLearningPolicy(_CandidatePolicy):
             r = ctx.rewards.get(uav)
             if agent.prev_q is not None and r is not None:
                 pq, pa = agent.prev_q, agent.prev_a
-                pq[pa] = (1.0 - s.alpha) * pq[pa] + s.alpha * (r + s.gamma * max(q))
-            agent.prev_integral = ctx.idleness_integral  # the compiled mirror computes the team reward from it
+                pq[pa] = paper_td(pq[pa], r, row_max(q, len(q)), s.alpha, s.gamma)
+            agent.prev_integral = ctx.idleness_integral  # the compiled path computes the team reward from it
             a = agent.explorer.select(q)
         else:
             a = self._choose_colmas(agent, i, t, q, ctx.rewards.get(uav), ctx)
@@ -339,26 +363,20 @@ class QLearningPolicy(_CandidatePolicy):
 
     def _choose_colmas(self, agent: _Agent, i: int, t: float, q: list[float], r: float | None,
                        ctx: PatrolContext) -> int:
-        last = self._last
-        mine = agent.mine_list
-        inv = self._inv_scale
-        bonus = TERRITORY_WEIGHT
         heads = set(ctx.heading.values())
-        prior: list[float] = []
-        total: list[float] = []
-        for p, (j, tid, travel) in enumerate(agent.rows[i]):
-            seen = last[j]
-            idle = t - seen
-            h = ((idle + bonus * idle if mine[j] == seen else idle) - travel) * inv
-            prior.append(h)
-            total.append(h + q[p] - BUSY_PENALTY if tid in heads else h + q[p])
+        ids = agent.cand_ids[i]
+        n = len(ids)
+        prior = [0.0] * n
+        total = [0.0] * n
+        top = colmas_values(t, n, agent.cands[i], agent.travel[i], self._last, agent.mine_list,
+                            [tid in heads for tid in ids], q, self._inv_scale, prior, total)
         if agent.prev_q is not None and r is not None:
             pq, pa = agent.prev_q, agent.prev_a
             s = self.settings
-            pq[pa] += s.alpha * (r + s.gamma * max(total) - agent.prev_h - pq[pa])
+            pq[pa] = colmas_td(pq[pa], r, top, agent.prev_h, s.alpha, s.gamma)
         a = agent.explorer.select(total)
         agent.prev_h = prior[a]
-        agent.prev_leg_s = agent.legs_s[i][a]  # the compiled mirror computes the reward from it
+        agent.prev_leg_s = agent.legs_s[i][a]  # the compiled path computes the reward from it
         return a
 
     def _carry_over(self, agent: _Agent, old_cands: tuple[tuple[str, ...], ...], old_ids: list[str]) -> None:
@@ -374,15 +392,12 @@ class QLearningPolicy(_CandidatePolicy):
         agent.q = kept
 
     # ------------------------------------------------------------------ compiled stretches
-    def fast_kernel(self, ctx: PatrolContext) -> LearnerArrays | None:
-        """The learner's state as arrays for :mod:`colmas_app.engine.fast_forward` (None: not now).
-
-        The compiled mirror of :meth:`choose` (:mod:`colmas_app.engine.fast_kernel`) must stay in step with
-        it: tests/engine/test_fast_forward.py compares both paths visit by visit.
-        """
+    def to_arrays(self, ctx: PatrolContext) -> LearnerArrays | None:
+        """The learner's state as arrays (None when the policy is not in step with ``ctx``, or its UAVs
+        explore by different rules); :meth:`from_arrays` takes it back."""
         ids = self._ids
         agents = list(self.agents.values())
-        rules = {a.explorer.rule for a in agents}
+        rules = {a.explorer.code for a in agents}
         if (ctx.version != self._version or list(ctx.target_ids) != ids or list(self.agents) != list(ctx.uav_ids)
                 or not ids or len(rules) != 1):
             return None
@@ -401,11 +416,10 @@ class QLearningPolicy(_CandidatePolicy):
             if a.prev_q is not None and prev[u, 0] < 0:
                 return None
         s = self.settings
-        params = np.array([s.alpha, s.gamma, self.q0, self._inv_scale, self._travel, TERRITORY_WEIGHT, BUSY_PENALTY,
-                           self._paper_scale, ctx.horizon_s], dtype=float)
+        params = np.array([s.alpha, s.gamma, self.q0, self._inv_scale, self._travel, self._paper_scale,
+                           ctx.horizon_s], dtype=float)
         return LearnerArrays(
-            design=0 if self.learner == "colmas" else 1,
-            rule={"greedy": 0, "epsilon_greedy": 1, "softmax": 2}[rules.pop()],
+            design=0 if self.learner == "colmas" else 1, rule=rules.pop(),
             params=params, ncand=ncand, cand=cand, travel=travel, legs_s=legs, q=q, has_q=has_q,
             new_q=np.zeros(n * m, dtype=np.int64), mine=np.array([a.mine_list for a in agents], dtype=float),
             last=np.array(self._last, dtype=float), prev=prev,
@@ -416,26 +430,27 @@ class QLearningPolicy(_CandidatePolicy):
 
     def _fast_actions(self, agents: list[_Agent]) -> tuple[np.ndarray, ...]:
         """(ncand, cand, travel, legs_s) of :class:`LearnerArrays`, kept until the action sets change."""
-        key = tuple(a.rows for a in agents)
+        key = tuple(a.travel for a in agents)
         if self._fast_actions_of is not None and len(key) == len(self._fast_actions_of[0]) and all(
                 x is y for x, y in zip(key, self._fast_actions_of[0], strict=True)):
             return self._fast_actions_of[1]
         n, m = len(agents), len(self._ids)
-        k = max(len(row) for a in agents for row in a.rows)
+        k = max(len(row) for a in agents for row in a.cands)
         ncand = np.zeros((n, m), dtype=np.int64)
         cand = np.zeros((n, m, k), dtype=np.int64)
         travel = np.zeros((n, m, k))
         legs = np.zeros((n, m, k))
         for u, a in enumerate(agents):
-            for i, row in enumerate(a.rows):
+            for i, row in enumerate(a.cands):
                 ncand[u, i] = len(row)
-                for p, (j, _tid, price) in enumerate(row):
-                    cand[u, i, p], travel[u, i, p], legs[u, i, p] = j, price, a.legs_s[i][p]
+                cand[u, i, : len(row)] = row
+                travel[u, i, : len(row)] = a.travel[i]
+                legs[u, i, : len(row)] = a.legs_s[i]
         self._fast_actions_of = (key, (ncand, cand, travel, legs))
         return ncand, cand, travel, legs
 
-    def fast_store(self, arrays: LearnerArrays) -> None:
-        """Take back the state a compiled stretch left in ``arrays`` (exploration draws excepted)."""
+    def from_arrays(self, arrays: LearnerArrays) -> None:
+        """Take back the state :meth:`to_arrays` gave, as changed in place (the explorers' draws are theirs)."""
         ids = self._ids
         m = len(ids)
         new_keys = arrays.new_q[: int(arrays.counts[0])].tolist()

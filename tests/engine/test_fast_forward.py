@@ -18,7 +18,8 @@ from colmas_app.evaluation.idleness import idleness_series
 from colmas_app.graphs import build_graph
 from colmas_app.graphs.space import graph_settings, graph_space
 from colmas_app.policies import exploration
-from colmas_app.policies.qlearning import MostIdleCandidatePolicy, QLearningPolicy
+from colmas_app.policies.qlearning import QLearningPolicy
+from colmas_app.policies.registry import make_policy
 from colmas_app.world.load import open_scenario
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -33,14 +34,24 @@ STATIC = {
 }
 
 
+def learner_state(pol: QLearningPolicy, e: Engine) -> Any:
+    """The learner's state through its public API: its arrays, Q tables and explorers (level, next draws,
+    generator)."""
+    arrays = pol.to_arrays(e.ctx)
+    if arrays is None:
+        return None
+    fields = ("design", "rule", "params", "ncand", "cand", "travel", "legs_s", "q", "has_q", "mine", "last", "prev",
+              "prev_f", "explore")
+    tables = {u: (pol.table(u), list(pol.table(u))) for u in e.ctx.uav_ids}
+    draws = [(x.level, x.block[x.used:], str(x.rng.bit_generator.state)) for x in arrays.explorers]
+    return {f: np.asarray(getattr(arrays, f)).tolist() for f in fields}, tables, draws
+
+
 def state_of(e: Engine) -> dict[str, Any]:
-    """Everything a run leaves behind: visits, the ledger's figures (summary with per-target and per-UAV
-    statistics, I(t) and ∫I dt at the visits), tracker, learner tables and draws, engine."""
+    """Everything a run leaves behind, read through public API only: visits, the ledger's figures (summary
+    with per-target and per-UAV statistics, I(t) and ∫I dt at the visits), tracker, learner, engine."""
     led, tracker, pol = e.ledger, e.tracker, e.policy
     assert isinstance(pol, QLearningPolicy)
-    agents = {u: (a.q, list(a.q), a.mine_list, a.prev_q, a.prev_a, a.prev_h, a.prev_leg_s, a.prev_integral,
-                  a.explorer.level, a.explorer.block[a.explorer.used:], str(a.explorer.rng.bit_generator.state))
-              for u, a in pol.agents.items()}
     tracks = {u: (list(t.history), t.decisions, t.checked_at, t.current, t.since, t.fallback_at, t.fallback)
               for u, t in tracker.tracks.items()}
     legs = {u: (leg.target, leg.depart_s, leg.arrive_s, leg.seq, leg.min_s, leg.path.length_m, tuple(leg.goal_xy))
@@ -52,9 +63,8 @@ def state_of(e: Engine) -> dict[str, Any]:
                    idleness_series(led, np.array([v.time_s for v in e.visits], dtype=float)).tolist(),
                    [led.integral(v.time_s) for v in list(e.visits)[::7]]),
         "tracker": (list(tracker.tracks), tracks),
-        "learner": (list(pol.agents), agents, pol._last),
-        "engine": (e.time_s, e.decisions, e._seq, e.distance_m, e.danger_crossings, e.last_target, sorted(e.heap),
-                   legs),
+        "learner": learner_state(pol, e),
+        "engine": (e.time_s, e.decisions, e.distance_m, e.danger_crossings, e.last_target, sorted(e.heap), legs),
         "context": (e.ctx.time_s, e.ctx.idleness_integral, e.ctx.last_visit_s.tolist(), e.ctx.heading),
         "rewards": (e.reward_state.seen, e.reward_state.mine, e.reward_state.came_from, e.reward_state.integral_at),
     }
@@ -87,13 +97,13 @@ def run_both(path: Path | None, horizon_s: float, *, steps: int = 3, **kw: Any) 
 
 
 def fast_decisions(e: Engine) -> int:
-    return 0 if e._fast is None else e._fast.decisions
+    return e.compiled_decisions
 
 
 @pytest.mark.parametrize("name", list(STATIC))
 def test_same_visits_and_state_as_the_slow_loop(name: str) -> None:
     slow, fast = run_both(STATIC[name], 6e4)
-    assert fast_decisions(fast) > 0 and slow._fast is None
+    assert fast_decisions(fast) > 0 and fast_decisions(slow) == 0
     assert len(slow.visits) > 50
     a, b = state_of(slow), state_of(fast)
     assert a["visits"] == b["visits"]
@@ -111,10 +121,9 @@ def test_same_for_the_paper_design_and_every_exploration_rule(learner: str, rule
 def test_same_across_random_blocks_and_chunks(monkeypatch: pytest.MonkeyPatch) -> None:
     # small blocks: every UAV refills its draws many times inside one compiled call; small chunks: many calls
     monkeypatch.setattr(exploration, "BLOCK", 64)
-    monkeypatch.setattr(fast_forward, "BLOCK", 64)
     monkeypatch.setattr(fast_forward, "CHUNK", 700)
     slow, fast = run_both(STATIC["paper_25x5"], 3e4, steps=1)
-    assert fast._fast is not None and fast._fast.batches >= 3 and fast_decisions(fast) > 0.9 * fast.decisions
+    assert fast.compiled_calls >= 3 and fast_decisions(fast) > 0.9 * fast.decisions
     assert state_of(slow) == state_of(fast)
 
 
@@ -145,8 +154,6 @@ def test_a_patrolling_graph_stays_on_the_plain_loop() -> None:
         e.fast_forward = flag
         e.run(settings.horizon_s / 4)
         pair.append((state_of(e), fast_decisions(e)))
-        if flag:
-            assert fast_forward.FastForward(e)._arrays() is None
     assert pair[1][1] == 0
     assert pair[0][0] == pair[1][0]
 
@@ -157,7 +164,7 @@ def test_falls_back_when_it_cannot_apply() -> None:
     assert moving.visits and fast_decisions(moving) == 0
     stopped = engine_for(STATIC["exp2"], fast=True)
     stopped.run(2e4, stop=lambda: False)
-    assert stopped._fast is None and stopped.visits
+    assert fast_decisions(stopped) == 0 and stopped.visits
     watched = engine_for(STATIC["exp2"], fast=True)
     seen: list[Any] = []
     watched.on_visit = seen.append
@@ -167,9 +174,9 @@ def test_falls_back_when_it_cannot_apply() -> None:
     checked.check_choices = True
     checked.run(2e4)
     assert fast_decisions(checked) == 0 and checked.visits
-    rule = engine_for(STATIC["exp2"], fast=True, policy=MostIdleCandidatePolicy())
-    rule.run(2e4)
-    assert fast_decisions(rule) == 0 and rule.visits
+    planner = engine_for(STATIC["exp2"], fast=True, policy=make_policy("teams"))  # no array form
+    planner.run(2e4)
+    assert fast_decisions(planner) == 0 and planner.visits
 
 
 def test_the_engine_runs_without_numba() -> None:
@@ -180,7 +187,7 @@ def test_the_engine_runs_without_numba() -> None:
             "from tests.engine.test_fast_forward import STATIC, engine_for\n"
             "e = engine_for(STATIC['exp2'], fast=True)\n"
             "e.run(3e4)\n"
-            "assert not fast_forward.available() and e._fast is not None and e._fast.decisions == 0\n"
+            "assert not fast_forward.available() and e.compiled_decisions == 0\n"
             "print(repr([(v.time_s, v.uav, v.target) for v in e.visits]))\n")
     out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, check=True)
     assert out.stdout.strip() == repr([(v.time_s, v.uav, v.target) for v in reference.visits])
@@ -199,7 +206,13 @@ def test_auto_switches_to_the_compiled_path_mid_run_with_the_same_result() -> No
     assert auto.decisions > AUTO_FAST_AFTER
     assert 0 < fast_decisions(auto) <= auto.decisions - AUTO_FAST_AFTER
     assert state_of(plain) == state_of(auto)
-    short = engine_for(STATIC["exp2"], fast=False)
-    short.fast_forward = "auto"
-    short.run(1e5)
-    assert short.decisions < AUTO_FAST_AFTER and short._fast is None  # a short run never loads numba
+    code = ("import sys\n"
+            "from colmas_app.engine.engine import AUTO_FAST_AFTER, Engine\n"
+            "from colmas_app.policies.qlearning import QLearningPolicy\n"
+            "from colmas_app.world.load import open_scenario\n"
+            f"scenario, world = open_scenario({str(STATIC['exp2'])!r})\n"
+            "e = Engine(world, QLearningPolicy(scenario.settings.learning))\n"
+            "e.run(1e5)\n"
+            "assert e.decisions < AUTO_FAST_AFTER and e.compiled_decisions == 0\n"
+            "assert 'numba' not in sys.modules and 'colmas_app.engine.fast_kernel' not in sys.modules\n")
+    subprocess.run([sys.executable, "-c", code], cwd=ROOT, check=True)  # a short run never loads numba

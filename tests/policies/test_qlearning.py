@@ -24,7 +24,6 @@ from colmas_app.policies.base import PatrolContext, Policy, UavConstraints
 from colmas_app.policies.qlearning import (
     TERRITORY_WEIGHT,
     TRAVEL_WEIGHT,
-    MostIdleCandidatePolicy,
     QLearningPolicy,
     reward_scales,
 )
@@ -78,7 +77,7 @@ def random_context(m: int, n: int, seed: int, **kw: object) -> PatrolContext:
 
 
 def all_policies() -> list[Policy]:
-    return [QLearningPolicy(), QLearningPolicy(LearningSettings(learner="paper")), MostIdleCandidatePolicy(),
+    return [QLearningPolicy(), QLearningPolicy(LearningSettings(learner="paper")),
             QLearningPolicy(LearningSettings(exploration=ExplorationSettings(rule="epsilon_greedy")),
                             candidates="nearest")]
 
@@ -181,9 +180,11 @@ def test_same_seed_same_choices(learner: str) -> None:
     assert runs[0] != runs[2]
 
 
-def test_most_idle_candidate_avoids_targets_others_head_to() -> None:
+def test_the_colmas_prior_avoids_targets_others_head_to() -> None:
+    """Candidates at equal legs, nothing learned yet (Q̃ = 0): the greedy choice is the most idle candidate
+    no other UAV heads to, the most idle one when it is free."""
     ctx = context_of(np.array([[0, 0], [1000, 0], [0, 1000], [-1000, 0]], dtype=float), 2)
-    rule = MostIdleCandidatePolicy(LearningSettings(actions=3))
+    rule = QLearningPolicy(LearningSettings(actions=3, exploration=GREEDY), candidates="nearest")
     rule.reset(ctx, np.random.SeedSequence(0))
     ctx.time_s = 500.0
     ctx.last_visit_s[:] = [500.0, 100.0, 300.0, 200.0]
