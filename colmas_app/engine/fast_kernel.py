@@ -6,7 +6,8 @@ the ledger's :func:`~colmas_app.evaluation.idleness.advance_running`, ``visit_va
 ``running_integral``; the pattern search :func:`~colmas_app.evaluation.patterns.periodic_cycle`; the
 learner's :func:`~colmas_app.policies.qlearning.colmas_values`, ``colmas_td``, ``paper_td`` and
 ``row_max``; the rewards :func:`~colmas_app.engine.rewards.colmas_reward` and ``team_reward``; the
-explorer's :func:`~colmas_app.policies.exploration.select_action` and ``decayed``. What is left here
+explorer's :func:`~colmas_app.policies.exploration.select_action` and ``decayed``; the legs'
+:func:`~colmas_app.engine.legs.flown_along` and ``arrival_s``. What is left here
 is the driver: the order of arrivals, the arrays the steps read and write, and the next leg from the
 cached per-pair leg times (``Engine._fly`` on arrays). This module is imported only when the compiled
 path switches on, so numba is too.
@@ -23,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from colmas_app.engine import rewards
+from colmas_app.engine import legs, rewards
 from colmas_app.evaluation import idleness, patterns
 from colmas_app.policies import exploration, qlearning
 
@@ -56,18 +57,13 @@ def _inline(f: Callable[..., Any]) -> Callable[..., Any]:
 
 
 # the shared steps, compiled (the plain loop calls the very same functions uncompiled)
-advance_running = _inline(idleness.advance_running)
-visit_value = _inline(idleness.visit_value)
-running_integral = _inline(idleness.running_integral)
+(advance_running, visit_value, running_integral, colmas_values, colmas_td, paper_td, row_max, colmas_reward,
+ team_reward, select_action, decayed, flown_along, arrival_s) = map(_inline, (  # type: ignore[arg-type]
+    idleness.advance_running, idleness.visit_value, idleness.running_integral, qlearning.colmas_values,
+    qlearning.colmas_td, qlearning.paper_td, qlearning.row_max, rewards.colmas_reward, rewards.team_reward,
+    exploration.select_action, exploration.decayed, legs.flown_along, legs.arrival_s))
 periodic_cycle = _jit(patterns.periodic_cycle)
-colmas_values = _inline(qlearning.colmas_values)
-colmas_td = _inline(qlearning.colmas_td)
-paper_td = _inline(qlearning.paper_td)
-row_max = _inline(qlearning.row_max)
-colmas_reward = _inline(rewards.colmas_reward)
-team_reward = _inline(rewards.team_reward)
-select_action = _inline(exploration.select_action)
-decayed = _inline(exploration.decayed)
+settled_since = _inline(patterns.settled_since)
 GREEDY = exploration.GREEDY
 
 
@@ -172,9 +168,7 @@ def run_kernel(t_end: float, n_max: int, done: int, cur_tgt: np.ndarray, cur_f: 
         if rule != GREEDY and ncand[u, i] > 1 and upos[u] + 2 > ulen[u]:
             return done, 2, u
         # Engine._close_leg (t is the leg's arrival time, so the whole path counts for the zones)
-        x = (t - cur_f[u, 1]) * cur_f[u, 3]
-        y = x if x > 0.0 else 0.0
-        dist[u] += y if y < cur_f[u, 2] else cur_f[u, 2]
+        dist[u] += flown_along(cur_f[u, 1], cur_f[u, 3], cur_f[u, 2], t)
         danger[u] += cur_i[u, 1]
         # IdlenessLedger.visit
         value, area = advance_running(fstate[0], fstate[1], fstate[2], fstate[3], t)
@@ -210,8 +204,7 @@ def run_kernel(t_end: float, n_max: int, done: int, cur_tgt: np.ndarray, cur_f: 
                     if cyc[u, x] != found[x]:
                         same = False
                         break
-            if clen == 0 or flen == 0 or not same:
-                tint[u, 3] = tint[u, 1]
+            tint[u, 3] = settled_since(clen > 0, flen > 0, same, tint[u, 1], tint[u, 3])
             for x in range(flen):
                 cyc[u, x] = found[x]
             tint[u, 4] = flen
@@ -225,13 +218,11 @@ def run_kernel(t_end: float, n_max: int, done: int, cur_tgt: np.ndarray, cur_f: 
         # Engine._fly from target i
         j = cand[u, i, a]
         istate[0] += 1
-        duration = ptime[u, i, a]
-        stay = min_leg_s if j == i else 0.0
         depart = t + 0.0
         cur_tgt[u] = j
         heads[i] -= 1
         heads[j] += 1
-        cur_f[u, 0] = depart + (stay if stay > duration else duration)
+        cur_f[u, 0] = arrival_s(depart, ptime[u, i, a], min_leg_s if j == i else 0.0)
         cur_f[u, 1] = depart
         cur_f[u, 2] = plen[u, i, a]
         cur_i[u, 0] = istate[0]

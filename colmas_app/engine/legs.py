@@ -15,7 +15,22 @@ from colmas_app.scenario.model import Constraint, Scenario, Target, Uav, Zone
 if TYPE_CHECKING:
     from colmas_app.world.geometry import Path as Route
 
-__all__ = ["Decision", "Leg", "Visit", "constraints_of", "moved"]
+__all__ = ["Decision", "Leg", "Visit", "arrival_s", "constraints_of", "flown_along", "moved"]
+
+
+def arrival_s(depart_s: float, duration_s: float, min_s: float) -> float:
+    """When a leg of ``duration_s`` (at least ``min_s``) that left at ``depart_s`` arrives."""
+    return depart_s + (min_s if min_s > duration_s else duration_s)
+
+
+def flown_along(depart_s: float, speed_mps: float, length_m: float, t_s: float) -> float:
+    """How far [m] along a path of ``length_m`` a leg that left at ``depart_s`` has flown at ``t_s``.
+
+    This and :func:`arrival_s` are plain functions over numbers, which the engine's compiled path
+    (:mod:`colmas_app.engine.fast_kernel`) compiles as they are."""
+    x = (t_s - depart_s) * speed_mps
+    y = x if x > 0.0 else 0.0
+    return y if y < length_m else length_m
 
 
 @dataclass
@@ -34,10 +49,10 @@ class Leg:
 
     @property
     def arrive_s(self) -> float:
-        return self.depart_s + max(self.path.length_m / self.speed_mps, self.min_s)
+        return arrival_s(self.depart_s, self.path.length_m / self.speed_mps, self.min_s)
 
     def flown_m(self, t_s: float) -> float:
-        return min(self.path.length_m, max(0.0, (t_s - self.depart_s) * self.speed_mps))
+        return flown_along(self.depart_s, self.speed_mps, self.path.length_m, t_s)
 
     def position(self, t_s: float) -> np.ndarray:
         return np.asarray(self.path.point_at(self.flown_m(t_s)), dtype=float)

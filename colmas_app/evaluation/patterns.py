@@ -44,6 +44,7 @@ __all__ = [
     "evaluate_cyclic_plans",
     "extract_cycle",
     "periodic_cycle",
+    "settled_since",
 ]
 
 
@@ -194,6 +195,13 @@ def periodic_cycle(recent: Ints, n: int, min_repeats: int, threshold: float, ran
     return 0, 0.0
 
 
+def settled_since(had: bool, has: bool, same: bool, decisions: int, since: int) -> int:
+    """A track's ``since`` after a pattern check at ``decisions``: kept when a cycle was held (``had``), one is
+    found (``has``) and it is the ``same``; else the new pattern (or none) dates from now. A plain function,
+    like :func:`periodic_cycle`."""
+    return since if had and has and same else decisions
+
+
 def _frequent_loop(recent: list[str], min_repeats: int) -> Cycle | None:
     next_at: dict[str, int] = {}
     loops: dict[tuple[str, ...], list[tuple[int, int]]] = {}
@@ -327,8 +335,9 @@ class PatternTracker:
             fallback=False,
         )
         old = track.current
-        if old is None or found is None or old.targets != found.targets:
-            track.since = track.decisions
+        track.since = settled_since(old is not None, found is not None,
+                                    old is not None and found is not None and old.targets == found.targets,
+                                    track.decisions, track.since)
         track.current = found
 
 

@@ -142,10 +142,15 @@ class _Agent:
     mine_list: list[float] = field(default_factory=list)
     """The same memory by target index (the hot path's copy; saved into ``mine`` on a rebuild)."""
     prev_q: list[float] | None = None
+    """The Q row of the previous decision's state (None: none to update on arrival)."""
     prev_a: int = 0
+    """The previous decision's action index."""
     prev_h: float = 0.0
+    """The prior h of the previous action (``colmas``: Q = h + Q̃)."""
     prev_leg_s: float = 0.0
+    """The previous action's leg time as the learner priced it."""
     prev_integral: float = 0.0
+    """∫I dt at the previous decision (``paper``: the team reward is its growth)."""
 
 
 @dataclass(slots=True)
