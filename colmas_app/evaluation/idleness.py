@@ -17,8 +17,10 @@ Naming convention — peers differ, so mind which figure you compare:
   counts from when it appeared; the open interval at the end of the window is not an interval, but it
   does count for ``worst_idleness_s`` (the largest instantaneous idleness any target reached).
 
-Memory: the ledger keeps every event (≈ 40 bytes each, in ``array('d')``) so that summaries over any
-later window and plots of I(t) stay exact.
+Memory: the ledger keeps every event (≈ 56 bytes each, in ``array('d')``) so that summaries over any
+later window and plots of I(t) stay exact. A ledger told its summary windows in advance
+(:meth:`IdlenessLedger.bound`, headless runs of a known length) keeps only the latest events and folds
+older ones into per-window sums (:mod:`colmas_app.evaluation.windows`), so its memory stays flat.
 """
 
 from __future__ import annotations
@@ -31,8 +33,13 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-__all__ = ["IdlenessLedger", "IdlenessSummary", "TargetStats", "advance_running", "idleness_series",
+from colmas_app.evaluation.windows import Part, TargetStats, Window, target_part
+
+__all__ = ["KEEP_EVENTS", "IdlenessLedger", "IdlenessSummary", "TargetStats", "advance_running", "idleness_series",
            "running_integral", "visit_value"]
+
+KEEP_EVENTS = 50_000
+"""Events of history a bounded ledger (:meth:`IdlenessLedger.bound`) keeps at least."""
 
 
 def advance_running(now_s: float, value: float, area: float, count: float, t_s: float) -> tuple[float, float]:
@@ -54,26 +61,6 @@ def visit_value(value: float, t_s: float, last_s: float) -> float:
     """I(t) right after a visit at ``t_s`` of a target last visited at ``last_s`` (I(t) before: ``value``)."""
     v = value - (t_s - last_s)
     return v if not v < 0.0 else 0.0
-
-
-@dataclass(frozen=True)
-class TargetStats:
-    """Idleness statistics of one target over a window (only the time it existed in the window)."""
-
-    visits: int
-    """Visits in the window (a visit exactly at the window start counts as the start, not as a visit)."""
-    exists_s: float
-    """How long the target existed inside the window."""
-    average_idleness_s: float
-    """Time-averaged idleness ∫ I_m dt / exists_s; P/2 for a target visited every P seconds."""
-    worst_idleness_s: float
-    """Largest instantaneous idleness over the window, the open interval at the end included."""
-    interval_mean_s: float
-    """Mean interval between consecutive visits ending in the window (NaN when there is none)."""
-    interval_max_s: float
-    """Longest such interval (NaN when there is none)."""
-    interval_qmean_s: float
-    """Quadratic mean (root mean square) of those intervals (NaN when there is none)."""
 
 
 @dataclass(frozen=True)
@@ -108,16 +95,6 @@ class IdlenessSummary:
     """The same summary over the steady-state window [steady_from_s, end_s], when one was asked for."""
 
 
-def _nan_stats(intervals: NDArray[np.float64]) -> tuple[float, float, float]:
-    if intervals.size == 0:
-        return math.nan, math.nan, math.nan
-    return (
-        float(intervals.mean()),
-        float(intervals.max()),
-        float(math.sqrt(float(np.mean(intervals * intervals)))),
-    )
-
-
 class IdlenessLedger:
     """Last-visit times of the targets and the exact running integral of the global idleness.
 
@@ -129,6 +106,11 @@ class IdlenessLedger:
 
     def __init__(self, target_ids: Iterable[str], *, t0_s: float = 0.0) -> None:
         self.t0_s = float(t0_s)
+        """Where summaries start (the ledger's start, or where :meth:`forget_before` left it)."""
+        self.kept_from_s = self.t0_s
+        """Queries of the past (``integral``, ``idleness``, series) may ask from here on."""
+        self._windows: dict[float, Window] = {}
+        self._keep = 0
         self._last: dict[str, float] = {}
         self._visits: dict[str, array[float]] = {}
         self._lives: dict[str, list[list[float]]] = {}
@@ -161,6 +143,8 @@ class IdlenessLedger:
         self._visit_uav.append(uav_id)
         self._visit_t.append(t)
         self._log()
+        if self._keep and len(self._ev_t) > 2 * self._keep:
+            self._fold()
 
     def add_target(self, target_id: str, t_s: float) -> None:
         """A target appears at ``t_s`` (idleness 0 then); an id removed earlier may come back."""
@@ -211,6 +195,8 @@ class IdlenessLedger:
         self._ev_area.frombytes(np.ascontiguousarray(areas, dtype=np.float64).tobytes())
         self._ev_count.frombytes(np.full(n, float(len(self._last))).tobytes())
         self._now, self._value, self._area = float(t[-1]), float(values[-1]), float(areas[-1])
+        if self._keep and len(self._ev_t) > 2 * self._keep:
+            self._fold()
 
     def _appear(self, target_id: str, t: float) -> None:
         self._last[target_id] = t
@@ -234,11 +220,59 @@ class IdlenessLedger:
     def forget_before(self, t_s: float) -> None:
         """Drop the history before ``t_s`` (a long live run keeps bounded memory); later queries stay exact.
 
-        ``t0_s`` becomes ``t_s`` (earlier times can no longer be asked); integrals still count from the
-        original start. Each target keeps its last visit before ``t_s``, so idleness after it is exact.
+        ``t0_s`` becomes ``t_s`` (earlier times can no longer be asked; summaries start there); integrals
+        still count from the original start. Each target keeps its last visit before ``t_s``, so idleness
+        after it is exact.
         """
         t = min(float(t_s), self._now)
         if not t > self.t0_s:
+            return
+        self._drop_before(t)
+        self.t0_s = t
+        self._windows = {a: w for a, w in self._windows.items() if a >= t}
+
+    def bound(self, windows_from_s: Iterable[float] = (), *, keep_events: int = KEEP_EVENTS) -> None:
+        """Keep between ``keep_events`` and twice as many events of history (memory stays flat however long
+        the run), while the summaries from ``t0_s`` and from each of ``windows_from_s`` stay exact: the history
+        dropped is first folded into their sums (:mod:`colmas_app.evaluation.windows`). Queries of the past
+        then reach back only to :attr:`kept_from_s`, and a summary from another start is refused."""
+        if keep_events < 1:
+            raise ValueError(f"keep_events must be at least 1, not {keep_events}")
+        for a in (self.t0_s, *(float(x) for x in windows_from_s)):
+            if not a >= self.kept_from_s:
+                raise ValueError(f"a window from {a} s is before the kept history (from {self.kept_from_s} s)")
+            self._windows.setdefault(a, Window(a, a))
+        self._keep = int(keep_events)
+
+    def _fold(self) -> None:
+        """Fold the oldest events into the windows' sums and drop them (all but the latest ``keep``)."""
+        c = self._ev_t[len(self._ev_t) - self._keep]
+        for w in self._windows.values():
+            lo = w.upto_s
+            if not c > lo:
+                continue
+            if w.integral_at_start is None:
+                w.integral_at_start = self.integral(w.start_s)
+            for target_id, lives in self._lives.items():
+                part = target_part(np.frombuffer(self._visits[target_id], dtype=np.float64), lives, lo, c)
+                if part.present:
+                    w.parts.setdefault(target_id, Part()).add(part)
+            self._count_by_uav(lo, c, w.visits_by_uav)
+            w.upto_s = c
+        self._drop_before(c)
+
+    def _count_by_uav(self, a: float, b: float, into: dict[str, int]) -> None:
+        """Add the visits in (a, b] per UAV to ``into``."""
+        visit_t = np.frombuffer(self._visit_t, dtype=np.float64)
+        start = int(np.searchsorted(visit_t, a, side="right"))
+        end = int(np.searchsorted(visit_t, b, side="right"))
+        del visit_t  # a view would keep the array from shrinking
+        for uav in self._visit_uav[start:end]:
+            if uav is not None:
+                into[uav] = into.get(uav, 0) + 1
+
+    def _drop_before(self, t: float) -> None:
+        if not t > self.kept_from_s:
             return
         # the state holding at t (numpy views are temporaries: an array exporting its buffer cannot shrink)
         k = max(int(np.searchsorted(np.frombuffer(self._ev_t, dtype=np.float64), t, side="right")) - 1, 0)
@@ -255,7 +289,7 @@ class IdlenessLedger:
                 del self._lives[target_id], self._visits[target_id]
         j = int(np.searchsorted(np.frombuffer(self._visit_t, dtype=np.float64), t, side="left"))
         del self._visit_t[:j], self._visit_uav[:j]
-        self.t0_s = t
+        self.kept_from_s = t
 
     # -- queries --------------------------------------------------------------------------------
 
@@ -297,13 +331,13 @@ class IdlenessLedger:
 
     def _check_time(self, t_s: float) -> float:
         t = float(t_s)
-        if not t >= self.t0_s:
-            raise ValueError(f"t = {t} s is before the start of the ledger (t0 = {self.t0_s} s)")
+        if not t >= self.kept_from_s:
+            raise ValueError(f"t = {t} s is before the history the ledger keeps (from {self.kept_from_s} s)")
         return t
 
     def _series(self, times: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        if times.size and not float(times.min()) >= self.t0_s:
-            raise ValueError(f"times before the start of the ledger (t0 = {self.t0_s} s)")
+        if times.size and not float(times.min()) >= self.kept_from_s:
+            raise ValueError(f"times before the history the ledger keeps (from {self.kept_from_s} s)")
         ev_t = np.frombuffer(self._ev_t, dtype=np.float64)
         k = np.searchsorted(ev_t, times, side="right") - 1
         count = np.frombuffer(self._ev_count, dtype=np.float64)[k]
@@ -329,84 +363,39 @@ class IdlenessLedger:
         return replace(whole, steady=steady)
 
     def _window(self, a: float, b: float) -> IdlenessSummary:
-        per_target: dict[str, TargetStats] = {}
-        pooled: list[NDArray[np.float64]] = []
-        target_time = 0.0
+        w = self._windows.get(a)
+        lo = w.upto_s if w is not None else a
+        if not lo >= self.kept_from_s:
+            raise ValueError(f"a summary from {a} s needs history this ledger no longer keeps (kept from "
+                             f"{self.kept_from_s} s): bound() it with that window start")
+        parts = {t: p.copy() for t, p in w.parts.items()} if w is not None else {}
         for target_id, lives in self._lives.items():
-            visits = np.frombuffer(self._visits[target_id], dtype=np.float64)
-            stats, intervals = _target_window(visits, lives, a, b)
-            if stats is not None:
-                per_target[target_id] = stats
-                pooled.append(intervals)
-                target_time += stats.exists_s
-        intervals_all = np.concatenate(pooled) if pooled else np.empty(0)
-        mean, longest, qmean = _nan_stats(intervals_all)
-        area = self.integral(b) - self.integral(a)
+            part = target_part(np.frombuffer(self._visits[target_id], dtype=np.float64), lives, lo, b)
+            if part.present:
+                parts.setdefault(target_id, Part()).add(part)
+        pooled = Part()
+        for part in parts.values():
+            pooled.add(part)
+        mean, longest, qmean = pooled.interval_stats()
+        start = w.integral_at_start if w is not None and w.integral_at_start is not None else self.integral(a)
+        area = self.integral(b) - start
         duration = b - a
-        visits_by_uav: dict[str, int] = {}
-        visit_t = np.frombuffer(self._visit_t, dtype=np.float64)
-        ev_start = int(np.searchsorted(visit_t, a, side="right"))
-        ev_end = int(np.searchsorted(visit_t, b, side="right"))
-        for uav in self._visit_uav[ev_start:ev_end]:
-            if uav is not None:
-                visits_by_uav[uav] = visits_by_uav.get(uav, 0) + 1
+        visits_by_uav = dict(w.visits_by_uav) if w is not None else {}
+        self._count_by_uav(lo, b, visits_by_uav)
         return IdlenessSummary(
             start_s=a,
             end_s=b,
             average_global_idleness_s=area / duration if duration > 0 else 0.0,
-            average_idleness_s=area / target_time if target_time > 0 else 0.0,
-            worst_idleness_s=max((s.worst_idleness_s for s in per_target.values()), default=0.0),
-            average_targets=target_time / duration if duration > 0 else float(len(per_target)),
-            visits=int(intervals_all.size),
+            average_idleness_s=area / pooled.exists_s if pooled.exists_s > 0 else 0.0,
+            worst_idleness_s=max((p.worst_s for p in parts.values()), default=0.0),
+            average_targets=pooled.exists_s / duration if duration > 0 else float(len(parts)),
+            visits=pooled.intervals,
             interval_mean_s=mean,
             interval_max_s=longest,
             interval_qmean_s=qmean,
-            per_target=per_target,
+            per_target={t: p.stats() for t, p in parts.items()},
             visits_by_uav=visits_by_uav,
         )
-
-
-def _target_window(
-    visits: NDArray[np.float64], lives: Sequence[Sequence[float]], a: float, b: float
-) -> tuple[TargetStats | None, NDArray[np.float64]]:
-    """Statistics of one target over [a, b] from its sorted visit times and its lifetimes [start, end]."""
-    intervals: list[NDArray[np.float64]] = []
-    exists = area = worst = 0.0
-    count = 0
-    present = False
-    for start, end in lives:
-        lo, hi = max(a, start), min(b, end)
-        if hi < lo:
-            continue
-        present = True
-        k_lo = int(np.searchsorted(visits, lo, side="right"))
-        k_hi = int(np.searchsorted(visits, hi, side="right"))
-        base = max(start, float(visits[k_lo - 1])) if k_lo else start
-        inside = visits[k_lo:k_hi]
-        gaps = np.diff(inside, prepend=base)
-        last = float(inside[-1]) if inside.size else base
-        open_gap = hi - last
-        head = lo - base
-        # ∫ I_m over [lo, hi]: full triangles of every gap and of the open end, minus the part before lo.
-        area += 0.5 * (float(np.dot(gaps, gaps)) + open_gap * open_gap - head * head)
-        worst = max(worst, open_gap, float(gaps.max()) if gaps.size else 0.0)
-        exists += hi - lo
-        count += int(inside.size)
-        intervals.append(gaps)
-    if not present:
-        return None, np.empty(0)
-    pooled = np.concatenate(intervals)
-    mean, longest, qmean = _nan_stats(pooled)
-    stats = TargetStats(
-        visits=count,
-        exists_s=exists,
-        average_idleness_s=area / exists if exists > 0 else 0.0,
-        worst_idleness_s=worst,
-        interval_mean_s=mean,
-        interval_max_s=longest,
-        interval_qmean_s=qmean,
-    )
-    return stats, pooled
 
 
 def idleness_series(

@@ -54,9 +54,11 @@ def run_headless(space: Space, policy: Any, *, strategy: str, settings: EngineSe
     t0 = time.perf_counter()
     engine = Engine(space, policy, settings=settings, seed=seed)
     horizon = sim_time_s if sim_time_s is not None else engine.settings.horizon_s
+    if not until_converged:  # the summary windows are known now: the ledger's memory stays flat
+        engine.ledger.bound([engine.settings.warmup_fraction * horizon])
     chunks = 200
     for k in range(1, chunks + 1):
-        engine.run(horizon * k / chunks)
+        engine.run(horizon if k == chunks else horizon * k / chunks)  # ends exactly at the horizon
         if progress is not None:
             progress(engine.time_s, horizon, engine)
         if until_converged and engine.converged():

@@ -48,5 +48,5 @@ def test_forgetting_shrinks_the_history_and_earlier_times_are_refused() -> None:
     n = len(ledger._ev_t)
     ledger.forget_before(ledger.running()[0] - 50.0)
     assert len(ledger._ev_t) < n // 10 and "c" not in ledger._lives  # c was removed long before
-    with pytest.raises(ValueError, match="before the start of the ledger"):
+    with pytest.raises(ValueError, match="before the history the ledger keeps"):
         ledger.idleness("a", 1.0)
