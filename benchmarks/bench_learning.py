@@ -14,7 +14,7 @@ and the policy's share per decision against a trivial "next on the tour" policy 
 a plain dt = 1 s stepping loop with the default learner (simulated seconds per wall second), a cProfile
 of the engine, and with ``--layouts N`` the lean-loop ratio on N seeded random layouts.
 
-    python benchmarks/bench_learning.py [--horizon 1e6] [--layouts 0] [--profile] [--compile] [--speed-only]
+    python benchmarks/bench_learning.py [--horizon 1e6] [--layouts 0] [--profile] [--compile] [--speed-only] [--memory]
 
 Uses scenarios/paper_25targets_5uavs.geojson when present, else builds the same kind of scenario on
 the default terrain (targets and starts from a seeded RNG in a 10 km square around its centre).
@@ -136,6 +136,31 @@ def raw_speed(world: World, horizon_s: float, load_s: float, repeats: int = 3) -
     print(f"  first compiled call in this process (compile or cache load): {load_s:.2f} s")
 
 
+MEMORY_CODE = """
+import resource, sys
+from benchmarks.bench_learning import load_world
+from colmas_app.engine.engine import Engine
+from colmas_app.policies.qlearning import QLearningPolicy
+h = float(sys.argv[1])
+e = Engine(load_world(), QLearningPolicy())
+e.fast_forward = True
+e.ledger.bound([0.5 * h])  # as a headless run of a known length does
+e.run(h)
+print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)
+"""
+
+
+def memory(short_s: float = 2e5, long_s: float = 2e7) -> None:
+    """Peak memory of a fresh process running the compiled path for ``short_s`` and for ``long_s`` (both
+    load numba, so the ratio is what the run's own history costs)."""
+    root = Path(__file__).resolve().parents[1]
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(root), os.environ.get("PYTHONPATH", "")])}
+    rss = [int(subprocess.run([sys.executable, "-c", MEMORY_CODE, str(h)], capture_output=True, text=True, env=env,
+                              cwd=root, check=True).stdout.split()[-1]) / 1024 for h in (short_s, long_s)]
+    print(f"peak memory, compiled path, bounded ledger: {rss[0]:.0f} MB at {short_s:.0e} s, {rss[1]:.0f} MB at "
+          f"{long_s:.0e} s: ratio {rss[1] / rss[0]:.2f}")
+
+
 def compile_s() -> float:
     """Seconds a fresh process needs for its first compiled call with an empty numba cache."""
     code = ("import time; from benchmarks.bench_learning import load_world, first_fast_call_s; w = load_world(); "
@@ -251,6 +276,8 @@ def main() -> None:
     ap.add_argument("--profile", action="store_true", help="print a cProfile of one engine run (each path)")
     ap.add_argument("--speed-only", action="store_true",
                     help="only the engine's raw speed (decisions per CPU second, both paths)")
+    ap.add_argument("--memory", action="store_true",
+                    help="also the peak memory of compiled runs of 2e5 s and 2e7 s (fresh processes)")
     ap.add_argument("--compile", action="store_true",
                     help="also time a compile of the fast path from an empty numba cache (subprocess)")
     args = ap.parse_args()
@@ -265,6 +292,8 @@ def main() -> None:
     load_s = first_fast_call_s(world)
     if args.speed_only:
         raw_speed(world, args.horizon, load_s)
+        if args.memory:
+            memory()
         return
     print(f"  {'strategy':22s} {'dec/s':>9s} {'sim-s/wall-s':>12s}   {'to convergence':23s} {'online':>7s} "
           f"{'plan':>7s}   pattern sizes")
@@ -274,6 +303,8 @@ def main() -> None:
     for policy, fast in runs:
         engine_run(world, policy, args.horizon, reference, fast=fast)
     raw_speed(world, args.horizon, load_s)
+    if args.memory:
+        memory()
     if args.compile:
         print(f"  compile from an empty numba cache (subprocess): {compile_s():.1f} s")
 
