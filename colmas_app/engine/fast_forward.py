@@ -7,7 +7,7 @@ While nothing moves, no timed event falls inside the stretch and the policy give
 arrays: per-UAV target-to-target leg times, lengths and danger-zone crossings of the cached paths, the
 learner's arrays, last-visit times and each UAV's current leg. Afterwards the Python objects get the
 results through their public state: the ledger's :meth:`~colmas_app.evaluation.idleness.IdlenessLedger.extend_visits`,
-the tracker's tracks, the learner's ``from_arrays``, the explorers' positions in their blocks, distances,
+the tracker's and the learner's ``from_arrays``, the explorers' positions in their blocks, distances,
 crossings, ``engine.visits``, legs and the heap. The steps being the same functions, both paths give the
 same visits bit for bit (tests/engine/test_fast_forward.py).
 
@@ -19,7 +19,6 @@ loop runs. Compiled code is cached on disk (``cache=True``): the first call on a
 from __future__ import annotations
 
 import gc
-from collections import deque
 from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
 import numpy as np
@@ -27,7 +26,6 @@ import numpy as np
 from colmas_app.engine.engine import MIN_LEG_S, Leg, Visit
 from colmas_app.engine.fast_kernel import CHUNK, FLOAT_STATE, INT_STATE, NUMBA, run_kernel
 from colmas_app.engine.rewards import ColmasReward, TeamReward
-from colmas_app.evaluation.patterns import Cycle, Track
 from colmas_app.policies.exploration import Explorer
 
 if TYPE_CHECKING:
@@ -120,17 +118,6 @@ class _Draws:
             e.used = int(self.pos[u])
 
 
-class _Symbols:
-    """Codes of every target id the pattern tracker may hold (current targets first), ranked as strings."""
-
-    def __init__(self, ids: list[str], extra: set[str]) -> None:
-        self.names = list(ids) + sorted(extra - set(ids))
-        self.code = {t: c for c, t in enumerate(self.names)}
-        order = sorted(range(len(self.names)), key=self.names.__getitem__)
-        self.rank = np.empty(len(self.names), dtype=np.int64)
-        self.rank[order] = np.arange(len(self.names))
-
-
 class FastForward:
     """The compiled fast path of one engine (created by the engine on first use)."""
 
@@ -191,7 +178,6 @@ class FastForward:
         space, ctx, ledger, tracker = e.space, e.ctx, e.ledger, e.tracker
         pairs = self._pairs_for(arrays)
         uavs = list(space.uavs)
-        n, m, _ = arrays.cand.shape
         index = ctx.index
         legs = [e.legs[u] for u in uavs]
         cur_tgt = np.array([index[leg.target] for leg in legs], dtype=np.int64)
@@ -206,29 +192,7 @@ class FastForward:
         fstate[:4] = (*ledger.running(), float(len(ledger.target_ids)))
         ctx_last = np.array(ctx.last_visit_s, dtype=float)
 
-        extra = set().union(*(track.history for track in tracker.tracks.values()),
-                            *(track.current.targets for track in tracker.tracks.values() if track.current))
-        symbols = _Symbols(list(ctx.target_ids), extra)
-        window = tracker.window
-        width = max([window, *(len(t.current.targets) for t in tracker.tracks.values() if t.current)])
-        hist = np.zeros((n, window), dtype=np.int64)
-        tint = np.zeros((n, 6), dtype=np.int64)  # history length, decisions, checked_at, since, cycle length, head
-        cyc = np.zeros((n, width), dtype=np.int64)
-        sup = np.zeros(n)
-        for u, uav in enumerate(uavs):
-            track = tracker.tracks.get(uav)
-            if track is None:
-                tint[u, 2] = -1
-                continue
-            h = [symbols.code[t] for t in track.history][-window:]
-            hist[u, : len(h)] = h
-            tint[u] = (len(h), track.decisions, track.checked_at, track.since,
-                       len(track.current.targets) if track.current else 0, 0)
-            if track.current:
-                cyc[u, : len(track.current.targets)] = [symbols.code[t] for t in track.current.targets]
-                sup[u] = track.current.support
-        tparams = np.array([tracker.check_every, window, tracker.min_repeats], dtype=np.int64)
-
+        tracks = tracker.to_arrays(uavs, ctx.target_ids)
         draws = _Draws(arrays.explorers, self._buffers)
         out_t = np.empty(CHUNK)
         out_f = np.empty((CHUNK, 2))
@@ -241,7 +205,8 @@ class FastForward:
                 arrays.design, arrays.rule, arrays.params, arrays.ncand, arrays.cand, arrays.travel, arrays.legs_s,
                 arrays.q, arrays.has_q, arrays.new_q, arrays.counts, arrays.mine, arrays.last, arrays.prev,
                 arrays.prev_f, arrays.explore, draws.buf, draws.pos, draws.length,
-                hist, tint, cyc, sup, symbols.rank, tparams, tracker.threshold, out_t, out_f, out_i)
+                tracks.hist, tracks.counts, tracks.cycle, tracks.support, tracks.rank, tracks.params, tracks.threshold,
+                out_t, out_f, out_i)
             if status != 2:
                 break
             draws.grow(who)
@@ -252,7 +217,8 @@ class FastForward:
         assert isinstance(e.policy, FastPolicy)
         e.policy.from_arrays(arrays)
         self._store_ledger(out_t[:done], out_f[:done], out_i[:done], uavs, fstate)
-        self._store_tracker(out_i[:done], uavs, symbols, hist, tint, cyc, sup)
+        firsts = np.unique(out_i[:done, 0], return_index=True)[1]
+        tracker.from_arrays(tracks, uavs, out_i[np.sort(firsts), 0].tolist())  # new tracks in order of first record
         self._store_engine(done, out_t[:done], out_i[:done], uavs, cur_tgt, cur_f, cur_i, dist, danger,
                            istate, fstate, ctx_last)
         self._store_rewards(arrays, uavs, [leg.seq for leg in legs])
@@ -280,25 +246,6 @@ class FastForward:
         ledger = self.engine.ledger
         ledger.extend_visits(times, who[:, 1], self.engine.ctx.target_ids, who[:, 0], uavs, vals[:, 0], vals[:, 1])
         assert ledger.running() == tuple(float(x) for x in fstate[:3]), "the compiled ledger state differs"
-
-    def _store_tracker(self, who: np.ndarray, uavs: list[str], symbols: _Symbols, hist: np.ndarray,
-                       tint: np.ndarray, cyc: np.ndarray, sup: np.ndarray) -> None:
-        tracker = self.engine.tracker
-        window = tracker.window
-        firsts = np.unique(who[:, 0], return_index=True)[1]
-        for u in who[np.sort(firsts), 0].tolist():  # new tracks in the order of their first record
-            uav = uavs[u]
-            track = tracker.tracks.get(uav)
-            if track is None:
-                track = tracker.tracks[uav] = Track(deque(maxlen=window))
-            length, decisions, checked, since, clen, head = (int(x) for x in tint[u])
-            names = symbols.names
-            ring = hist[u, (head + np.arange(length)) % window].tolist()
-            track.history = deque(map(names.__getitem__, ring), maxlen=window)
-            if checked != track.checked_at:
-                track.current = (Cycle(tuple(names[c] for c in cyc[u, :clen].tolist()), float(sup[u]), "periodic")
-                                 if clen else None)
-            track.decisions, track.checked_at, track.since = decisions, checked, since
 
     def _store_engine(self, done: int, times: np.ndarray, who: np.ndarray, uavs: list[str],
                       cur_tgt: np.ndarray, cur_f: np.ndarray, cur_i: np.ndarray, dist: np.ndarray,

@@ -38,6 +38,7 @@ __all__ = [
     "Cycle",
     "CyclicPlan",
     "PatternTracker",
+    "TrackerArrays",
     "Track",
     "canonical_cycle",
     "cycle_schedule",
@@ -243,6 +244,28 @@ class Track:
     fallback: Cycle | None = None
 
 
+@dataclass
+class TrackerArrays:
+    """A :class:`PatternTracker`'s state as arrays (:meth:`PatternTracker.to_arrays`), per UAV ``u`` in the
+    order asked, targets as symbol codes: the current targets first, then any other id the tracks hold."""
+
+    names: list[str]
+    """Target id of each code."""
+    rank: np.ndarray
+    """(S,) the order of each code's id as a string (canonical rotations start at the smallest)."""
+    hist: np.ndarray
+    """(U, window) each UAV's last actions, a ring starting at ``counts[u, 5]``."""
+    counts: np.ndarray
+    """(U, 6) history length, decisions, decisions at the latest check, since, current cycle length, ring head."""
+    cycle: np.ndarray
+    """(U, W) the current periodic cycle's codes (its length in ``counts[u, 4]``; 0: none)."""
+    support: np.ndarray
+    """(U,) its support."""
+    params: np.ndarray
+    """check_every, window, min_repeats."""
+    threshold: float
+
+
 class PatternTracker:
     """Per-UAV action histories, their patterns, and whether those patterns have settled.
 
@@ -322,6 +345,55 @@ class PatternTracker:
     def converged(self) -> bool:
         """Every UAV seen so far has a stable pattern (False before any decision)."""
         return bool(self.tracks) and all(self.stable(uav_id) for uav_id in self.tracks)
+
+    def to_arrays(self, uav_ids: Sequence[str], target_ids: Sequence[str]) -> TrackerArrays:
+        """The tracks of ``uav_ids`` as arrays (:meth:`from_arrays` takes them back); ``target_ids`` get the
+        first codes, in their order."""
+        tracks = self.tracks.values()
+        extra = set().union(*(t.history for t in tracks), *(t.current.targets for t in tracks if t.current))
+        names = list(target_ids) + sorted(extra - set(target_ids))
+        code = {t: c for c, t in enumerate(names)}
+        rank = np.empty(len(names), dtype=np.int64)
+        rank[sorted(range(len(names)), key=names.__getitem__)] = np.arange(len(names))
+        window = self.window
+        width = max([window, *(len(t.current.targets) for t in tracks if t.current)])
+        n = len(uav_ids)
+        hist = np.zeros((n, window), dtype=np.int64)
+        counts = np.zeros((n, 6), dtype=np.int64)
+        cycle = np.zeros((n, width), dtype=np.int64)
+        support = np.zeros(n)
+        for u, uav in enumerate(uav_ids):
+            track = self.tracks.get(uav)
+            if track is None:
+                counts[u, 2] = -1
+                continue
+            h = [code[t] for t in track.history][-window:]
+            hist[u, : len(h)] = h
+            counts[u] = (len(h), track.decisions, track.checked_at, track.since,
+                         len(track.current.targets) if track.current else 0, 0)
+            if track.current:
+                cycle[u, : len(track.current.targets)] = [code[t] for t in track.current.targets]
+                support[u] = track.current.support
+        params = np.array([self.check_every, window, self.min_repeats], dtype=np.int64)
+        return TrackerArrays(names, rank, hist, counts, cycle, support, params, self.threshold)
+
+    def from_arrays(self, arrays: TrackerArrays, uav_ids: Sequence[str], recorded: Iterable[int]) -> None:
+        """Take back the state :meth:`to_arrays` gave, as changed in place; ``recorded``: the UAVs (indices
+        into ``uav_ids``) that recorded actions meanwhile, in the order of their first record."""
+        window = self.window
+        names = arrays.names
+        for u in recorded:
+            uav = uav_ids[u]
+            track = self.tracks.get(uav)
+            if track is None:
+                track = self.tracks[uav] = Track(deque(maxlen=window))
+            length, decisions, checked, since, clen, head = (int(x) for x in arrays.counts[u])
+            ring = arrays.hist[u, (head + np.arange(length)) % window].tolist()
+            track.history = deque(map(names.__getitem__, ring), maxlen=window)
+            if checked != track.checked_at:
+                track.current = (Cycle(tuple(names[c] for c in arrays.cycle[u, :clen].tolist()),
+                                       float(arrays.support[u]), "periodic") if clen else None)
+            track.decisions, track.checked_at, track.since = decisions, checked, since
 
     def _check(self, track: Track) -> None:
         if track.checked_at == track.decisions:
