@@ -150,3 +150,18 @@ def test_two_uavs_spread_on_a_ring() -> None:
     assert s.visits_by_uav["u1"] == pytest.approx(s.visits_by_uav["u2"], abs=3)
     with pytest.raises(ValueError, match="unknown targets"):
         evaluate_cyclic_plans(plans, ["a"], end_s=10.0)
+
+
+def test_the_array_form_gives_back_the_same_tracks() -> None:
+    """to_arrays then from_arrays leaves every track as it was (ids outside the current targets included)."""
+    rng = np.random.default_rng(4)
+    tracker = PatternTracker(window=12, stable_decisions=6, check_every=3)
+    for k in range(80):
+        tracker.record("u2" if k % 3 else "u1", str(rng.choice(["a", "b", "c", "gone"])) if k < 40 else "abc"[k % 3])
+    before = {u: (list(t.history), t.decisions, t.checked_at, t.current, t.since) for u, t in tracker.tracks.items()}
+    arrays = tracker.to_arrays(["u1", "u2", "u3"], ["c", "a", "b"])
+    assert arrays.names[:3] == ["c", "a", "b"] and arrays.counts[2, 2] == -1  # u3 has no track
+    tracker.tracks.clear()
+    tracker.from_arrays(arrays, ["u1", "u2", "u3"], [1, 0])
+    after = {u: (list(t.history), t.decisions, t.checked_at, t.current, t.since) for u, t in tracker.tracks.items()}
+    assert after == before and list(tracker.tracks) == ["u2", "u1"]

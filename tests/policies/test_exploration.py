@@ -10,6 +10,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from colmas_app.policies import exploration
 from colmas_app.policies.exploration import Explorer, softmax_probabilities
 from colmas_app.scenario.model import ExplorationSettings
 
@@ -96,3 +97,16 @@ def test_same_seed_same_choices(seed: int, rule: str, values: list[float]) -> No
     assert all(0 <= p < len(values) for p in picks_a)
 
 
+
+
+@pytest.mark.parametrize("rule", ["softmax", "epsilon_greedy"])
+def test_refilling_small_blocks_keeps_the_generators_stream(rule: str, monkeypatch: pytest.MonkeyPatch) -> None:
+    """A choice takes up to two draws; refills append a block to what is left, so the choices are those
+    made with one long block from the same generator."""
+    values = [0.3, 0.1, 0.25, 0.0, 0.2]
+    reference = explorer(5, rule=rule, epsilon=0.5, temperature=0.3, decay=1.0)
+    expected = [reference.select(values) for _ in range(300)]
+    monkeypatch.setattr(exploration, "BLOCK", 3)
+    small = explorer(5, rule=rule, epsilon=0.5, temperature=0.3, decay=1.0)
+    assert [small.select(values) for _ in range(300)] == expected
+    assert len(set(expected)) > 1
