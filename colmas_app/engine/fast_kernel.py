@@ -1,16 +1,17 @@
 """The compiled event loop behind :mod:`colmas_app.engine.fast_forward`: a driver over the shared steps.
 
 The steps are the ones the plain loop runs, written once as plain Python functions over numbers and
-sequences in the modules that own them, and compiled here as they are with ``numba.njit``:
-the ledger's :func:`~colmas_app.evaluation.idleness.advance_running`, ``visit_value`` and
-``running_integral``; the pattern search :func:`~colmas_app.evaluation.patterns.periodic_cycle`; the
-learner's :func:`~colmas_app.policies.qlearning.colmas_values`, ``colmas_td``, ``paper_td`` and
-``row_max``; the rewards :func:`~colmas_app.engine.rewards.colmas_reward` and ``team_reward``; the
-explorer's :func:`~colmas_app.policies.exploration.select_action` and ``decayed``; the legs'
-:func:`~colmas_app.engine.legs.flown_along` and ``arrival_s``. What is left here
-is the driver: the order of arrivals, the arrays the steps read and write, and the next leg from the
-cached per-pair leg times (``Engine._fly`` on arrays). This module is imported only when the compiled
-path switches on, so numba is too.
+sequences in the modules that own them, and compiled here as they are with ``numba.njit``: the
+ledger's :func:`~colmas_app.evaluation.idleness.advance_running`, ``visit_value`` and
+``running_integral``; the pattern search :func:`~colmas_app.evaluation.patterns.periodic_cycle` and
+``settled_since``; the learner's :func:`~colmas_app.policies.qlearning.colmas_values`, ``colmas_td``,
+``paper_td`` and ``row_max``; the rewards' :func:`~colmas_app.engine.rewards.arrival`,
+``colmas_reward`` and ``team_reward``; the explorer's
+:func:`~colmas_app.policies.exploration.select_action` and ``decayed``; the legs'
+:func:`~colmas_app.engine.legs.flown_along` and ``arrival_s``. What is left here is the driver: the
+order of arrivals, the arrays the steps read and write, and the next leg from the cached per-pair leg
+times (``Engine._fly`` on arrays). This module is imported only when the compiled path switches on,
+so numba is too.
 
 State lives in arrays the caller keeps between calls, so a call may stop early (chunk full, or a UAV
 needs more exploration draws: status 2) and be resumed. Without numba the functions stay plain Python
@@ -62,6 +63,7 @@ def _inline(f: Callable[..., Any]) -> Callable[..., Any]:
     idleness.advance_running, idleness.visit_value, idleness.running_integral, qlearning.colmas_values,
     qlearning.colmas_td, qlearning.paper_td, qlearning.row_max, rewards.colmas_reward, rewards.team_reward,
     exploration.select_action, exploration.decayed, legs.flown_along, legs.arrival_s))
+arrival = _inline(rewards.arrival)
 periodic_cycle = _jit(patterns.periodic_cycle)
 settled_since = _inline(patterns.settled_since)
 GREEDY = exploration.GREEDY
@@ -79,10 +81,7 @@ def _choose(u: int, i: int, t: float, integral: float, heads: np.ndarray, design
     alpha, gamma, q0, inv, kappa, paper_scale, horizon_s = (params[0], params[1], params[2], params[3], params[4],
                                                             params[5], params[6])
     m = last.shape[0]
-    found = t - last[i]
-    own = mine[u, i] == last[i]
-    last[i] = t
-    mine[u, i] = t
+    found, own = arrival(last, mine[u], i, t)
     nc = ncand[u, i]
     if not has_q[u, i]:
         for p in range(nc):

@@ -23,7 +23,7 @@ temperatures mean the same on every scenario (:func:`colmas_app.policies.scales.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, MutableSequence
 from typing import NamedTuple, Protocol, TypeVar
 
 import numpy as np
@@ -31,7 +31,7 @@ import numpy as np
 from colmas_app.policies.base import PatrolContext
 from colmas_app.policies.scales import TERRITORY_WEIGHT, TRAVEL_WEIGHT, reward_scales
 
-__all__ = ["REWARDS", "ColmasReward", "Reward", "RewardBook", "TeamReward", "Transition", "colmas_reward",
+__all__ = ["REWARDS", "ColmasReward", "Reward", "RewardBook", "TeamReward", "Transition", "arrival", "colmas_reward",
            "make_reward", "register_reward", "team_reward"]
 
 
@@ -39,6 +39,17 @@ def team_reward(integral_delta: float, horizon_s: float, scale: float) -> float:
     """The ``team`` reward of a leg over which ∫I dt grew by ``integral_delta`` (a plain function: the
     engine's compiled path compiles it as it is)."""
     return -(integral_delta / horizon_s) / scale
+
+
+def arrival(seen: MutableSequence[float], mine: MutableSequence[float], i: int, t_s: float) -> tuple[float, bool]:
+    """A UAV reaches target i at ``t_s``: (idleness it found, whether it was the last visitor), after which
+    ``seen[i]`` (the last visit by anyone) and ``mine[i]`` (by this UAV) are ``t_s``. A plain function, like
+    :func:`team_reward`."""
+    found = t_s - seen[i]
+    own = mine[i] == seen[i]
+    seen[i] = t_s
+    mine[i] = t_s
+    return found, own
 
 
 def colmas_reward(found_s: float, leg_s: float, own: bool, travel: float, inv_scale: float) -> float:
@@ -164,11 +175,7 @@ class RewardBook:
             mine = self.mine.get(uav)
             if mine is None:
                 mine = self.mine[uav] = [-math.inf] * len(self.seen)
-            seen = self.seen
-            found = t - seen[at]
-            own = mine[at] == seen[at]
-            seen[at] = t
-            mine[at] = t
+            found, own = arrival(self.seen, mine, at, t)
             prev = self.came_from.get(uav)
             if prev is not None:
                 leg_s = self.cost_m[prev][at] / self.speed_mps.get(uav, 1.0)
