@@ -1,14 +1,15 @@
 """Fast-forward through static stretches: many arrivals in one compiled (numba) call, then written back.
 
-While nothing moves, no timed event falls inside the stretch and the policy offers a kernel
-(:meth:`colmas_app.policies.qlearning.QLearningPolicy.fast_kernel`), the engine's event loop
-(arrival → ledger visit → pattern record → learner decision → next leg) runs on arrays: per-UAV
-target-to-target leg times, lengths and danger-zone crossings of the cached paths, the learner's
-candidate rows and Q tables, last-visit times and each UAV's current leg. Afterwards the Python objects
-get the results exactly as the slow path would have left them: ledger events in time order, the
-pattern tracker's histories and checks, Q tables, exploration levels and random-number blocks,
-distances, crossings, ``engine.visits``, legs and the heap. Floating-point operations are written in
-the slow path's order, so both paths give the same visits bit for bit (tests/engine/test_fast_forward.py).
+While nothing moves, no timed event falls inside the stretch and the policy gives its state as arrays
+(:meth:`colmas_app.policies.qlearning.QLearningPolicy.to_arrays`), the engine's event loop
+(arrival → ledger visit → pattern record → learner decision → next leg) runs compiled
+(:mod:`colmas_app.engine.fast_kernel`, a driver over the same step functions the plain loop calls) on
+arrays: per-UAV target-to-target leg times, lengths and danger-zone crossings of the cached paths, the
+learner's arrays, last-visit times and each UAV's current leg. Afterwards the Python objects get the
+results through their public state: the ledger's :meth:`~colmas_app.evaluation.idleness.IdlenessLedger.extend_visits`,
+the tracker's and the learner's ``from_arrays``, the explorers' positions in their blocks, distances,
+crossings, ``engine.visits``, legs and the heap. The steps being the same functions, both paths give the
+same visits bit for bit (tests/engine/test_fast_forward.py).
 
 Without numba, or when anything else holds (a ``stop`` callback, ``on_visit``, ``check_choices``, a policy
 without a kernel, an unsynchronised learner), :meth:`FastForward.advance` does nothing and the slow
@@ -18,8 +19,6 @@ loop runs. Compiled code is cached on disk (``cache=True``): the first call on a
 from __future__ import annotations
 
 import gc
-from collections import deque
-from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
 import numpy as np
@@ -27,8 +26,7 @@ import numpy as np
 from colmas_app.engine.engine import MIN_LEG_S, Leg, Visit
 from colmas_app.engine.fast_kernel import CHUNK, FLOAT_STATE, INT_STATE, NUMBA, run_kernel
 from colmas_app.engine.rewards import ColmasReward, TeamReward
-from colmas_app.evaluation.patterns import Cycle, Track
-from colmas_app.policies.exploration import BLOCK, Explorer
+from colmas_app.policies.exploration import Explorer
 
 if TYPE_CHECKING:
     from colmas_app.engine.engine import Engine
@@ -39,15 +37,17 @@ __all__ = ["FastForward", "FastPolicy", "available"]
 
 @runtime_checkable
 class FastPolicy(Protocol):
-    """A policy with a compiled mirror here (today :class:`~colmas_app.policies.qlearning.QLearningPolicy`)."""
+    """A policy whose steps the compiled loop runs (today :class:`~colmas_app.policies.qlearning.QLearningPolicy`),
+    with its state as arrays."""
 
-    def fast_kernel(self, ctx: Any) -> LearnerArrays | None: ...
+    def to_arrays(self, ctx: Any) -> LearnerArrays | None: ...
 
-    def fast_store(self, arrays: LearnerArrays) -> None: ...
+    def from_arrays(self, arrays: LearnerArrays) -> None: ...
 
 
 _NATIVE_REWARD = (ColmasReward, TeamReward)
-"""The reward the compiled mirror computes for each learner design (``LearnerArrays.design``)."""
+"""The reward the compiled loop computes (with the reward's own step) for each learner design
+(``LearnerArrays.design``)."""
 
 
 def available() -> bool:
@@ -81,69 +81,41 @@ class _Pairs:
         self.finite = bool(np.isfinite(self.time).all())
 
 
-class _Uniforms:
-    """Each UAV's exploration draws: its current block, then more blocks drawn from its generator on demand.
-
-    Afterwards every explorer holds the block (and position) it would hold after the same decisions made one
-    by one, and its generator the state right after drawing that block.
-    """
+class _Draws:
+    """The explorers' unused draws as one array (a row per UAV). When the compiled loop needs more for a UAV,
+    its explorer refills itself (:meth:`~colmas_app.policies.exploration.Explorer.refill`, as on the plain
+    loop); afterwards each explorer's position in its block is where the compiled loop left it."""
 
     def __init__(self, explorers: list[Explorer], cached: dict[int, tuple[list[float], np.ndarray]]) -> None:
         self.explorers = explorers
-        self.first: list[np.ndarray] = []
-        for e in explorers:
-            hit = cached.get(id(e))
-            if hit is None or hit[0] is not e.block:
-                hit = cached[id(e)] = (e.block, np.array(e.block, dtype=float))
-            self.first.append(hit[1])
         self.cached = cached
-        self.blocks: list[list[np.ndarray]] = [[] for _ in explorers]
-        self.states: list[list[Mapping[str, Any]]] = [[] for _ in explorers]
-        self.start: list[Mapping[str, Any] | None] = [None] * len(explorers)
+        """Each explorer's block as an array, kept while the block is the same list."""
         self.pos = np.array([e.used for e in explorers], dtype=np.int64)
         self._pack()
 
+    def _row(self, e: Explorer) -> np.ndarray:
+        hit = self.cached.get(id(e))
+        if hit is None or hit[0] is not e.block:
+            hit = self.cached[id(e)] = (e.block, np.array(e.block, dtype=float))
+        return hit[1]
+
     def _pack(self) -> None:
-        rows = [np.concatenate([f, *b]) if b else f for f, b in zip(self.first, self.blocks, strict=True)]
+        rows = [self._row(e) for e in self.explorers]
         self.length = np.array([r.size for r in rows], dtype=np.int64)
         self.buf = np.zeros((len(rows), max(1, int(self.length.max()))))
         for u, r in enumerate(rows):
             self.buf[u, : r.size] = r
 
     def grow(self, u: int) -> None:
-        rng = self.explorers[u].rng
-        if self.start[u] is None:
-            self.start[u] = rng.bit_generator.state
-        self.blocks[u].append(rng.random(BLOCK))
-        self.states[u].append(rng.bit_generator.state)
+        e = self.explorers[u]
+        e.used = int(self.pos[u])
+        e.refill()
+        self.pos[u] = e.used
         self._pack()
 
     def store(self) -> None:
         for u, e in enumerate(self.explorers):
-            first = self.first[u].size
-            used = int(self.pos[u])
-            start = self.start[u]
-            if used <= first:
-                e.used = used
-                if start is not None:
-                    e.rng.bit_generator.state = start
-                continue
-            b = -(-(used - first) // BLOCK) - 1
-            e.block = self.blocks[u][b].tolist()
-            e.used = used - first - b * BLOCK
-            e.rng.bit_generator.state = self.states[u][b]
-            self.cached[id(e)] = (e.block, self.blocks[u][b])
-
-
-class _Symbols:
-    """Codes of every target id the pattern tracker may hold (current targets first), ranked as strings."""
-
-    def __init__(self, ids: list[str], extra: set[str]) -> None:
-        self.names = list(ids) + sorted(extra - set(ids))
-        self.code = {t: c for c, t in enumerate(self.names)}
-        order = sorted(range(len(self.names)), key=self.names.__getitem__)
-        self.rank = np.empty(len(self.names), dtype=np.int64)
-        self.rank[order] = np.arange(len(self.names))
+            e.used = int(self.pos[u])
 
 
 class FastForward:
@@ -189,8 +161,8 @@ class FastForward:
                 return None
         if set(e.ledger.target_ids) != set(ctx.target_ids) or len(e.ledger.target_ids) != len(ctx.target_ids):
             return None
-        arrays = e.policy.fast_kernel(ctx)
-        if arrays is None or arrays.rule < 0 or type(e.reward) is not _NATIVE_REWARD[arrays.design]:
+        arrays = e.policy.to_arrays(ctx)
+        if arrays is None or type(e.reward) is not _NATIVE_REWARD[arrays.design]:
             return None
         return arrays if self._pairs_for(arrays).finite else None
 
@@ -206,7 +178,6 @@ class FastForward:
         space, ctx, ledger, tracker = e.space, e.ctx, e.ledger, e.tracker
         pairs = self._pairs_for(arrays)
         uavs = list(space.uavs)
-        n, m, _ = arrays.cand.shape
         index = ctx.index
         legs = [e.legs[u] for u in uavs]
         cur_tgt = np.array([index[leg.target] for leg in legs], dtype=np.int64)
@@ -221,30 +192,8 @@ class FastForward:
         fstate[:4] = (*ledger.running(), float(len(ledger.target_ids)))
         ctx_last = np.array(ctx.last_visit_s, dtype=float)
 
-        extra = set().union(*(track.history for track in tracker.tracks.values()),
-                            *(track.current.targets for track in tracker.tracks.values() if track.current))
-        symbols = _Symbols(list(ctx.target_ids), extra)
-        window = tracker.window
-        width = max([window, *(len(t.current.targets) for t in tracker.tracks.values() if t.current)])
-        hist = np.zeros((n, window), dtype=np.int64)
-        tint = np.zeros((n, 6), dtype=np.int64)  # history length, decisions, checked_at, since, cycle length, head
-        cyc = np.zeros((n, width), dtype=np.int64)
-        sup = np.zeros(n)
-        for u, uav in enumerate(uavs):
-            track = tracker.tracks.get(uav)
-            if track is None:
-                tint[u, 2] = -1
-                continue
-            h = [symbols.code[t] for t in track.history][-window:]
-            hist[u, : len(h)] = h
-            tint[u] = (len(h), track.decisions, track.checked_at, track.since,
-                       len(track.current.targets) if track.current else 0, 0)
-            if track.current:
-                cyc[u, : len(track.current.targets)] = [symbols.code[t] for t in track.current.targets]
-                sup[u] = track.current.support
-        tparams = np.array([tracker.check_every, window, tracker.min_repeats], dtype=np.int64)
-
-        uniforms = _Uniforms(arrays.explorers, self._buffers)
+        tracks = tracker.to_arrays(uavs, ctx.target_ids)
+        draws = _Draws(arrays.explorers, self._buffers)
         out_t = np.empty(CHUNK)
         out_f = np.empty((CHUNK, 2))
         out_i = np.empty((CHUNK, 2), dtype=np.int64)
@@ -255,26 +204,28 @@ class FastForward:
                 pairs.time, pairs.length, pairs.danger, led_last, ctx_last,
                 arrays.design, arrays.rule, arrays.params, arrays.ncand, arrays.cand, arrays.travel, arrays.legs_s,
                 arrays.q, arrays.has_q, arrays.new_q, arrays.counts, arrays.mine, arrays.last, arrays.prev,
-                arrays.prev_f, arrays.explore, uniforms.buf, uniforms.pos, uniforms.length,
-                hist, tint, cyc, sup, symbols.rank, tparams, tracker.threshold, out_t, out_f, out_i)
+                arrays.prev_f, arrays.explore, draws.buf, draws.pos, draws.length,
+                tracks.hist, tracks.counts, tracks.cycle, tracks.support, tracks.rank, tracks.params, tracks.threshold,
+                out_t, out_f, out_i)
             if status != 2:
                 break
-            uniforms.grow(who)
+            draws.grow(who)
         self.batches += 1
         if done == 0:
             return 0
-        uniforms.store()
+        draws.store()
         assert isinstance(e.policy, FastPolicy)
-        e.policy.fast_store(arrays)
+        e.policy.from_arrays(arrays)
         self._store_ledger(out_t[:done], out_f[:done], out_i[:done], uavs, fstate)
-        self._store_tracker(out_i[:done], uavs, symbols, hist, tint, cyc, sup)
+        firsts = np.unique(out_i[:done, 0], return_index=True)[1]
+        tracker.from_arrays(tracks, uavs, out_i[np.sort(firsts), 0].tolist())  # new tracks in order of first record
         self._store_engine(done, out_t[:done], out_i[:done], uavs, cur_tgt, cur_f, cur_i, dist, danger,
                            istate, fstate, ctx_last)
         self._store_rewards(arrays, uavs, [leg.seq for leg in legs])
         return done
 
     def _store_rewards(self, arrays: LearnerArrays, uavs: list[str], seq_before: list[int]) -> None:
-        """The engine's reward book-keeping as the decisions of the stretch left it (the compiled mirror
+        """The engine's reward book-keeping as the decisions of the stretch left it (the compiled loop
         computed the same rewards from the learner's copy of it)."""
         e = self.engine
         state = e.reward_state
@@ -295,25 +246,6 @@ class FastForward:
         ledger = self.engine.ledger
         ledger.extend_visits(times, who[:, 1], self.engine.ctx.target_ids, who[:, 0], uavs, vals[:, 0], vals[:, 1])
         assert ledger.running() == tuple(float(x) for x in fstate[:3]), "the compiled ledger state differs"
-
-    def _store_tracker(self, who: np.ndarray, uavs: list[str], symbols: _Symbols, hist: np.ndarray,
-                       tint: np.ndarray, cyc: np.ndarray, sup: np.ndarray) -> None:
-        tracker = self.engine.tracker
-        window = tracker.window
-        firsts = np.unique(who[:, 0], return_index=True)[1]
-        for u in who[np.sort(firsts), 0].tolist():  # new tracks in the order of their first record
-            uav = uavs[u]
-            track = tracker.tracks.get(uav)
-            if track is None:
-                track = tracker.tracks[uav] = Track(deque(maxlen=window))
-            length, decisions, checked, since, clen, head = (int(x) for x in tint[u])
-            names = symbols.names
-            ring = hist[u, (head + np.arange(length)) % window].tolist()
-            track.history = deque(map(names.__getitem__, ring), maxlen=window)
-            if checked != track.checked_at:
-                track.current = (Cycle(tuple(names[c] for c in cyc[u, :clen].tolist()), float(sup[u]), "periodic")
-                                 if clen else None)
-            track.decisions, track.checked_at, track.since = decisions, checked, since
 
     def _store_engine(self, done: int, times: np.ndarray, who: np.ndarray, uavs: list[str],
                       cur_tgt: np.ndarray, cur_f: np.ndarray, cur_i: np.ndarray, dist: np.ndarray,

@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import inspect
 import math
-from collections.abc import Callable
+from collections.abc import Callable, MutableSequence
 from dataclasses import fields
 from typing import TYPE_CHECKING, Any, NamedTuple, Protocol, TypeVar
 
@@ -42,8 +42,32 @@ from colmas_app.scenario.model import PreferenceSettings
 if TYPE_CHECKING:
     from colmas_app.engine.space import EngineSettings, Space
 
-__all__ = ["REWARDS", "ColmasReward", "Reward", "RewardBook", "TeamReward", "Transition", "WeightedReward",
-           "make_reward", "register_reward"]
+__all__ = ["REWARDS", "ColmasReward", "Reward", "RewardBook", "TeamReward", "Transition", "WeightedReward", "arrival",
+           "colmas_reward", "make_reward", "register_reward", "team_reward"]
+
+
+def team_reward(integral_delta: float, horizon_s: float, scale: float) -> float:
+    """The ``team`` reward of a leg over which ∫I dt grew by ``integral_delta`` (a plain function: the
+    engine's compiled path compiles it as it is)."""
+    return -(integral_delta / horizon_s) / scale
+
+
+def arrival(seen: MutableSequence[float], mine: MutableSequence[float], i: int, t_s: float) -> tuple[float, bool]:
+    """A UAV reaches target i at ``t_s``: (idleness it found, whether it was the last visitor), after which
+    ``seen[i]`` (the last visit by anyone) and ``mine[i]`` (by this UAV) are ``t_s``. A plain function, like
+    :func:`team_reward`."""
+    found = t_s - seen[i]
+    own = mine[i] == seen[i]
+    seen[i] = t_s
+    mine[i] = t_s
+    return found, own
+
+
+def colmas_reward(found_s: float, leg_s: float, own: bool, travel: float, inv_scale: float) -> float:
+    """The ``colmas`` reward of a leg of ``leg_s`` that found idleness ``found_s`` (``own``: this UAV was the
+    target's last visitor; ``travel``: κ), a plain function like :func:`team_reward`."""
+    gain = found_s - leg_s
+    return ((gain + TERRITORY_WEIGHT * gain if own else gain) - travel * leg_s) * inv_scale
 
 
 class Transition(NamedTuple):
@@ -116,7 +140,7 @@ class TeamReward:
         self.scale = len(ctx.target_ids) * 0.5 * idle_s * leg_s / max(ctx.horizon_s, 1e-9)
 
     def __call__(self, t: Transition, ctx: PatrolContext) -> float:
-        return -(t.integral_delta / ctx.horizon_s) / self.scale
+        return team_reward(t.integral_delta, ctx.horizon_s, self.scale)
 
 
 @register_reward("colmas")
@@ -133,8 +157,7 @@ class ColmasReward:
         self.travel = TRAVEL_WEIGHT * len(ctx.target_ids) / max(1, len(ctx.uav_ids))
 
     def __call__(self, t: Transition, ctx: PatrolContext) -> float:
-        gain = t.found_s - t.leg_s
-        return ((gain + TERRITORY_WEIGHT * gain if t.own else gain) - self.travel * t.leg_s) * self.inv_scale
+        return colmas_reward(t.found_s, t.leg_s, t.own, self.travel, self.inv_scale)
 
 
 WORST_CAP = 4.0
@@ -282,11 +305,7 @@ class RewardBook:
             mine = self.mine.get(uav)
             if mine is None:
                 mine = self.mine[uav] = [-math.inf] * len(self.seen)
-            seen = self.seen
-            found = t - seen[at]
-            own = mine[at] == seen[at]
-            seen[at] = t
-            mine[at] = t
+            found, own = arrival(self.seen, mine, at, t)
             prev = self.came_from.get(uav)
             if prev is not None:
                 leg_s = self.cost_m[prev][at] / self.speed_mps.get(uav, 1.0)

@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, MutableSequence, Sequence
 from dataclasses import dataclass
 from typing import Literal
 
@@ -31,15 +31,21 @@ import numpy as np
 
 from colmas_app.evaluation.idleness import IdlenessLedger, IdlenessSummary
 
+Ints = MutableSequence[int]
+"""A list or an integer numpy array (:func:`periodic_cycle` runs on both)."""
+
 __all__ = [
     "Cycle",
     "CyclicPlan",
     "PatternTracker",
+    "TrackerArrays",
     "Track",
     "canonical_cycle",
     "cycle_schedule",
     "evaluate_cyclic_plans",
     "extract_cycle",
+    "periodic_cycle",
+    "settled_since",
 ]
 
 
@@ -90,29 +96,111 @@ def extract_cycle(
     if n < min_repeats:
         return None
     index: dict[str, int] = {}
-    codes = np.fromiter((index.setdefault(t, len(index)) for t in recent), dtype=np.int64, count=n)
+    codes = [index.setdefault(t, len(index)) for t in recent]
     symbols = list(index)
     k = len(symbols)
-    newest_first = codes[::-1]
-    position = np.arange(n)
-    p_max = n // min_repeats
-    # Cheap necessary condition: each position off its phase's target breaks at most two lag-p pairs,
-    # so a period scoring ``threshold`` has at least (n − p) − 2(1 − threshold)·n equal lag-p pairs.
-    i, j = np.nonzero(np.triu(codes[:, None] == codes[None, :], 1))
-    lag_matches = np.bincount(j - i, minlength=n)[1 : p_max + 1]
-    lags = np.arange(1, p_max + 1)
-    candidates = lags[lag_matches >= (n - lags) - 2.0 * (1.0 - threshold) * n - 1e-9]
-    for p in candidates.tolist():
-        counts = np.bincount((position % p) * k + newest_first, minlength=p * k).reshape(p, k)
-        best = counts.max(axis=1)
-        support = float(best.sum()) / n
-        if support >= threshold:
-            latest = newest_first[:p]
-            # ties go to the most recent target of the phase, so a fresh pattern wins over an old one
-            modes = np.where(counts[np.arange(p), latest] == best, latest, counts.argmax(axis=1))
-            walk = [symbols[c] for c in modes[::-1].tolist()]
-            return Cycle(canonical_cycle(walk), support, "periodic")
+    rank = [0] * k
+    for r, c in enumerate(sorted(range(k), key=symbols.__getitem__)):
+        rank[c] = r
+    found = [0] * n
+    p, support = periodic_cycle(codes, n, min_repeats, threshold, rank, [-1] * k, [0] * n, [0] * n,
+                                [0] * ((n // min_repeats) * k + 1), [0] * n, [0] * n, [0] * n, found)
+    if p:
+        return Cycle(tuple(symbols[c] for c in found[:p]), support, "periodic")
     return _frequent_loop(recent, min_repeats) if fallback else None
+
+
+def periodic_cycle(recent: Ints, n: int, min_repeats: int, threshold: float, rank: Ints, code_of: Ints, syms: Ints,
+                   codes: Ints, cnt: Ints, best: Ints, modes: Ints, walk: Ints, found: Ints) -> tuple[int, float]:
+    """The periodic search of :func:`extract_cycle` over the integer symbols ``recent[:n]``: (length, support)
+    of the canonical cycle written to ``found`` (length 0: none).
+
+    ``rank[s]``: the order of symbol s as a target id (the canonical rotation starts at the smallest);
+    ``code_of`` (one per symbol) must be all -1 and is left so; the rest is scratch space: ``cnt`` for
+    ``(n // min_repeats)·k`` counts (k distinct symbols), the others for ``n`` numbers. Plain Python over
+    lists or arrays: :func:`extract_cycle` calls it, and the engine's compiled path compiles it as it is.
+    """
+    if n < min_repeats:
+        return 0, 0.0
+    k = 0
+    for x in range(n):
+        s = recent[x]
+        if code_of[s] < 0:
+            code_of[s] = k
+            syms[k] = s
+            k += 1
+        codes[x] = code_of[s]
+    for c in range(k):
+        code_of[syms[c]] = -1
+    slack = 2.0 * (1.0 - threshold) * n
+    for p in range(1, n // min_repeats + 1):
+        need = (n - p) - slack - 1e-9
+        lag = 0
+        misses = 0
+        for x in range(n - p):
+            if codes[x] == codes[x + p]:
+                lag += 1
+            else:
+                misses += 1
+                if not (n - p) - misses >= need:  # even a perfect rest could not pass: same outcome, sooner
+                    break
+        if not lag >= need:
+            continue
+        for x in range(p * k):
+            cnt[x] = 0
+        for x in range(n):
+            cnt[(x % p) * k + codes[n - 1 - x]] += 1
+        covered = 0
+        for r in range(p):
+            b = 0
+            for c in range(k):
+                if cnt[r * k + c] > b:
+                    b = cnt[r * k + c]
+            best[r] = b
+            covered += b
+        support = float(covered) / n
+        if not support >= threshold:
+            continue
+        for r in range(p):
+            latest = codes[n - 1 - r]
+            if cnt[r * k + latest] == best[r]:
+                modes[r] = latest
+            else:
+                arg = 0
+                for c in range(1, k):
+                    if cnt[r * k + c] > cnt[r * k + arg]:
+                        arg = c
+                modes[r] = arg
+        for x in range(p):
+            walk[x] = syms[modes[p - 1 - x]]
+        start = -1
+        low = rank[walk[0]]
+        for x in range(1, p):
+            if rank[walk[x]] < low:
+                low = rank[walk[x]]
+        for s in range(p):
+            if rank[walk[s]] != low:
+                continue
+            if start < 0:
+                start = s
+                continue
+            for d in range(p):
+                a, b = rank[walk[(s + d) % p]], rank[walk[(start + d) % p]]
+                if a != b:
+                    if a < b:
+                        start = s
+                    break
+        for x in range(p):
+            found[x] = walk[(start + x) % p]
+        return p, support
+    return 0, 0.0
+
+
+def settled_since(had: bool, has: bool, same: bool, decisions: int, since: int) -> int:
+    """A track's ``since`` after a pattern check at ``decisions``: kept when a cycle was held (``had``), one is
+    found (``has``) and it is the ``same``; else the new pattern (or none) dates from now. A plain function,
+    like :func:`periodic_cycle`."""
+    return since if had and has and same else decisions
 
 
 def _frequent_loop(recent: list[str], min_repeats: int) -> Cycle | None:
@@ -154,6 +242,28 @@ class Track:
     """``decisions`` when ``current`` was first found (stability is judged from there)."""
     fallback_at: int = -1
     fallback: Cycle | None = None
+
+
+@dataclass
+class TrackerArrays:
+    """A :class:`PatternTracker`'s state as arrays (:meth:`PatternTracker.to_arrays`), per UAV ``u`` in the
+    order asked, targets as symbol codes: the current targets first, then any other id the tracks hold."""
+
+    names: list[str]
+    """Target id of each code."""
+    rank: np.ndarray
+    """(S,) the order of each code's id as a string (canonical rotations start at the smallest)."""
+    hist: np.ndarray
+    """(U, window) each UAV's last actions, a ring starting at ``counts[u, 5]``."""
+    counts: np.ndarray
+    """(U, 6) history length, decisions, decisions at the latest check, since, current cycle length, ring head."""
+    cycle: np.ndarray
+    """(U, W) the current periodic cycle's codes (its length in ``counts[u, 4]``; 0: none)."""
+    support: np.ndarray
+    """(U,) its support."""
+    params: np.ndarray
+    """check_every, window, min_repeats."""
+    threshold: float
 
 
 class PatternTracker:
@@ -236,6 +346,55 @@ class PatternTracker:
         """Every UAV seen so far has a stable pattern (False before any decision)."""
         return bool(self.tracks) and all(self.stable(uav_id) for uav_id in self.tracks)
 
+    def to_arrays(self, uav_ids: Sequence[str], target_ids: Sequence[str]) -> TrackerArrays:
+        """The tracks of ``uav_ids`` as arrays (:meth:`from_arrays` takes them back); ``target_ids`` get the
+        first codes, in their order."""
+        tracks = self.tracks.values()
+        extra = set().union(*(t.history for t in tracks), *(t.current.targets for t in tracks if t.current))
+        names = list(target_ids) + sorted(extra - set(target_ids))
+        code = {t: c for c, t in enumerate(names)}
+        rank = np.empty(len(names), dtype=np.int64)
+        rank[sorted(range(len(names)), key=names.__getitem__)] = np.arange(len(names))
+        window = self.window
+        width = max([window, *(len(t.current.targets) for t in tracks if t.current)])
+        n = len(uav_ids)
+        hist = np.zeros((n, window), dtype=np.int64)
+        counts = np.zeros((n, 6), dtype=np.int64)
+        cycle = np.zeros((n, width), dtype=np.int64)
+        support = np.zeros(n)
+        for u, uav in enumerate(uav_ids):
+            track = self.tracks.get(uav)
+            if track is None:
+                counts[u, 2] = -1
+                continue
+            h = [code[t] for t in track.history][-window:]
+            hist[u, : len(h)] = h
+            counts[u] = (len(h), track.decisions, track.checked_at, track.since,
+                         len(track.current.targets) if track.current else 0, 0)
+            if track.current:
+                cycle[u, : len(track.current.targets)] = [code[t] for t in track.current.targets]
+                support[u] = track.current.support
+        params = np.array([self.check_every, window, self.min_repeats], dtype=np.int64)
+        return TrackerArrays(names, rank, hist, counts, cycle, support, params, self.threshold)
+
+    def from_arrays(self, arrays: TrackerArrays, uav_ids: Sequence[str], recorded: Iterable[int]) -> None:
+        """Take back the state :meth:`to_arrays` gave, as changed in place; ``recorded``: the UAVs (indices
+        into ``uav_ids``) that recorded actions meanwhile, in the order of their first record."""
+        window = self.window
+        names = arrays.names
+        for u in recorded:
+            uav = uav_ids[u]
+            track = self.tracks.get(uav)
+            if track is None:
+                track = self.tracks[uav] = Track(deque(maxlen=window))
+            length, decisions, checked, since, clen, head = (int(x) for x in arrays.counts[u])
+            ring = arrays.hist[u, (head + np.arange(length)) % window].tolist()
+            track.history = deque(map(names.__getitem__, ring), maxlen=window)
+            if checked != track.checked_at:
+                track.current = (Cycle(tuple(names[c] for c in arrays.cycle[u, :clen].tolist()),
+                                       float(arrays.support[u]), "periodic") if clen else None)
+            track.decisions, track.checked_at, track.since = decisions, checked, since
+
     def _check(self, track: Track) -> None:
         if track.checked_at == track.decisions:
             return
@@ -248,8 +407,9 @@ class PatternTracker:
             fallback=False,
         )
         old = track.current
-        if old is None or found is None or old.targets != found.targets:
-            track.since = track.decisions
+        track.since = settled_since(old is not None, found is not None,
+                                    old is not None and found is not None and old.targets == found.targets,
+                                    track.decisions, track.since)
         track.current = found
 
 
