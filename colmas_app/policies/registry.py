@@ -21,8 +21,16 @@ from colmas_app.scenario.model import LearningSettings, Strategy
 
 __all__ = ["BASELINES", "STRATEGIES", "check_strategy", "make_policy"]
 
+Priority = Mapping[str, float] | Callable[[], Mapping[str, float]]
 
-def _qlearning(settings: LearningSettings) -> Policy:
+
+def _qlearning(settings: LearningSettings, priority: Priority | None = None) -> Policy:
+    """The learner named by ``settings.learner``: ``planned`` (a team plan as prior, Q-learning on top) or
+    the Q-learner of :mod:`colmas_app.policies.qlearning` (``colmas``, ``paper``)."""
+    if settings.learner == "planned":
+        from colmas_app.policies.plan_learner import PlanLearner
+
+        return PlanLearner(settings, priority)
     from colmas_app.policies.qlearning import QLearningPolicy
 
     return QLearningPolicy(settings)
@@ -41,9 +49,6 @@ def _baseline(name: str) -> Callable[[LearningSettings], Policy]:
         return makers[name]()
 
     return make
-
-
-Priority = Mapping[str, float] | Callable[[], Mapping[str, float]]
 
 
 def _teams(settings: LearningSettings, priority: Priority | None = None, *, shape: str = "any") -> Policy:
@@ -94,6 +99,8 @@ def make_policy(name: str, settings: LearningSettings | None = None, priority: P
     settings = settings if settings is not None else LearningSettings()
     if name == "teams_learned":
         return _learned(settings, priority)
+    if name == "qlearning":
+        return _qlearning(settings, priority)
     if name in _PLANNED:
         return _teams(settings, priority, shape=_PLANNED[name])
     return _MAKERS[check_strategy(name)](settings)

@@ -54,7 +54,7 @@ MotionModel = Literal["static", "random_waypoint", "loop"]
 ZoneKind = Literal["no_flight_zone", "danger_zone"]
 ConstraintKind = Literal["desired_path", "no_flight_path", "no_flight_target"]
 ExplorationRule = Literal["greedy", "epsilon_greedy", "softmax"]
-LearnerDesign = Literal["colmas", "paper"]
+LearnerDesign = Literal["colmas", "paper", "planned"]
 Navigation = Literal["planner", "reactive"]
 Strategy = Literal["qlearning", "teams", "teams_learned", "cyclic_paced", "partition_time", "cyclic", "partition", "nearest", "reactive", "hpcc", "random"]
 """Every strategy name (``colmas_app.policies.registry`` builds one policy per name, the learner first)."""
