@@ -1,35 +1,37 @@
 """The ``planned`` learner: per-UAV tabular Q-learning on top of a team plan (paper §6 prior, §7 decomposition).
 
-The paper's learner must discover territories and tours from scratch, and its §7 names the cure:
-"hierarchical problem decomposition and partitioning". Here the decomposition comes from a *plan
-source* (by default the team planner of :mod:`colmas_app.policies.team_plans`: groups of targets,
-each flown by a team sharing one evenly spaced tour), and learning works below it. Each UAV follows
-its group's tour as :class:`~colmas_app.policies.team_policy.TeamPolicy` flies it (slots, holds,
-detours for constraints), and at every target it decides among
+The paper's learner must find territories and tours from scratch, and its §7 names the cure:
+"hierarchical problem decomposition and partitioning". Here a *plan source* makes the decomposition
+(by default the team planner of :mod:`colmas_app.policies.team_plans`: groups of targets, each flown
+by a team sharing one evenly spaced tour) and learning works below it. Each UAV flies its group's tour
+as :class:`~colmas_app.policies.team_policy.TeamPolicy` does (slots, holds, detours for constraints);
+at every target it chooses between the plan's next stop ``p`` and the stop after it ``p⁺`` (skipping
+``p``) by
 
-* the plan's next stop ``p`` (what the plan says), and
-* the k nearest targets it may fly to (``learning.actions``),
+    Q(s, a) = B · v · [a = p] + Q̃(s, a),    s = the target just reached,
 
-by Q(s, a) = B·[a = p] + Q̃(s, a), s the target just reached. The prior B·[a = p] is "a biased policy
-exploiting prior heuristics knowledge" (§6) of weight B = ``prior_weight`` in reward units; it is never
-learned away. Q̃ is tabular (per UAV, keyed by target ids, so it survives world changes) and learns the
-value of each action under the environment's reward (``ctx.rewards``, the engine's reward object) by
-SARSA: Q̃(s,a) ← Q̃(s,a) + α (r + γ Q̃(s',a') − Q̃(s,a)), a' the action then taken. A UAV leaves the
-plan only where what it learned outweighs the prior, Q̃(s,a) − Q̃(s,p) > B — where the plan's model
-is wrong (a target the plan sends it to is always found freshly visited: another UAV or a
-pass-through got there first). Exploration is the scenario's rule (softmax over Q, decaying).
+where B = ``prior_weight`` (in reward units) and v ∈ [0, 1] is how far the plan's model still holds at
+``p``: the idleness the UAV will find there on arrival ÷ the group's period (≈ 1 while the plan is
+flown as planned, ≈ 0 when ``p`` was just visited by another UAV or passed through on a graph). This
+prior is "a biased policy exploiting prior heuristics knowledge" (§6) and is never learned away: where
+the plan holds, the plan rules; where it does not, what was learned decides. Q̃ is tabular per UAV,
+keyed by target ids (so it survives world changes), learned by SARSA on the environment's reward
+(``ctx.rewards``, the engine's reward object): Q̃(s,a) ← Q̃(s,a) + α (r + γ Q̃(s',a') − Q̃(s,a)).
+Exploration is the scenario's rule (softmax over Q, decaying). Skipping is not offered to a team flying
+unpaced (mixed speeds, moving targets): there a stop is found fresh because a member caught up, and a
+skip would make it catch up further.
 
-After a change (UAV lost or added, targets added or removed, a zone appears) the plan source re-plans
-from the plan being flown, Q̃ keeps every value whose target pair still exists, and exploration is
-reheated to ``reheat`` of its start level (re-converging from what it knew, not from scratch).
+After a change (a UAV lost or added, targets added or removed, a zone appearing) the plan source
+re-plans from the plan being flown, Q̃ keeps every value whose targets still exist, and exploration is
+reheated to ``reheat`` of its start level: re-converging from what it knew, not from scratch.
 
-``prior_weight=0`` is the learning-only ablation: no plan at all, actions = the k nearest targets and
-the next stop on one shared TSP tour (the ``colmas`` learner's action set), Q̃ alone. A huge
-``prior_weight`` (or ``learn=False``) is the prior-only ablation: the plan flown as ``teams`` flies it.
-What each part adds, measured: ``docs/learning.md`` and ``benchmarks/bench_learning.py --ablation``.
+Ablations (``benchmarks/learning_ablation.py``): ``learn=False`` is the prior only (the plan flown as
+``teams`` flies it); ``prior_weight=0`` is learning only: no plan at all, the actions are the k nearest
+targets (``learning.actions``) and the next stop on one shared TSP tour, Q̃ alone. What each part adds,
+measured: ``docs/learning.md``.
 
 The plan source is pluggable: any callable ``(ctx) -> TeamPlan`` (e.g. a planner weighted by learned
-preferences); the default re-plans with the team planner for the scenario's objective.
+preferences); None re-plans with the team planner for the scenario's objective.
 """
 
 from __future__ import annotations
@@ -48,16 +50,17 @@ from colmas_app.scenario.model import LearningSettings
 __all__ = ["PRIOR_WEIGHT", "PlanLearner", "PlanSource"]
 
 PlanSource = Callable[[PatrolContext], TeamPlan]
-"""Returns the team plan to fly for a context (called at the start and after every world change)."""
+"""Returns the team plan to fly in a context (called at the start and after every world change)."""
 
 PRIOR_WEIGHT = 10.0
-"""B: the prior's bonus for the plan's next stop, in units of one typical reward (rewards are divided by
-their size under a random walk, :func:`colmas_app.policies.scales.reward_scales`)."""
+"""B, in units of one typical reward (rewards are divided by their size under a random walk,
+:func:`colmas_app.policies.scales.reward_scales`): at 1 the start temperature's exploration and the
+rewards' spread pulled UAVs off valid plans (25 targets / 5 UAVs: 1.33 × the plan with B = 3)."""
 
 
 @dataclass(slots=True)
 class _Agent:
-    """One UAV's learner state: its Q̃ table by (from, to) target ids, its explorer, its last decision."""
+    """One UAV's learner state: Q̃ by (target reached, next target), its explorer, its last decision."""
 
     explorer: Explorer
     q: dict[tuple[str, str], float] = field(default_factory=dict)
@@ -74,14 +77,12 @@ class PlanLearner(TeamPolicy):
         super().__init__(self.settings.objective, priority)
         self.name = "qlearning-planned"
         self.plan_source = plan_source
-        """None: the team planner, re-planning from the plan being flown after a change."""
         self.prior_weight = float(prior_weight)
         self.learn = learn
         self.reheat = reheat
+        """On a world change each explorer goes back to at least this fraction of its start level."""
         self.agents: dict[str, _Agent] = {}
         self._seed_seq = np.random.SeedSequence(0)
-        self._near: dict[tuple[str, int], list[int]] = {}
-        """(uav, target index) → the k nearest targets it may fly to next, for this world version."""
         self._tour_next: dict[int, int] = {}
         """The shared tour's successor of each target (the learning-only action set)."""
 
@@ -103,7 +104,6 @@ class PlanLearner(TeamPolicy):
             agent.prev = None
 
     def _plan(self, ctx: PatrolContext, *, keep: bool) -> None:
-        self._near = {}
         if not self.planned:
             from colmas_app.policies.qlearning import shared_tour
 
@@ -117,81 +117,82 @@ class PlanLearner(TeamPolicy):
         self._boarding(ctx)
 
     # ---------------------------------------------------------------- deciding
-    def _agent(self, uav: str) -> _Agent:
+    def table(self, uav: str) -> dict[tuple[str, str], float]:
+        """The UAV's learned values Q̃ by (target reached, next target)."""
+        return self.agents[uav].q
+
+    def choose(self, uav: str, at: str | None, ctx: PatrolContext) -> str:
         agent = self.agents.get(uav)
         if agent is None:
             rng = np.random.default_rng(self._seed_seq.spawn(1)[0])
             agent = self.agents[uav] = _Agent(Explorer(self.settings.exploration, rng))
-        return agent
-
-    def _nearest(self, uav: str, i: int, at: str, ctx: PatrolContext) -> list[int]:
-        key = (uav, i)
-        near = self._near.get(key)
-        if near is None:
-            costs = ctx.costs_from(uav, at)
-            pool = np.flatnonzero(ctx.allowed_next(uav, at) & np.isfinite(costs))
-            k = max(1, self.settings.actions)
-            near = self._near[key] = [int(j) for j in pool[np.argsort(costs[pool], kind="stable")[:k]]]
-        return near
-
-    def choose(self, uav: str, at: str | None, ctx: PatrolContext) -> str:
-        agent = self._agent(uav)
         i = ctx.index.get(at) if at is not None else None
         if self.planned:
             plan_id = super().choose(uav, at, ctx)
-        elif i is None:
-            plan_id = ctx.target_ids[self._join_nearest(uav, ctx)]
+            if i is None or at is None:
+                agent.prev = None
+                return plan_id
+            cands, bonus = self._plan_actions(uav, at, plan_id, ctx)
         else:
-            plan_id = ""
-        if i is None or at is None:
-            agent.prev = None
-            return plan_id
-        near = self._nearest(uav, i, at, ctx)
-        ids = ctx.target_ids
-        if self.planned:
-            cands = [plan_id] + [ids[j] for j in near if ids[j] != plan_id]
-        else:
-            succ = self._tour_next.get(i)
-            extra = [succ] if succ is not None and succ not in near and ctx.allowed_next(uav, at)[succ] else []
-            cands = [ids[j] for j in near + extra]
+            if i is None or at is None:
+                agent.prev = None
+                return ctx.target_ids[self._most_idle_near(uav, None, ctx)]
+            plan_id, bonus = "", 0.0
+            cands = self._free_actions(uav, at, i, ctx)
         q = agent.q
         learned = [q.get((at, c), 0.0) for c in cands]
-        bonus = self._bonus(uav, at, plan_id, ctx) if self.planned else 0.0
         values = [v + bonus if c == plan_id else v for c, v in zip(cands, learned, strict=True)]
         a = agent.explorer.select(values) if self.learn else 0
         choice = cands[a]
         r = ctx.rewards.get(uav)
         if self.learn and agent.prev is not None and r is not None:
             old = q.get(agent.prev, 0.0)
-            alpha, gamma = self.settings.alpha, self.settings.gamma
-            q[agent.prev] = old + alpha * (r + gamma * learned[a] - old)
+            q[agent.prev] = old + self.settings.alpha * (r + self.settings.gamma * learned[a] - old)
         agent.prev = (at, choice)
-        if choice != plan_id:
-            ctx.hold_s.pop(uav, None)  # off the plan: leave at once, the slot is re-taken on the way back
+        if self.planned and choice != plan_id:
+            ctx.hold_s.pop(uav, None)  # a skip leaves at once; the slot is taken again at the next stop
+            self.followers[uav].expected = ctx.index[choice]  # the tour goes on from the stop reached
         return choice
 
-    def _bonus(self, uav: str, at: str, plan_id: str, ctx: PatrolContext) -> float:
-        """The prior for the plan's next stop: B × how far the plan's model still holds there, the idleness
-        the UAV will find on arrival ÷ the group's period (capped at 1; about 1 while the plan is flown as
-        planned, near 0 when the stop was just visited by another UAV or passed through)."""
+    def _plan_actions(self, uav: str, at: str, plan_id: str, ctx: PatrolContext) -> tuple[list[str], float]:
+        """The plan's next stop and, where offered, the stop after it; the prior's bonus for the first."""
         g = self.group_of.get(uav)
-        period = self.plan.groups[g].period_s if g is not None else 0.0
-        if not (period > 0 and np.isfinite(period)):
-            return self.prior_weight
+        follower = self.followers.get(uav)
+        if g is None or follower is None:
+            return [plan_id], 0.0
+        group = self.plan.groups[g]
+        period = group.period_s
         j = ctx.index[plan_id]
-        leg_s = float(ctx.costs_from(uav, at)[j]) / max(ctx.speed_mps.get(uav, 1.0), 1e-9) + ctx.hold_s.get(uav, 0.0)
-        found_s = ctx.time_s - float(ctx.last_visit_s[j]) + leg_s
-        return self.prior_weight * min(1.0, max(0.0, found_s / period))
+        v = 1.0
+        if period > 0 and np.isfinite(period):
+            leg_s = float(ctx.costs_from(uav, at)[j]) / max(ctx.speed_mps.get(uav, 1.0), 1e-9)
+            found_s = ctx.time_s - float(ctx.last_visit_s[j]) + leg_s + ctx.hold_s.get(uav, 0.0)
+            v = min(1.0, max(0.0, found_s / period))
+        order = follower.tour.order
+        place = follower.tour.position.get(j)
+        unpaced = len(group.uavs) > 1 and (not group.paced or ctx.cost_m is not self._planned_cost)
+        if place is None or len(order) < 3 or unpaced:
+            return [plan_id], self.prior_weight * v
+        skip = order[(place + 1) % len(order)]
+        ok = skip != ctx.index[at] and bool(ctx.allowed_next(uav, at)[skip])
+        return ([plan_id, ctx.target_ids[skip]] if ok else [plan_id]), self.prior_weight * v
 
-    def _join_nearest(self, uav: str, ctx: PatrolContext) -> int:
+    def _free_actions(self, uav: str, at: str, i: int, ctx: PatrolContext) -> list[str]:
+        """Learning only: the k nearest allowed targets and the shared tour's next stop."""
+        costs = ctx.costs_from(uav, at)
+        allowed = ctx.allowed_next(uav, at) & np.isfinite(costs)
+        pool = np.flatnonzero(allowed)
+        near = [int(j) for j in pool[np.argsort(costs[pool], kind="stable")[: max(1, self.settings.actions)]]]
+        succ = self._tour_next.get(i)
+        if succ is not None and succ not in near and allowed[succ]:
+            near.append(succ)
+        return [ctx.target_ids[j] for j in near]
+
+    def _most_idle_near(self, uav: str, at: str | None, ctx: PatrolContext) -> int:
         """Away from any target without a plan: the most idle of the k nearest allowed targets."""
-        costs = ctx.costs_from(uav, None)
-        pool = np.flatnonzero(ctx.allowed_next(uav, None) & np.isfinite(costs))
+        costs = ctx.costs_from(uav, at)
+        pool = np.flatnonzero(ctx.allowed_next(uav, at) & np.isfinite(costs))
         if pool.size == 0:
             raise RuntimeError(f"{uav} has no target it may fly to")
         near = pool[np.argsort(costs[pool], kind="stable")[: max(1, self.settings.actions)]]
         return int(near[int(np.argmin(ctx.last_visit_s[near]))])
-
-    def table(self, uav: str) -> dict[tuple[str, str], float]:
-        """The UAV's learned values Q̃ by (target reached, next target)."""
-        return self.agents[uav].q

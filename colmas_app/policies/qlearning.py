@@ -32,7 +32,7 @@ transition is computed by the environment (:mod:`colmas_app.engine.rewards`) and
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import get_args
 
 import numpy as np
@@ -279,6 +279,7 @@ class QLearningPolicy(_CandidatePolicy):
 
     def __init__(self, settings: LearningSettings | None = None, *, candidates: CandidateMode | None = None,
                  reheat: float = 0.3) -> None:
+        settings = settings if settings is not None and settings.learner != "planned" else replace(settings or LearningSettings(), learner="colmas")  # noqa: E501  ("planned" is policies.plan_learner)
         learner = (settings or LearningSettings()).learner
         super().__init__(settings, candidates=candidates or ("nearest" if learner == "paper" else "nearest+tour"),
                          reheat=reheat)

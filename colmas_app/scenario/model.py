@@ -212,9 +212,10 @@ class LearningSettings:
     """Which policy runs: ``qlearning`` (the learner named by ``learner``), ``teams`` (the best team plan
     for ``objective``, the strongest planner: see the README) or a baseline name (``cyclic``, ``partition``,
     ...): one of :data:`Strategy` (checked by :mod:`colmas_app.scenario.validation`)."""
-    learner: LearnerDesign = "colmas"
-    """``paper``: the paper's state (last target) and team reward taken literally; ``colmas``: the
-    measured default (richer state, reward = idleness of the target reached)."""
+    learner: LearnerDesign = "planned"
+    """``planned`` (default): a team plan as the prior, per-UAV tabular Q-learning on top
+    (:mod:`colmas_app.policies.plan_learner`); ``paper``: the paper's state (last target) and team reward
+    taken literally; ``colmas``: richer state, reward = idleness of the target reached, no plan."""
     actions: int = 3
     """k: the learner chooses among the k nearest targets (paper §6: 3)."""
     alpha: float = 0.1

@@ -1,0 +1,121 @@
+"""The ``planned`` learner (a team plan as prior, tabular Q-learning on top) on hand-checkable cases."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from colmas_app.engine.engine import Engine
+from colmas_app.engine.legs import Visit
+from colmas_app.policies.base import PatrolContext
+from colmas_app.policies.plan_learner import PlanLearner
+from colmas_app.policies.registry import make_policy
+from colmas_app.policies.team_plans import Group, TeamPlan
+from colmas_app.scenario.model import Event, LearningSettings, Scenario, Settings, SimulationSettings, Target, Uav
+from colmas_app.terrain import default_terrain
+from colmas_app.world.load import build_world
+from tests.policies.test_team_plans import CLUSTERS, space_of, square, steady_gaps
+
+PLANNED = LearningSettings(learner="planned")
+
+
+def test_the_registry_builds_it_and_it_is_the_default_learner() -> None:
+    assert LearningSettings().learner == "planned"
+    assert isinstance(make_policy("qlearning"), PlanLearner)
+    assert not isinstance(make_policy("qlearning", LearningSettings(learner="colmas")), PlanLearner)
+
+
+def test_one_uav_on_a_square_reaches_the_perimeter_period() -> None:
+    # 4 targets on a 1 km square at 10 m/s: the tour is the 4 km perimeter, every target every 400 s
+    engine = Engine(space_of(square(0, 0, 1000), [0], [10.0]), make_policy("qlearning", PLANNED), check_choices=True)
+    engine.run(40_000)
+    assert steady_gaps(engine) == pytest.approx([400.0] * 4, abs=1e-6)
+    s = engine.ledger.summary(engine.time_s, steady_from_s=20_000).steady
+    assert s is not None and s.average_idleness_s == pytest.approx(200.0, rel=1e-3)
+
+
+def test_two_far_clusters_keep_each_uav_home() -> None:
+    # A (side 100, tour 400 m) holds t0..t3, B (side 200, tour 800 m) t4..t7, 10 km apart; one UAV starts in each
+    seen: dict[str, set[int]] = {"u-1": set(), "u-2": set()}
+
+    def log(v: Visit) -> None:
+        if v.time_s > 10_000:
+            seen[v.uav].add(int(v.target[1:]))
+
+    engine = Engine(space_of(CLUSTERS, [0, 7], [10.0, 10.0]), make_policy("qlearning", PLANNED), check_choices=True,
+                    on_visit=log)
+    engine.run(40_000)
+    assert seen == {"u-1": {0, 1, 2, 3}, "u-2": {4, 5, 6, 7}}
+    assert max(steady_gaps(engine)) == pytest.approx(80.0, abs=1e-6)  # B's 800 m tour at 10 m/s
+
+
+def test_after_a_uav_is_lost_the_other_re_covers_its_targets() -> None:
+    terrain = default_terrain()
+    cx, cy = terrain.width_m / 2, terrain.height_m / 2
+
+    def lonlat(x: float, y: float) -> tuple[float, float]:
+        lon, lat = terrain.to_lonlat(cx + x, cy + y)
+        return float(lon), float(lat)
+
+    pts = square(-3000, 0, 400) + square(3000, 0, 400)
+    scenario = Scenario(settings=Settings(simulation=SimulationSettings(horizon_s=1e5),
+                                          learning=PLANNED, events=(Event(at_s=5000.0, remove="u-2"),)),
+                        targets=tuple(Target(f"t{i}", lonlat(*p)) for i, p in enumerate(pts)),
+                        uavs=(Uav("u-1", lonlat(-3000, 0)), Uav("u-2", lonlat(3000, 0))))
+    learner = make_policy("qlearning", scenario.settings.learning)
+    engine = Engine(build_world(scenario, terrain), learner, check_choices=True)
+    engine.run(4000)
+    assert isinstance(learner, PlanLearner) and len(learner.plan.groups) == 2
+    learned_before = dict(learner.table("u-1"))
+    engine.run(60_000)
+    assert list(engine.space.uavs) == ["u-1"] and len(learner.plan.groups) == 1
+    s = engine.ledger.summary(engine.time_s, steady_from_s=40_000).steady
+    assert s is not None and set(s.per_target) == {f"t{i}" for i in range(8)}
+    assert all(st.visits >= 5 for st in s.per_target.values())
+    # what u-1 learned in its old territory is kept across the change (re-converging from what it knew)
+    assert learned_before and all(k in learner.table("u-1") for k in learned_before)
+
+
+def test_the_plan_source_is_pluggable() -> None:
+    # a source that always sends the single UAV round the square the long way (0 → 2 → 1 → 3: diagonals)
+    calls: list[int] = []
+
+    def source(ctx: PatrolContext) -> TeamPlan:
+        calls.append(len(ctx.target_ids))
+        order = (0, 2, 1, 3)
+        length = float(sum(ctx.cost_m[a, b] for a, b in zip(order, order[1:] + order[:1], strict=True)))
+        return TeamPlan((Group(order, ("u-1",), length, 10.0),))
+
+    learner = PlanLearner(PLANNED, plan_source=source)
+    engine = Engine(space_of(square(0, 0, 1000), [0], [10.0]), learner, check_choices=True)
+    engine.run(40_000)
+    assert calls == [4]
+    # 2 diagonals + 2 sides: (2·√2 + 2) km at 10 m/s
+    assert max(steady_gaps(engine)) == pytest.approx((2 * np.sqrt(2) + 2) * 100, abs=1e-3)
+
+
+def test_prior_only_flies_the_plan_and_learning_only_flies_none() -> None:
+    space = space_of(CLUSTERS, [0, 7], [10.0, 20.0])
+    prior = Engine(space, PlanLearner(PLANNED, learn=False), check_choices=True)
+    prior.run(20_000)
+    teams = Engine(space_of(CLUSTERS, [0, 7], [10.0, 20.0]), make_policy("teams"), check_choices=True)
+    teams.run(20_000)
+    assert steady_gaps(prior) == pytest.approx(steady_gaps(teams), abs=1e-9)
+    alone = PlanLearner(PLANNED, prior_weight=0.0)
+    free = Engine(space_of(CLUSTERS, [0, 7], [10.0, 20.0]), alone, check_choices=True)
+    free.run(20_000)
+    assert alone.plan.groups == () and all(alone.table(u) for u in ("u-1", "u-2"))
+
+
+def test_same_seed_same_flight() -> None:
+    def visits(seed: int) -> list[tuple[float, str, str]]:
+        out: list[tuple[float, str, str]] = []
+        engine = Engine(space_of(CLUSTERS, [0, 2], [10.0, 15.0]),
+                        make_policy("qlearning", replace(PLANNED, actions=2)), seed=seed,
+                        on_visit=lambda v: out.append((round(v.time_s, 6), v.uav, v.target)))
+        engine.run(10_000)
+        return out
+
+    assert visits(3) == visits(3)
