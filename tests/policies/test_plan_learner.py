@@ -13,7 +13,15 @@ from colmas_app.policies.base import PatrolContext
 from colmas_app.policies.plan_learner import PlanLearner
 from colmas_app.policies.registry import make_policy
 from colmas_app.policies.team_plans import Group, TeamPlan
-from colmas_app.scenario.model import Event, LearningSettings, Scenario, Settings, SimulationSettings, Target, Uav
+from colmas_app.scenario.model import (
+    Event,
+    LearningSettings,
+    Scenario,
+    Settings,
+    SimulationSettings,
+    Target,
+    Uav,
+)
 from colmas_app.terrain import default_terrain
 from colmas_app.world.load import build_world
 from tests.policies.test_team_plans import CLUSTERS, space_of, square, steady_gaps
