@@ -10,7 +10,8 @@ Situations (25 targets, 5 UAVs at 25 m/s, generated on the default terrain, ``--
 Figures, average idleness per target (P/2 convention) over a sliding window of ``--window`` s:
 *before* (the window ending at the change), *during* (the worst window after it), *after* (the last window),
 and *recovery*: the simulated seconds from the change until the windowed average stays within 5 % of the
-best *after* figure of all strategies (the best plan found for the new situation). ``teams`` re-plans from
+best *after* figure of all strategies (the best plan found for the new situation). ``qlearning`` is the
+default learner (``planned``: it re-plans from its current plan and keeps its learned values); ``teams`` re-plans from
 its current plan; ``teams_learned`` re-plans and re-runs its trials; ``cyclic`` re-plans its tour; the
 ``reactive`` agent just goes on.
 
@@ -36,7 +37,7 @@ from colmas_app.scenario.model import Event, Scenario, Target, Zone  # noqa: E40
 from colmas_app.terrain import default_terrain  # noqa: E402
 from colmas_app.world.load import build_world  # noqa: E402
 
-STRATEGIES = ("teams", "teams_learned", "cyclic", "reactive")
+STRATEGIES = ("qlearning", "teams", "teams_learned", "cyclic", "reactive")
 TOLERANCE = 1.05
 
 

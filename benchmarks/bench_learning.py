@@ -16,6 +16,7 @@ a plain dt = 1 s stepping loop with the default learner (simulated seconds per w
 of the engine, and with ``--layouts N`` the lean-loop ratio on N seeded random layouts.
 
     python benchmarks/bench_learning.py [--horizon 1e6] [--layouts 0] [--profile] [--compile]
+    python benchmarks/bench_learning.py --ablation [--seeds 2] [--maps DIR]   (prior only / learning only / both)
 
 Uses scenarios/paper_25targets_5uavs.geojson when present, else builds the same kind of scenario on
 the default terrain (targets and starts from a seeded RNG in a 10 km square around its centre).
@@ -250,7 +251,15 @@ def main() -> None:
     ap.add_argument("--profile", action="store_true", help="print a cProfile of one engine run (each path)")
     ap.add_argument("--compile", action="store_true",
                     help="also time a compile of the fast path from an empty numba cache (subprocess)")
+    ap.add_argument("--ablation", nargs=argparse.REMAINDER,
+                    help="run the planned learner's ablation instead (benchmarks/learning_ablation.py; its options follow)")
     args = ap.parse_args()
+    if args.ablation is not None:
+        sys.path.insert(0, str(Path(__file__).resolve().parent))
+        from learning_ablation import main as ablation
+
+        ablation(args.ablation)
+        return
 
     world = load_world()
     cost = world.cost_matrix()

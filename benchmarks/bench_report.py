@@ -12,7 +12,7 @@ worst idleness.
 
     python benchmarks/bench_report.py [OUT.md] [--seeds 1] [--strategies teams,qlearning,cyclic,...]
         [--uavs 1,2,4,8] [--horizon-scale 1.0] [--only map_a] [--objective average|worst|weighted]
-        [--no-layouts] [--no-files]
+        [--no-layouts] [--no-files] [--learner planned|colmas|paper]
 
 Scenario files run to their own ``horizon_s``; benchmark graphs to the graph space's default horizon
 (:data:`colmas_app.graphs.space.LAPS_PER_HORIZON` lower-bound tours); ``--horizon-scale`` multiplies
@@ -26,7 +26,7 @@ import math
 import sys
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -34,7 +34,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-from colmas_app.engine.space import Space  # noqa: E402
+from colmas_app.engine.space import EngineSettings, Space  # noqa: E402
 from colmas_app.errors import ColmasError  # noqa: E402
 from colmas_app.experiments.compare import CompareResult, compare, format_table  # noqa: E402
 from colmas_app.policies.registry import STRATEGIES, check_strategy  # noqa: E402
@@ -58,6 +58,8 @@ class Case:
     warmup_fraction: float
     result: CompareResult | None = None
     errors: dict[str, str] = field(default_factory=dict)
+    probe: Callable[[], Space] | None = None
+    """A space to read the settings from without taking one from ``factory`` (None: ``factory``)."""
 
 
 def scenario_cases(scale: float, only: str | None) -> list[Case]:
@@ -103,7 +105,8 @@ def layout_cases(seeds: list[int], objective: str, scale: float, only: str | Non
             # compare() builds one space per (strategy, seed), seeds in order: cycle through the layouts
             return build_world(scenarios[seeds[next(counter) % len(seeds)]], terrain, check=False)
 
-        out.append(Case(f"{kind} ({objective})", factory, horizon, 0.5))
+        out.append(Case(f"{kind} ({objective})", factory, horizon, 0.5,
+                        probe=lambda s=scenarios[seeds[0]]: build_world(s, terrain, check=False)))
     return out
 
 
@@ -131,13 +134,18 @@ def graph_cases(team_sizes: list[int], scale: float, only: str | None, maps: Pat
     return out
 
 
-def run_case(case: Case, strategies: list[str], seeds: list[int]) -> None:
-    """Every strategy on the case, one compare() each so that a failure costs only its own column."""
+def run_case(case: Case, strategies: list[str], seeds: list[int], learner: str | None = None) -> None:
+    """Every strategy on the case, one compare() each so that a failure costs only its own column;
+    ``learner`` overrides ``learning.learner`` (the design ``qlearning`` runs) of every case."""
     merged: CompareResult | None = None
+    settings = None
+    if learner is not None:
+        base = EngineSettings.for_space((case.probe or case.factory)())
+        settings = replace(base, learning=replace(base.learning, learner=learner))
     for name in strategies:
         t0 = time.perf_counter()
         try:
-            r = compare(case.factory, [name], seeds=seeds, horizon_s=case.horizon_s)
+            r = compare(case.factory, [name], seeds=seeds, horizon_s=case.horizon_s, settings=settings)
         except Exception as exc:  # a benchmark goes on; the table says what failed
             case.errors[name] = f"{type(exc).__name__}: {exc}".splitlines()[0]
             print(f"  {case.name}: {name} failed: {case.errors[name]}", file=sys.stderr)
@@ -229,6 +237,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--horizon-scale", type=float, default=1.0, help="multiply every horizon (default 1)")
     p.add_argument("--only", help="run only the cases whose name contains this")
     p.add_argument("--objective", default="average", help="learning.objective of the generated layouts")
+    p.add_argument("--learner", choices=("planned", "colmas", "paper"),
+                   help="learning.learner of every case (default: each case's own; shipped files name colmas)")
     p.add_argument("--no-layouts", action="store_true", help="skip the generated layouts")
     p.add_argument("--no-files", action="store_true", help="skip the shipped scenarios and the classic maps")
     p.add_argument("--no-scenarios", action="store_true", help="skip the shipped scenarios")
@@ -250,7 +260,7 @@ def main(argv: list[str] | None = None) -> int:
     t0 = time.perf_counter()
     for case in cases:
         print(f"{case.name} (horizon {case.horizon_s:,.0f} s)", file=sys.stderr)
-        run_case(case, strategies, seeds)
+        run_case(case, strategies, seeds, args.learner)
         if case.result is not None:
             print(f"\n## {case.name}\n{format_table(case.result)}\n")
             print(f"headline row: {headline([case])[-1]}", flush=True)

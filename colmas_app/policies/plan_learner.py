@@ -36,6 +36,7 @@ preferences); None re-plans with the team planner for the scenario's objective.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -83,6 +84,8 @@ class PlanLearner(TeamPolicy):
         """On a world change each explorer goes back to at least this fraction of its start level."""
         self.agents: dict[str, _Agent] = {}
         self._seed_seq = np.random.SeedSequence(0)
+        self.skips_s: list[float] = []
+        """When the learned part overrode the plan (skipped its next stop) [s], for the ablation."""
         self._tour_next: dict[int, int] = {}
         """The shared tour's successor of each target (the learning-only action set)."""
 
@@ -150,6 +153,7 @@ class PlanLearner(TeamPolicy):
             q[agent.prev] = old + self.settings.alpha * (r + self.settings.gamma * learned[a] - old)
         agent.prev = (at, choice)
         if self.planned and choice != plan_id:
+            self.skips_s.append(ctx.time_s)
             ctx.hold_s.pop(uav, None)  # a skip leaves at once; the slot is taken again at the next stop
             self.followers[uav].expected = ctx.index[choice]  # the tour goes on from the stop reached
         return choice
@@ -163,9 +167,10 @@ class PlanLearner(TeamPolicy):
         group = self.plan.groups[g]
         period = group.period_s
         j = ctx.index[plan_id]
+        costs = ctx.costs_from(uav, at)
         v = 1.0
-        if period > 0 and np.isfinite(period):
-            leg_s = float(ctx.costs_from(uav, at)[j]) / max(ctx.speed_mps.get(uav, 1.0), 1e-9)
+        if period > 0 and math.isfinite(period):
+            leg_s = float(costs[j]) / max(ctx.speed_mps.get(uav, 1.0), 1e-9)
             found_s = ctx.time_s - float(ctx.last_visit_s[j]) + leg_s + ctx.hold_s.get(uav, 0.0)
             v = min(1.0, max(0.0, found_s / period))
         order = follower.tour.order
@@ -174,7 +179,9 @@ class PlanLearner(TeamPolicy):
         if place is None or len(order) < 3 or unpaced:
             return [plan_id], self.prior_weight * v
         skip = order[(place + 1) % len(order)]
-        ok = skip != ctx.index[at] and bool(ctx.allowed_next(uav, at)[skip])
+        free = not _constrained(ctx, uav)
+        ok = skip != ctx.index[at] and (math.isfinite(float(costs[skip])) if free
+                                        else bool(ctx.allowed_next(uav, at)[skip]))
         return ([plan_id, ctx.target_ids[skip]] if ok else [plan_id]), self.prior_weight * v
 
     def _free_actions(self, uav: str, at: str, i: int, ctx: PatrolContext) -> list[str]:
@@ -196,3 +203,9 @@ class PlanLearner(TeamPolicy):
             raise RuntimeError(f"{uav} has no target it may fly to")
         near = pool[np.argsort(costs[pool], kind="stable")[: max(1, self.settings.actions)]]
         return int(near[int(np.argmin(ctx.last_visit_s[near]))])
+
+
+def _constrained(ctx: PatrolContext, uav: str) -> bool:
+    """Whether ``uav`` has a no-flight target, no-flight path or desired path (then ask ``allowed_next``)."""
+    c = ctx.constraints.get(uav)
+    return c is not None and bool(c.no_targets or c.no_paths or c.desired)

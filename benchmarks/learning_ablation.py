@@ -1,0 +1,183 @@
+"""Ablation of the ``planned`` learner: what the prior (a team plan) and the learned part (Q̃) each contribute.
+
+Arms, all :class:`colmas_app.policies.plan_learner.PlanLearner` flown through the Engine (plus the
+``colmas`` learner, the design the project had before, for reference):
+
+* ``prior only``     ``learn=False``: the team plan flown as ``teams`` flies it;
+* ``learning only``  ``prior_weight=0``: no plan, Q̃ over the k nearest targets and a shared tour's next stop;
+* ``both``           the default: the plan as prior, Q̃ deciding where the plan's model does not hold;
+* ``colmas``         the previous default learner (its own prior heuristic and Q̃, no plan).
+
+Cases: generated layouts (:mod:`layouts`, ``--seeds`` each), the shipped ``moving_targets`` scenario
+(targets move: the plan's tours go stale), classic graph maps where flying over a node is a visit
+(``--maps``, skipped when absent), and a UAV lost at ``--at`` (1 of 5 on 25 / 5): the windowed average
+idleness after it and the recovery time as :mod:`bench_dynamics` measures it. Prints each arm's
+steady-state average and worst idleness ÷ the ``prior only`` arm's, and how many times the learned part
+overrode the plan in the steady half (``skips``); then the wall time to convergence on 25 / 5 and 200 / 20.
+
+    python benchmarks/learning_ablation.py [--seeds 2] [--maps ../shared/benchmarks] [--no-graphs]
+    python benchmarks/bench_learning.py --ablation      (the same)
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Callable
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from layouts import layout  # noqa: E402
+
+from colmas_app.engine.engine import Engine  # noqa: E402
+from colmas_app.engine.space import EngineSettings, Space  # noqa: E402
+from colmas_app.policies.base import Policy  # noqa: E402
+from colmas_app.policies.plan_learner import PlanLearner  # noqa: E402
+from colmas_app.policies.qlearning import QLearningPolicy  # noqa: E402
+from colmas_app.scenario.model import LearningSettings  # noqa: E402
+from colmas_app.terrain import default_terrain  # noqa: E402
+from colmas_app.world.load import build_world, open_scenario  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+ARMS: dict[str, Callable[[LearningSettings], Policy]] = {
+    "prior only": lambda s: PlanLearner(replace(s, learner="planned"), learn=False),
+    "learning only": lambda s: PlanLearner(replace(s, learner="planned"), prior_weight=0.0),
+    "both": lambda s: PlanLearner(replace(s, learner="planned")),
+    "colmas": lambda s: QLearningPolicy(replace(s, learner="colmas")),
+}
+LAYOUT_CASES = ("uniform_25x5", "clusters", "mixed", "wall")
+GRAPH_CASES = (("patrolling_sim/DIAG_floor1.graph", 2), ("simpatrol/map_a.xml", 4), ("patrolling_sim/grid.graph", 2))
+
+
+def fly(space: Space, settings: EngineSettings, arm: str, seed: int, horizon_s: float) -> tuple[float, float, int]:
+    """(steady average, steady worst idleness [s], skips in the steady half) of one run."""
+    policy = ARMS[arm](settings.learning)
+    engine = Engine(space, policy, settings=settings, seed=seed)
+    engine.run(horizon_s)
+    s = engine.ledger.summary(engine.time_s, steady_from_s=settings.warmup_fraction * engine.time_s).steady
+    assert s is not None
+    skips = getattr(policy, "skips_s", [])
+    return s.average_idleness_s, s.worst_idleness_s, sum(t >= settings.warmup_fraction * horizon_s for t in skips)
+
+
+def row(name: str, runs: dict[str, list[tuple[float, float, int]]]) -> str:
+    base_avg = float(np.mean([r[0] for r in runs["prior only"]]))
+    base_worst = float(np.mean([r[1] for r in runs["prior only"]]))
+    cells = [f"{np.mean([r[0] for r in v]) / base_avg:.3f} / {np.mean([r[1] for r in v]) / base_worst:.2f}"
+             f" ({sum(r[2] for r in v)})" for v in runs.values()]
+    return f"| {name} | {base_avg:,.1f} | " + " | ".join(cells) + " |"
+
+
+def static_cases(seeds: int, maps: Path | None) -> list[tuple[str, list[Callable[[], tuple[Space, EngineSettings]]], float]]:
+    terrain = default_terrain()
+    out = []
+    for kind in LAYOUT_CASES:
+        makers = [lambda k=kind, s=s: _scenario_space(build_world(layout(k, s, horizon_s=1e5), terrain, check=False))
+                  for s in range(seeds)]
+        out.append((kind, makers, 1e5))
+    moving = ROOT / "scenarios" / "moving_targets.geojson"
+    if moving.exists():
+        sc, _ = open_scenario(moving)
+        out.append(("moving_targets", [lambda: _scenario_space(open_scenario(moving)[1])], sc.settings.simulation.horizon_s))
+    if maps is not None and maps.is_dir():
+        from colmas_app.graphs import load_graph
+        from colmas_app.graphs.space import graph_settings, graph_space
+
+        for rel, n in GRAPH_CASES:
+            if not (maps / rel).exists():
+                continue
+            graph = load_graph(maps / rel)
+            gs = graph_settings(graph)
+            out.append((f"{Path(rel).stem} ×{n}", [lambda g=graph, n=n, gs=gs: (graph_space(g, n, seed=0), gs)],
+                        gs.horizon_s))
+    return out
+
+
+def _scenario_space(space: Space) -> tuple[Space, EngineSettings]:
+    return space, EngineSettings.for_space(space)
+
+
+def lost_uav(seeds: int, at_s: float, horizon_s: float, window_s: float) -> None:
+    from bench_dynamics import TOLERANCE, situation, windowed
+
+    terrain = default_terrain()
+    print(f"\nA UAV lost (1 of 5, 25 targets) at {at_s:,.0f} s: windowed average idleness after it, and recovery [s]")
+    print("| seed | " + " | ".join(ARMS) + " |\n|---:|" + "---:|" * len(ARMS))
+    for seed in range(seeds):
+        sc = situation("lose a UAV", seed, at_s, horizon_s)
+        series = {}
+        for arm in ARMS:
+            space = build_world(sc, terrain, check=False)
+            settings = EngineSettings.for_space(space)
+            engine = Engine(space, ARMS[arm](settings.learning), settings=settings, seed=seed)
+            samples = []
+            t = 0.0
+            while t < horizon_s:
+                t = min(horizon_s, t + window_s / 8)
+                engine.run(t)
+                samples.append((t, engine.ledger.integral(t), len(engine.space.target_ids)))
+            series[arm] = windowed(samples, window_s)
+        best = min(float(v[-1, 1]) for v in series.values())
+        cells = []
+        for v in series.values():
+            t, y = v[:, 0], v[:, 1]
+            bad = np.flatnonzero((t > at_s) & (y > TOLERANCE * best))
+            rec = "never" if bad.size and bad[-1] == len(t) - 1 else f"{(t[bad[-1]] - at_s) if bad.size else 0:,.0f}"
+            cells.append(f"{float(y[-1]):,.1f} ({rec})")
+        print(f"| {seed} | " + " | ".join(cells) + " |", flush=True)
+
+
+def convergence(horizon_s: float) -> None:
+    """Wall time to convergence (``tracker.converged()``, checked every 1/200 of the horizon) of the
+    default ``planned`` learner and of ``colmas`` on the shipped 25 / 5 scenario and on 200 targets / 20 UAVs."""
+    from colmas_app.experiments.headless import run_headless
+
+    terrain = default_terrain()
+    cases: list[tuple[str, Callable[[], Space], float]] = [
+        ("uniform 200 × 20", lambda: build_world(layout("uniform_200x20", 0, horizon_s=horizon_s), terrain,
+                                                 check=False), horizon_s)]
+    paper = ROOT / "scenarios" / "paper_25targets_5uavs.geojson"
+    if paper.exists():
+        sc, _ = open_scenario(paper)
+        cases.insert(0, ("paper 25 / 5", lambda: open_scenario(paper)[1], sc.settings.simulation.horizon_s))
+    print("\nWall time to convergence (simulated time in brackets; 'no' = not converged within the horizon)")
+    print("| case | planned | colmas |\n|---|---:|---:|")
+    for name, make, horizon in cases:
+        cells = []
+        for arm in ("both", "colmas"):
+            space = make()
+            settings = EngineSettings.for_space(space)
+            r = run_headless(space, ARMS[arm](settings.learning), strategy=arm, settings=settings,
+                             sim_time_s=horizon, until_converged=True, seed=0, evaluate_plan=False)
+            cells.append(f"{r.wall_s:.2f} s ({r.engine.time_s:,.0f} s){'' if r.converged else ' no'}")
+        print(f"| {name} | " + " | ".join(cells) + " |", flush=True)
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seeds", type=int, default=2)
+    ap.add_argument("--maps", default=str(ROOT.parent / "shared" / "benchmarks"))
+    ap.add_argument("--no-graphs", action="store_true")
+    ap.add_argument("--at", type=float, default=40_000.0)
+    ap.add_argument("--horizon", type=float, default=120_000.0)
+    ap.add_argument("--window", type=float, default=4_000.0)
+    args = ap.parse_args(argv)
+    print("Each cell: steady average ÷ prior only / steady worst ÷ prior only (skips of the plan in the steady half)")
+    print("| case | prior only avg [s] | " + " | ".join(ARMS) + " |\n|---|---:|" + "---:|" * len(ARMS))
+    for name, makers, horizon in static_cases(args.seeds, None if args.no_graphs else Path(args.maps)):
+        runs: dict[str, list[tuple[float, float, int]]] = {arm: [] for arm in ARMS}
+        for seed, make in enumerate(makers):
+            for arm in ARMS:
+                space, settings = make()
+                runs[arm].append(fly(space, settings, arm, seed, horizon))
+        print(row(name, runs), flush=True)
+    lost_uav(args.seeds, args.at, args.horizon, args.window)
+    convergence(1e5)
+
+
+if __name__ == "__main__":
+    main()
