@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
 
+from colmas_app.engine.engine import Engine
 from colmas_app.experiments.headless import run_headless
 from colmas_app.policies.registry import make_policy
+from colmas_app.scenario.model import LearningSettings
 from colmas_app.world.load import DEFAULT_SCENARIO, open_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -36,3 +39,29 @@ def test_runs_to_convergence(path: Path):
     assert result.plan is not None and result.plan.steady is not None
     assert all(s.visits > 0 for s in result.plan.steady.per_target.values())
     assert set(result.cycles) == set(world.uavs)
+
+
+@pytest.mark.parametrize("path", FILES, ids=[f.stem for f in FILES])
+def test_the_default_learner_converges_on_every_scenario(path: Path):
+    """The shipped files name the ``colmas`` learner; the default one (``planned``) converges on each too,
+    at no more than the ``teams`` plan it starts from (it may skip a stop, never fly worse on average)."""
+    scenario, world = open_scenario(path)
+    learning = replace(scenario.settings.learning, learner="planned")
+    assert LearningSettings().learner == "planned"
+    result = run_headless(world, make_policy("qlearning", learning), strategy="qlearning", until_converged=True,
+                          seed=scenario.settings.simulation.seed)
+    assert result.converged, f"{path.name} did not converge within {scenario.settings.simulation.horizon_s} s"
+    steady = result.online.steady
+    assert steady is not None and all(s.visits > 0 for s in steady.per_target.values())
+    # the plan alone, stopped at the same times (moving targets are stepped up to each stop)
+    _, again = open_scenario(path)
+    engine = Engine(again, make_policy("teams", learning), seed=scenario.settings.simulation.seed)
+    horizon_s = scenario.settings.simulation.horizon_s
+    for k in range(1, 201):
+        if horizon_s * k / 200 > result.engine.time_s + 1e-9:
+            break
+        engine.run(horizon_s * k / 200)
+    plan = engine.ledger.summary(engine.time_s, steady_from_s=scenario.settings.simulation.warmup_fraction
+                                 * engine.time_s).steady
+    assert engine.time_s == result.engine.time_s
+    assert plan is not None and steady.average_idleness_s <= plan.average_idleness_s * (1 + 1e-9)

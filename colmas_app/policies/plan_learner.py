@@ -12,7 +12,8 @@ at every target it chooses between the plan's next stop ``p`` and the stop after
 
 where B = ``prior_weight`` (in reward units) and v ∈ [0, 1] is how far the plan's model still holds at
 ``p``: the idleness the UAV will find there on arrival ÷ the group's period (≈ 1 while the plan is
-flown as planned, ≈ 0 when ``p`` was just visited by another UAV or passed through on a graph). This
+flown as planned, ≈ 0 when ``p`` was just visited by another UAV or passed through on a graph; 1 for a
+target nobody has visited yet). This
 prior is "a biased policy exploiting prior heuristics knowledge" (§6) and is never learned away: where
 the plan holds, the plan rules; where it does not, what was learned decides. Q̃ is tabular per UAV,
 keyed by target ids (so it survives world changes), learned by SARSA on the environment's reward
@@ -84,6 +85,8 @@ class PlanLearner(TeamPolicy):
         """On a world change each explorer goes back to at least this fraction of its start level."""
         self.agents: dict[str, _Agent] = {}
         self._seed_seq = np.random.SeedSequence(0)
+        self._start_s = 0.0
+        """Targets not visited since this time are not "found fresh" (nobody has been there yet)."""
         self.skips_s: list[float] = []
         """When the learned part overrode the plan (skipped its next stop) [s], for the ablation."""
         self._tour_next: dict[int, int] = {}
@@ -97,6 +100,7 @@ class PlanLearner(TeamPolicy):
     # ---------------------------------------------------------------- planning
     def reset(self, ctx: PatrolContext, seed: np.random.SeedSequence) -> None:
         self._seed_seq = seed
+        self._start_s = ctx.time_s
         self.agents = {}
         super().reset(ctx, seed)
 
@@ -169,7 +173,7 @@ class PlanLearner(TeamPolicy):
         j = ctx.index[plan_id]
         costs = ctx.costs_from(uav, at)
         v = 1.0
-        if period > 0 and math.isfinite(period):
+        if period > 0 and math.isfinite(period) and float(ctx.last_visit_s[j]) > self._start_s:
             leg_s = float(costs[j]) / max(ctx.speed_mps.get(uav, 1.0), 1e-9)
             found_s = ctx.time_s - float(ctx.last_visit_s[j]) + leg_s + ctx.hold_s.get(uav, 0.0)
             v = min(1.0, max(0.0, found_s / period))
