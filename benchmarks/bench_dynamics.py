@@ -16,6 +16,7 @@ its current plan; ``teams_learned`` re-plans and re-runs its trials; ``cyclic`` 
 ``reactive`` agent just goes on.
 
     python benchmarks/bench_dynamics.py [--seeds 2] [--at 40000] [--horizon 120000] [--window 4000]
+        [--strategies qlearning,teams,teams_learned,cyclic,reactive]
 """
 
 from __future__ import annotations
@@ -97,7 +98,9 @@ def main() -> None:
     ap.add_argument("--at", type=float, default=40_000.0)
     ap.add_argument("--horizon", type=float, default=120_000.0)
     ap.add_argument("--window", type=float, default=4_000.0)
+    ap.add_argument("--strategies", default=",".join(STRATEGIES), help="comma-separated (default: %(default)s)")
     args = ap.parse_args()
+    strategies = [s.strip() for s in args.strategies.split(",") if s.strip()]
     step = args.window / 8
     print(f"change at {args.at:,.0f} s, horizon {args.horizon:,.0f} s, window {args.window:,.0f} s; "
           "average idleness per target [s]; recovery [s] to within 5 % of the best 'after'")
@@ -106,7 +109,7 @@ def main() -> None:
     for name in ("lose a UAV", "add 5 targets", "zone appears"):
         for seed in range(args.seeds):
             sc = situation(name, seed, args.at, args.horizon)
-            series = {s: windowed(run(sc, s, seed, args.horizon, step), args.window) for s in STRATEGIES}
+            series = {s: windowed(run(sc, s, seed, args.horizon, step), args.window) for s in strategies}
             best_after = min(float(v[-1, 1]) for v in series.values())
             for s, v in series.items():
                 t, y = v[:, 0], v[:, 1]

@@ -9,7 +9,8 @@ a UAV loiters (``PatrolContext.hold_s``) just long enough to arrive on its slot,
 flies at the team's pace instead of catching up (unless the fastest alone would do better than the
 paced team: then every member flies at full speed, see :attr:`~colmas_app.policies.team_plans.Group.paced`).
 The first member to decide fixes τ₀ (arriving at
-its nearest stop); each later one takes the free slot and entry stop it can reach soonest.
+the stop after the one it stands on, when that is on the tour, e.g. after a re-plan: turning back to the
+nearest stop cost up to a lap of transient; else at its nearest stop); each later one takes the free slot and entry stop it can reach soonest.
 
 After a change (a target or UAV added or removed, a zone appears, a priority changes) the plan is
 re-derived *from the one being flown*: the previous groups, less what disappeared, seed the search
@@ -207,7 +208,9 @@ class TeamPolicy:
             follower.expected = step
             return step
         if g not in self.anchor_s:
-            step = min(stops, key=lambda t: (costs[t], t))
+            here = ctx.index.get(at) if at is not None else None
+            ahead = tour.order[(tour.position[here] + 1) % len(tour.order)] if here in tour.position else None
+            step = ahead if ahead in stops else min(stops, key=lambda t: (costs[t], t))
             arrive = ctx.time_s + float(costs[step]) / v
             self.anchor_s[g] = arrive - tour.arc_m[tour.position[step]] / grp.pace_mps
             self.slot[uav] = 0
