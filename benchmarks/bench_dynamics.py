@@ -10,11 +10,13 @@ Situations (25 targets, 5 UAVs at 25 m/s, generated on the default terrain, ``--
 Figures, average idleness per target (P/2 convention) over a sliding window of ``--window`` s:
 *before* (the window ending at the change), *during* (the worst window after it), *after* (the last window),
 and *recovery*: the simulated seconds from the change until the windowed average stays within 5 % of the
-best *after* figure of all strategies (the best plan found for the new situation). ``teams`` re-plans from
+best *after* figure of all strategies (the best plan found for the new situation). ``qlearning`` is the
+default learner (``planned``: it re-plans from its current plan and keeps its learned values); ``teams`` re-plans from
 its current plan; ``teams_learned`` re-plans and re-runs its trials; ``cyclic`` re-plans its tour; the
 ``reactive`` agent just goes on.
 
     python benchmarks/bench_dynamics.py [--seeds 2] [--at 40000] [--horizon 120000] [--window 4000]
+        [--strategies qlearning,teams,teams_learned,cyclic,reactive]
 """
 
 from __future__ import annotations
@@ -36,7 +38,7 @@ from colmas_app.scenario.model import Event, Scenario, Target, Zone  # noqa: E40
 from colmas_app.terrain import default_terrain  # noqa: E402
 from colmas_app.world.load import build_world  # noqa: E402
 
-STRATEGIES = ("teams", "teams_learned", "cyclic", "reactive")
+STRATEGIES = ("qlearning", "teams", "teams_learned", "cyclic", "reactive")
 TOLERANCE = 1.05
 
 
@@ -96,7 +98,9 @@ def main() -> None:
     ap.add_argument("--at", type=float, default=40_000.0)
     ap.add_argument("--horizon", type=float, default=120_000.0)
     ap.add_argument("--window", type=float, default=4_000.0)
+    ap.add_argument("--strategies", default=",".join(STRATEGIES), help="comma-separated (default: %(default)s)")
     args = ap.parse_args()
+    strategies = [s.strip() for s in args.strategies.split(",") if s.strip()]
     step = args.window / 8
     print(f"change at {args.at:,.0f} s, horizon {args.horizon:,.0f} s, window {args.window:,.0f} s; "
           "average idleness per target [s]; recovery [s] to within 5 % of the best 'after'")
@@ -105,7 +109,7 @@ def main() -> None:
     for name in ("lose a UAV", "add 5 targets", "zone appears"):
         for seed in range(args.seeds):
             sc = situation(name, seed, args.at, args.horizon)
-            series = {s: windowed(run(sc, s, seed, args.horizon, step), args.window) for s in STRATEGIES}
+            series = {s: windowed(run(sc, s, seed, args.horizon, step), args.window) for s in strategies}
             best_after = min(float(v[-1, 1]) for v in series.values())
             for s, v in series.items():
                 t, y = v[:, 0], v[:, 1]

@@ -15,6 +15,7 @@ a plain dt = 1 s stepping loop with the default learner (simulated seconds per w
 of the engine, and with ``--layouts N`` the lean-loop ratio on N seeded random layouts.
 
     python benchmarks/bench_learning.py [--horizon 1e6] [--layouts 0] [--profile] [--compile] [--speed-only] [--memory]
+    python benchmarks/bench_learning.py --ablation [--seeds 2] [--maps DIR]   (prior only / learning only / both)
 
 Uses scenarios/paper_25targets_5uavs.geojson when present, else builds the same kind of scenario on
 the default terrain (targets and starts from a seeded RNG in a 10 km square around its centre).
@@ -280,7 +281,15 @@ def main() -> None:
                     help="also the peak memory of compiled runs of 2e5 s and 2e7 s (fresh processes)")
     ap.add_argument("--compile", action="store_true",
                     help="also time a compile of the fast path from an empty numba cache (subprocess)")
+    ap.add_argument("--ablation", nargs=argparse.REMAINDER,
+                    help="run the planned learner's ablation instead (benchmarks/learning_ablation.py; its options follow)")
     args = ap.parse_args()
+    if args.ablation is not None:
+        sys.path.insert(0, str(Path(__file__).resolve().parent))
+        from learning_ablation import main as ablation
+
+        ablation(args.ablation)
+        return
 
     world = load_world()
     cost = world.cost_matrix()

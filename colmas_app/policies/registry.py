@@ -1,12 +1,15 @@
 """Strategy names → policies: what ``LearningSettings.strategy``, ``colmas run --strategy`` and
 ``colmas compare --strategies`` accept.
 
-``teams`` (the strongest planner; the default strategy is ``qlearning``) flies the best team plan for the chosen objective
-(:class:`colmas_app.policies.team_policy.TeamPolicy`); ``cyclic_paced`` and ``partition_time`` are
-its two extreme shapes (one shared tour with even spacing at the slowest pace; one tour per UAV, the
-partition on time); ``teams_learned`` tries the planner's best three plans in flight and keeps the best
-measured (:class:`colmas_app.policies.team_learner.TeamLearner`). ``qlearning`` is the Q-learner
-(:class:`colmas_app.policies.qlearning.QLearningPolicy`, ``learner: colmas | paper``); the others are the baselines of :mod:`colmas_app.policies.baselines`.
+``qlearning`` (the default strategy) is the learner named by ``learning.learner``: ``planned`` (the
+default: a team plan as the prior, per-UAV tabular Q-learning on top,
+:class:`colmas_app.policies.plan_learner.PlanLearner`), or ``colmas`` / ``paper``
+(:class:`colmas_app.policies.qlearning.QLearningPolicy`, no plan). ``teams`` flies the best team plan
+for the chosen objective (:class:`colmas_app.policies.team_policy.TeamPolicy`); ``cyclic_paced`` and
+``partition_time`` are its two extreme shapes (one shared tour with even spacing at the slowest pace;
+one tour per UAV, the partition on time); ``teams_learned`` tries the planner's best three plans in
+flight and keeps the best measured (:class:`colmas_app.policies.team_learner.TeamLearner`); the others
+are the baselines of :mod:`colmas_app.policies.baselines`.
 """
 
 from __future__ import annotations
@@ -21,8 +24,16 @@ from colmas_app.scenario.model import LearningSettings, Strategy
 
 __all__ = ["BASELINES", "STRATEGIES", "check_strategy", "make_policy"]
 
+Priority = Mapping[str, float] | Callable[[], Mapping[str, float]]
 
-def _qlearning(settings: LearningSettings) -> Policy:
+
+def _qlearning(settings: LearningSettings, priority: Priority | None = None) -> Policy:
+    """The learner named by ``settings.learner``: ``planned`` (a team plan as prior, Q-learning on top) or
+    the Q-learner of :mod:`colmas_app.policies.qlearning` (``colmas``, ``paper``)."""
+    if settings.learner == "planned":
+        from colmas_app.policies.plan_learner import PlanLearner
+
+        return PlanLearner(settings, priority)
     from colmas_app.policies.qlearning import QLearningPolicy
 
     return QLearningPolicy(settings)
@@ -41,9 +52,6 @@ def _baseline(name: str) -> Callable[[LearningSettings], Policy]:
         return makers[name]()
 
     return make
-
-
-Priority = Mapping[str, float] | Callable[[], Mapping[str, float]]
 
 
 def _teams(settings: LearningSettings, priority: Priority | None = None, *, shape: str = "any") -> Policy:
@@ -94,6 +102,8 @@ def make_policy(name: str, settings: LearningSettings | None = None, priority: P
     settings = settings if settings is not None else LearningSettings()
     if name == "teams_learned":
         return _learned(settings, priority)
+    if name == "qlearning":
+        return _qlearning(settings, priority)
     if name in _PLANNED:
         return _teams(settings, priority, shape=_PLANNED[name])
     return _MAKERS[check_strategy(name)](settings)
