@@ -10,7 +10,6 @@ import pytest
 from colmas_app.engine.engine import Engine
 from colmas_app.experiments.headless import run_headless
 from colmas_app.policies.registry import make_policy
-from colmas_app.scenario.model import LearningSettings
 from colmas_app.world.load import DEFAULT_SCENARIO, open_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -42,12 +41,11 @@ def test_runs_to_convergence(path: Path):
 
 
 @pytest.mark.parametrize("path", FILES, ids=[f.stem for f in FILES])
-def test_the_default_learner_converges_on_every_scenario(path: Path):
-    """The shipped files name the ``colmas`` learner; the default one (``planned``) converges on each too,
-    at no more than the ``teams`` plan it starts from (it may skip a stop, never fly worse on average)."""
+def test_the_planned_learner_converges_on_every_scenario(path: Path):
+    """The shipped files name the ``colmas`` learner; the ``planned`` one converges on each too, at no
+    more than the ``teams`` plan it starts from (it may skip a stop, never fly worse on average)."""
     scenario, world = open_scenario(path)
     learning = replace(scenario.settings.learning, learner="planned")
-    assert LearningSettings().learner == "planned"
     result = run_headless(world, make_policy("qlearning", learning), strategy="qlearning", until_converged=True,
                           seed=scenario.settings.simulation.seed)
     assert result.converged, f"{path.name} did not converge within {scenario.settings.simulation.horizon_s} s"

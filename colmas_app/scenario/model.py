@@ -212,10 +212,11 @@ class LearningSettings:
     """Which policy runs: ``qlearning`` (the learner named by ``learner``), ``teams`` (the best team plan
     for ``objective``, the strongest planner: see the README) or a baseline name (``cyclic``, ``partition``,
     ...): one of :data:`Strategy` (checked by :mod:`colmas_app.scenario.validation`)."""
-    learner: LearnerDesign = "planned"
-    """``planned`` (default): a team plan as the prior, per-UAV tabular Q-learning on top
-    (:mod:`colmas_app.policies.plan_learner`); ``paper``: the paper's state (last target) and team reward
-    taken literally; ``colmas``: richer state, reward = idleness of the target reached, no plan."""
+    learner: LearnerDesign = "colmas"
+    """``colmas`` (default): richer state, reward = idleness of the target reached, no plan; ``planned``: a
+    team plan as the prior, per-UAV tabular Q-learning on top (:mod:`colmas_app.policies.plan_learner`;
+    as good as the ``teams`` planner, but its learned layer adds nothing measured, docs/learning.md);
+    ``paper``: the paper's state (last target) and team reward taken literally."""
     actions: int = 3
     """k: the learner chooses among the k nearest targets (paper §6: 3)."""
     alpha: float = 0.1

@@ -93,7 +93,7 @@ def test_parameters_reach_the_run(tmp_path: Path) -> None:
     assert rows[2.0]["steady_worst_idleness_s"] == pytest.approx(CIRCLE_TOUR / 4, rel=0.01)
     learn = read_study(study(tmp_path, 'scenarios = ["map_circle"]\nstrategies = ["qlearning"]\nuavs = [2]\n'
                                        'horizon_s = 600\n[grid]\n"learning.learner" = ["colmas"]\ngamma = [0.0, 0.95]\n', "g.toml"))
-    a, b = (run_cell(c) for c in learn.cells)  # gamma matters to the plan-free learner (the default flies a plan)
+    a, b = (run_cell(c) for c in learn.cells)  # gamma matters to the plan-free learner (``planned`` flies a plan)
     assert a["status"] == b["status"] == "ok" and a["steady_average_idleness_s"] != b["steady_average_idleness_s"]
 
 

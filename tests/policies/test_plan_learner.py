@@ -29,9 +29,10 @@ from tests.policies.test_team_plans import CLUSTERS, space_of, square, steady_ga
 PLANNED = LearningSettings(learner="planned")
 
 
-def test_the_registry_builds_it_and_it_is_the_default_learner() -> None:
-    assert LearningSettings().learner == "planned"
-    assert isinstance(make_policy("qlearning"), PlanLearner)
+def test_the_registry_builds_it_by_its_learner_name() -> None:
+    assert LearningSettings().learner == "colmas"
+    assert isinstance(make_policy("qlearning", PLANNED), PlanLearner)
+    assert not isinstance(make_policy("qlearning"), PlanLearner)
     assert not isinstance(make_policy("qlearning", LearningSettings(learner="colmas")), PlanLearner)
 
 

@@ -224,7 +224,7 @@ def test_world_change_keeps_what_still_exists_and_explores_again() -> None:
 
 def test_make_policy_builds_the_learner() -> None:
     # bad learner settings are refused when the scenario is read: tests/scenario/test_hostile_numbers.py
-    # (the default learner, ``planned``, is tests/policies/test_plan_learner.py's)
+    # (the ``planned`` learner is tests/policies/test_plan_learner.py's)
     assert isinstance(make_policy("qlearning", LearningSettings(learner="colmas")), QLearningPolicy)
 
 
