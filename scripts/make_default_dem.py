@@ -1,4 +1,5 @@
-"""Build the shipped default DEM (colmas_app/data/jacksboro_fault_dem.tif) from matplotlib's sample data.
+"""Build the shipped default DEM (colmas_app/data/jacksboro_fault_dem.tif) from matplotlib's sample data,
+and its reprojection (jacksboro_fault_dem_utm.npz, which the default terrain is read from).
 
 matplotlib ships ``jacksboro_fault_dem.npz``: 344 x 403 int16 elevations in metres on a 3 arc-second
 grid, row 0 = north. Its key ``ymax`` (36.44625) is the *north* edge; its key ``ymin`` is wrong (it
@@ -12,6 +13,7 @@ from __future__ import annotations
 
 import os
 import tempfile
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -19,7 +21,10 @@ import rasterio
 from matplotlib import cbook
 from rasterio.transform import from_origin
 
-__all__ = ["ATTRIBUTION", "NORTH_EDGE_DEG", "OUTPUT", "main", "write_default_dem"]
+from colmas_app.terrain.default import DEFAULT_TERRAIN_CACHE, terrain_cache_arrays
+from colmas_app.terrain.dem import load_dem
+
+__all__ = ["ATTRIBUTION", "NORTH_EDGE_DEG", "OUTPUT", "main", "write_default_dem", "write_terrain_cache"]
 
 OUTPUT = Path(__file__).resolve().parent.parent / "colmas_app" / "data" / "jacksboro_fault_dem.tif"
 NORTH_EDGE_DEG = 36.44625  # the npz's ``ymax``; its ``ymin`` is not the south edge
@@ -54,18 +59,14 @@ def write_default_dem(output: Path = OUTPUT) -> Path:
         "predictor": 2,
         "tiled": False,
     }
-    output.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp_name = tempfile.mkstemp(suffix=".tif", dir=output.parent)
-    os.close(fd)
-    try:
+
+    def write(tmp_name: str) -> None:
         with rasterio.open(tmp_name, "w", **profile) as dst:
             dst.write(elevation, 1)
             # load_dem reads TIFFTAG_COPYRIGHT as the terrain's attribution.
             dst.update_tags(TIFFTAG_COPYRIGHT=ATTRIBUTION, UNITS="metres")
-        os.replace(tmp_name, output)
-    finally:
-        if os.path.exists(tmp_name):
-            os.remove(tmp_name)
+
+    _write_atomic(output, write)
     south = NORTH_EDGE_DEG - rows * dy
     print(f"wrote {output} ({output.stat().st_size} bytes): {rows} x {cols}, "
           f"lon {xmin:.5f}..{xmin + cols * dx:.5f}, lat {south:.5f}..{NORTH_EDGE_DEG:.5f}, "
@@ -73,8 +74,30 @@ def write_default_dem(output: Path = OUTPUT) -> Path:
     return output
 
 
+def write_terrain_cache(dem: Path = OUTPUT, cache: Path = DEFAULT_TERRAIN_CACHE) -> Path:
+    """Reproject ``dem`` as load_dem does and store the Terrain's arrays in ``cache`` (the default terrain)."""
+    terrain = load_dem(dem)
+    _write_atomic(cache, lambda tmp_name: np.savez_compressed(tmp_name, **terrain_cache_arrays(terrain, dem)))
+    print(f"wrote {cache} ({cache.stat().st_size} bytes): {terrain}")
+    return cache
+
+
+def _write_atomic(output: Path, write: Callable[[str], None]) -> None:
+    """``write(temporary path)`` next to ``output``, then rename it over ``output``."""
+    output.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp_name = tempfile.mkstemp(suffix=output.suffix, dir=output.parent)
+    os.close(fd)
+    try:
+        write(tmp_name)
+        os.replace(tmp_name, output)
+    finally:
+        if os.path.exists(tmp_name):
+            os.remove(tmp_name)
+
+
 def main() -> None:
     write_default_dem()
+    write_terrain_cache()
 
 
 if __name__ == "__main__":

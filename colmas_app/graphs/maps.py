@@ -13,10 +13,12 @@ bare word that is not a file is looked up among the names, and an unknown name i
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from colmas_app.errors import Problem, ScenarioError
-from colmas_app.graphs.graph import PatrolGraph
-from colmas_app.graphs.readers import load_graph
+
+if TYPE_CHECKING:
+    from colmas_app.graphs.graph import PatrolGraph
 
 __all__ = ["MAPS_DIR", "GRAPH_SUFFIXES", "classic_maps", "is_graph_ref", "load_map", "resolve_map"]
 
@@ -68,4 +70,6 @@ def resolve_map(ref: str | Path) -> Path:
 
 def load_map(ref: str | Path) -> PatrolGraph:
     """:func:`~colmas_app.graphs.readers.load_graph` of :func:`resolve_map` (a path or a classic map name)."""
+    from colmas_app.graphs.readers import load_graph
+
     return load_graph(resolve_map(ref))

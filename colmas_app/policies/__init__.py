@@ -6,9 +6,9 @@ the baselines and their solvers, on first use of :func:`make_policy` and friends
 
 from __future__ import annotations
 
-import importlib
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
+from colmas_app.lazy import lazy_attributes
 from colmas_app.policies.base import PatrolContext, Policy, UavConstraints
 
 if TYPE_CHECKING:
@@ -17,9 +17,5 @@ if TYPE_CHECKING:
 __all__ = ["BASELINES", "STRATEGIES", "PatrolContext", "Policy", "UavConstraints", "check_strategy", "make_policy"]
 
 
-def __getattr__(name: str) -> Any:
-    if name not in ("BASELINES", "STRATEGIES", "check_strategy", "make_policy"):
-        raise AttributeError(f"module 'colmas_app.policies' has no attribute {name!r}")
-    value = getattr(importlib.import_module("colmas_app.policies.registry"), name)
-    globals()[name] = value
-    return value
+__getattr__ = lazy_attributes(__name__, dict.fromkeys(("BASELINES", "STRATEGIES", "check_strategy", "make_policy"),
+                                                         "colmas_app.policies.registry"))

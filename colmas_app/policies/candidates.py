@@ -20,8 +20,6 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
-from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import connected_components
 
 from colmas_app.policies.base import PatrolContext
 
@@ -33,6 +31,7 @@ __all__ = [
     "nearest_actions",
     "repair",
     "strong_components",
+    "strongly_connected",
     "tour_neighbours",
 ]
 
@@ -74,8 +73,28 @@ def tour_neighbours(tour: Sequence[int], keep: Sequence[bool]) -> dict[int, tupl
 
 def strong_components(edges: np.ndarray) -> tuple[int, np.ndarray]:
     """Number and labels of the strongly connected components of a boolean adjacency matrix."""
+    from scipy.sparse import csr_matrix
+    from scipy.sparse.csgraph import connected_components
+
     n, labels = connected_components(csr_matrix(edges), directed=True, connection="strong")
     return int(n), labels
+
+
+def strongly_connected(edges: np.ndarray, members: np.ndarray) -> bool:
+    """Whether the boolean adjacency matrix ``edges`` restricted to the ``members`` mask is one strongly
+    connected component: every member is reached from the first one, and reaches it."""
+    idx = np.flatnonzero(members)
+    sub = edges[np.ix_(idx, idx)]
+    for graph in (sub, sub.T):
+        seen = np.zeros(len(idx), dtype=bool)
+        seen[:1] = True
+        frontier = seen.copy()
+        while frontier.any():
+            frontier = graph[frontier].any(axis=0) & ~seen
+            seen |= frontier
+        if not seen.all():
+            return False
+    return True
 
 
 def repair(cost_m: np.ndarray, actions: list[list[int]], allowed: np.ndarray,
@@ -88,7 +107,8 @@ def repair(cost_m: np.ndarray, actions: list[list[int]], allowed: np.ndarray,
     """
     m = len(actions)
     sub = allowed & nodes[:, None] & nodes[None, :]
-    _, full = strong_components(sub)
+    # the labels only group the nodes: one group when all are connected (the usual case, no search needed)
+    full = np.zeros(m, dtype=np.intp) if strongly_connected(sub, nodes) else strong_components(sub)[1]
     edges = np.zeros((m, m), dtype=bool)
     for i, row in enumerate(actions):
         edges[i, row] = True
@@ -105,11 +125,9 @@ def repair(cost_m: np.ndarray, actions: list[list[int]], allowed: np.ndarray,
         members = nodes & (full == c)
         if members.sum() < 2:
             continue
-        while True:
-            count, labels = strong_components(edges & members[:, None] & members[None, :])
+        while not strongly_connected(edges, members):
+            _, labels = strong_components(edges & members[:, None] & members[None, :])
             comps = np.unique(labels[members])
-            if comps.size == 1:
-                break
             for comp in comps:
                 inside = members & (labels == comp)
                 out = edges[inside][:, members & ~inside]

@@ -27,7 +27,6 @@ from typing import Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.sparse.csgraph import connected_components
 
 
 def _load_fast_tsp() -> ModuleType | None:
@@ -125,6 +124,8 @@ def _checked(cost: ArrayLike) -> NDArray[np.float64]:
 
 
 def _check_reachable(c: NDArray[np.float64]) -> None:
+    from scipy.sparse.csgraph import connected_components  # scipy loads only for unreachable pairs
+
     count, labels = connected_components(np.isfinite(c).astype(np.int8), directed=True, connection="strong")
     if count > 1:
         outside = int(np.flatnonzero(labels != labels[0])[0])

@@ -6,23 +6,25 @@ Import from here::
 
 Only :class:`Terrain` is imported with the package; the DEM reader (rasterio), the obstacle map and
 the shading (matplotlib) are imported on first use, so a command that reads no DEM never loads them.
+The default terrain is read from its shipped reprojection (:mod:`colmas_app.terrain.default`).
 """
 
 from __future__ import annotations
 
-import importlib
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
+from colmas_app.lazy import lazy_attributes
 from colmas_app.terrain.surface import Terrain
 
 if TYPE_CHECKING:
-    from colmas_app.terrain.dem import DEFAULT_DEM, default_terrain, load_dem
+    from colmas_app.terrain.default import DEFAULT_DEM, default_terrain
+    from colmas_app.terrain.dem import load_dem
     from colmas_app.terrain.obstacle_map import ObstacleMap, build_obstacle_map
     from colmas_app.terrain.shading import elevation_colours, hillshade
 
 _LAZY = {
-    "DEFAULT_DEM": "colmas_app.terrain.dem",
-    "default_terrain": "colmas_app.terrain.dem",
+    "DEFAULT_DEM": "colmas_app.terrain.default",
+    "default_terrain": "colmas_app.terrain.default",
     "load_dem": "colmas_app.terrain.dem",
     "ObstacleMap": "colmas_app.terrain.obstacle_map",
     "build_obstacle_map": "colmas_app.terrain.obstacle_map",
@@ -42,10 +44,4 @@ __all__ = [
 ]
 
 
-def __getattr__(name: str) -> Any:
-    module = _LAZY.get(name)
-    if module is None:
-        raise AttributeError(f"module 'colmas_app.terrain' has no attribute {name!r}")
-    value = getattr(importlib.import_module(module), name)
-    globals()[name] = value
-    return value
+__getattr__ = lazy_attributes(__name__, _LAZY)

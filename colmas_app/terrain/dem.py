@@ -11,7 +11,6 @@ the fix.
 
 from __future__ import annotations
 
-import functools
 import math
 import os
 from pathlib import Path
@@ -33,10 +32,7 @@ from colmas_app.errors import Problem, ScenarioError
 from colmas_app.limits import MAX_CELLS_PER_SIDE, MAX_DEM_CELLS, MAX_DEM_LON_SPAN_DEG
 from colmas_app.terrain.surface import Terrain
 
-__all__ = ["DEFAULT_DEM", "MAX_CELLS_PER_SIDE", "Terrain", "default_terrain", "load_dem", "utm_crs_for"]
-
-DEFAULT_DEM: Path = Path(__file__).resolve().parent.parent / "data" / "jacksboro_fault_dem.tif"
-"""The shipped DEM: Jacksboro fault area, Tennessee (see colmas_app/data/ATTRIBUTION.md)."""
+__all__ = ["MAX_CELLS_PER_SIDE", "Terrain", "load_dem", "utm_crs_for"]
 MIN_CELL_M = 0.5
 """Smallest simulation cell [m] (``terrain.cell_m``'s lower bound in :mod:`colmas_app.scenario.validation`)."""
 _COARSEN_AVERAGE_FACTOR = 2.0
@@ -65,12 +61,6 @@ def load_dem(path: str | os.PathLike[str], *, cell_m: float | None = None) -> Te
     except (RasterioError, CPLE_BaseError, ProjError) as exc:  # a damaged header: no usable grid or CRS
         raise ScenarioError(Problem(place, "", f"the raster's georeferencing cannot be used ({exc}): give a "
                                                "single-band GeoTIFF with a valid CRS and geotransform")) from exc
-
-
-@functools.cache
-def default_terrain() -> Terrain:
-    """The shipped Jacksboro fault DEM (Tennessee) as a Terrain, loaded once and cached."""
-    return load_dem(DEFAULT_DEM)
 
 
 def utm_crs_for(lon: float, lat: float, *, place: str = "DEM") -> CRS:

@@ -9,17 +9,18 @@ indexed ``[row, column]`` with row 0 = south: cell ``(i, j)`` is centred at
 from __future__ import annotations
 
 import math
-from typing import TypeVar, overload
+from typing import TYPE_CHECKING, TypeVar, overload
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from pyproj import CRS, Transformer
-from rasterio.transform import Affine
-from shapely.geometry import Polygon
 
-from colmas_app.terrain.obstacle_map import high_ground_polygons, local_transform
 from colmas_app.terrain.visibility import bilinear
 from colmas_app.terrain.visibility import line_of_sight as _line_of_sight
+
+if TYPE_CHECKING:  # the raster tools (rasterio) load only when high ground or a raster transform is asked for
+    from rasterio.transform import Affine
+    from shapely.geometry import Polygon
 
 __all__ = ["Terrain"]
 
@@ -125,6 +126,8 @@ class Terrain:
     @property
     def local_transform(self) -> Affine:
         """Affine from (column, row) to local (x, y) metres, for rasterio.features on this grid."""
+        from colmas_app.terrain.obstacle_map import local_transform
+
         return local_transform(self.cell_m)
 
     @overload
@@ -197,6 +200,8 @@ class Terrain:
         Slightly grown outward (about 1.2 cells), so a path outside every polygon is really clear of
         the terrain at that altitude.
         """
+        from colmas_app.terrain.obstacle_map import high_ground_polygons
+
         return high_ground_polygons(self.elevation_m, self.cell_m, altitude_m)
 
     def __repr__(self) -> str:

@@ -5,8 +5,9 @@ The grid planner (raster obstacles only) is imported on first use of :func:`grid
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
+from colmas_app.lazy import lazy_attributes
 from colmas_app.world.geometry import (
     INSIDE_TOL_M,
     Circle,
@@ -31,9 +32,4 @@ __all__ = [
 ]
 
 
-def __getattr__(name: str) -> Any:
-    if name != "grid_path":
-        raise AttributeError(f"module 'colmas_app.world' has no attribute {name!r}")
-    from colmas_app.world.grid_planner import grid_path
-
-    return grid_path
+__getattr__ = lazy_attributes(__name__, {"grid_path": "colmas_app.world.grid_planner"})

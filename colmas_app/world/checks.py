@@ -14,7 +14,6 @@ from collections.abc import Sequence
 
 import numpy as np
 import shapely
-from scipy.spatial import cKDTree
 from shapely.geometry import Polygon
 
 from colmas_app.errors import Problem
@@ -126,13 +125,20 @@ def _colocated_problems(world: World, on_map: set[str] | None = None) -> list[Pr
     if len(ids) < 2:
         return []
     xy = np.array([world.target_xy[t] for t in ids])
-    dist, nn = cKDTree(xy).query(xy, k=2)
+    pts = shapely.points(xy)
+    a, b = shapely.STRtree(pts).query(pts, predicate="dwithin", distance=world.visit_radius_m)
+    d = np.hypot(*(xy[a] - xy[b]).T)
+    close = (a != b) & (d < world.visit_radius_m)
+    a, b, d = a[close], b[close], d[close]
+    order = np.lexsort((b, d, a))  # per point, its nearest close neighbour first (lowest index on ties)
+    a, b, d = a[order], b[order], d[order]
+    first = np.concatenate([[True], a[1:] != a[:-1]]) if len(a) else np.zeros(0, dtype=bool)
+    nearest = {int(i): (int(j), float(dij)) for i, j, dij in zip(a[first], b[first], d[first], strict=True)}
     problems: list[Problem] = []
-    for i in np.flatnonzero(dist[:, 1] < world.visit_radius_m):
-        j = int(nn[i, 1])
-        if j > i or dist[j, 1] >= world.visit_radius_m or int(nn[j, 1]) != i:
+    for i, (j, dij) in nearest.items():  # each close pair once: a mutual pair by its later point
+        if j > i or nearest[j][0] != i:
             problems.append(Problem(f"feature '{ids[i]}'", "geometry.coordinates",
-                                    f"{dist[i, 1]:.1f} m from target '{ids[j]}', closer than visit_radius_m "
+                                    f"{dij:.1f} m from target '{ids[j]}', closer than visit_radius_m "
                                     f"({world.visit_radius_m:g} m): a UAV at one visits both; merge them into "
                                     "one target or move one away"))
     return problems

@@ -14,8 +14,7 @@ from colmas_app.errors import Problem, ScenarioError
 from colmas_app.scenario.geojson_io import read_scenario
 from colmas_app.scenario.model import Scenario
 from colmas_app.scenario.validation import team_problems
-from colmas_app.terrain import Terrain, default_terrain, load_dem
-from colmas_app.terrain.dem import DEFAULT_DEM
+from colmas_app.terrain import DEFAULT_DEM, Terrain, default_terrain
 from colmas_app.world.checks import placement_problems
 from colmas_app.world.world import World
 
@@ -28,8 +27,12 @@ DEFAULT_SCENARIO = Path(__file__).resolve().parents[1] / "data" / "default_scena
 def load_terrain(scenario: Scenario) -> Terrain:
     """The scenario's DEM (relative to its file), or the embedded default terrain."""
     dem, cell_m = scenario.settings.terrain.dem, scenario.settings.terrain.cell_m
+    if dem is None and cell_m is None:
+        return default_terrain()
+    from colmas_app.terrain.dem import load_dem  # rasterio loads only when a DEM file is read
+
     if dem is None:
-        return default_terrain() if cell_m is None else load_dem(DEFAULT_DEM, cell_m=cell_m)
+        return load_dem(DEFAULT_DEM, cell_m=cell_m)
     path = Path(dem)
     if not path.is_absolute() and scenario.base_dir:
         path = Path(scenario.base_dir) / path

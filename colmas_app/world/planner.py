@@ -2,7 +2,9 @@
 
 :class:`Planner` builds the tangent graph of its obstacles once (:mod:`colmas_app.world.tangent_graph`)
 and answers single queries with A* (heuristic: straight-line distance to the goal) and all-pairs
-queries with ``scipy.sparse.csgraph.dijkstra``. Paths keep ``clearance_m`` from every zone, except
+queries with ``scipy.sparse.csgraph.dijkstra``. When every pair of points is in sight of each other
+(no zone between any two: the common case of open terrain) the straight lines are the answer, and
+neither the graph nor scipy is needed; the graph is built on first need. Paths keep ``clearance_m`` from every zone, except
 for the short escape leg of an end point that lies within the clearance of a zone. Lengths are those
 of the flown polylines, so ``cost_matrix(points)[i, j] == path(points[i], points[j]).length_m``.
 Obstacles are fixed per planner: a live edit builds a new one (20 circles take a few ms).
@@ -10,6 +12,7 @@ Obstacles are fixed per planner: a live edit builds a new one (20 circles take a
 
 from __future__ import annotations
 
+import functools
 import heapq
 import math
 from collections.abc import Sequence
@@ -17,7 +20,6 @@ from collections.abc import Sequence
 import numpy as np
 import shapely
 from numpy.typing import ArrayLike
-from scipy.sparse.csgraph import dijkstra
 
 from colmas_app.world.geometry import (
     INSIDE_TOL_M,
@@ -39,9 +41,10 @@ _ESCAPE_OUT_M = 1e-7
 
 
 class PathTable:
-    """Shortest paths between every pair of a set of points, from one all-pairs search."""
+    """Shortest paths between every pair of a set of points, from one all-pairs search (``graph`` None:
+    every pair is in sight, and each path is the straight line)."""
 
-    def __init__(self, planner: Planner, points: FloatArray, graph: Graph, src: np.ndarray, dst: np.ndarray,
+    def __init__(self, planner: Planner, points: FloatArray, graph: Graph | None, src: np.ndarray, dst: np.ndarray,
                  starts: FloatArray, lengths: FloatArray, predecessors: np.ndarray, rows: np.ndarray) -> None:
         self._planner = planner
         self.points = points
@@ -61,6 +64,8 @@ class PathTable:
             return Path(np.array([a, a]))
         if not math.isfinite(self.lengths[i, j]):
             raise self._planner.explain(a, b)
+        if self._graph is None:
+            return Path(np.array([a, b]))
         pred = self._pred[self._rows[i]]
         nodes = [int(self._dst[j])]
         while nodes[-1] != self._src[i]:
@@ -107,8 +112,12 @@ class Planner:
         self.names = tuple(names) if names is not None else None
         self._real = ZoneSet(self.obstacles)
         self._obs = GrownZones(list(self.obstacles), self.clearance_m, math.radians(arc_step_deg))
-        self._base: BaseGraph = build_base(self._obs)
         self._last: PathTable | None = None
+
+    @functools.cached_property
+    def _base(self) -> BaseGraph:
+        """The tangent graph of the obstacles alone (built on the first query that needs a graph)."""
+        return build_base(self._obs)
 
     @property
     def zones(self) -> ZoneSet:
@@ -148,13 +157,23 @@ class Planner:
         pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
         n = len(pts)
         starts, valid, _ = self._starts(pts)
+        if valid.all() and np.array_equal(starts, pts):
+            i, j = np.triu_indices(n, k=1)
+            if not segments_blocked(self._obs.zones, pts[i], pts[j]).any():  # all in sight: straight lines
+                lengths = np.zeros((n, n))
+                lengths[i, j] = lengths[j, i] = np.hypot(*(pts[j] - pts[i]).T)
+                none = np.zeros(0, dtype=np.intp)
+                self._last = PathTable(self, pts, None, none, none, starts, lengths, none, np.arange(n))
+                return self._last
         graph, src, dst = extend(self._base, self._obs, starts, valid)
         rows = np.full(n, -1, dtype=np.intp)
         rows[valid] = np.arange(int(valid.sum()))
         lengths = np.full((n, n), np.inf)
         pred = np.zeros((0, len(graph.pos)), dtype=np.int32)
         if valid.any():
-            dist, pred = dijkstra(graph.csr, directed=True, indices=src[valid], return_predecessors=True)
+            from scipy.sparse.csgraph import dijkstra
+
+            dist, pred = dijkstra(graph.csr(), directed=True, indices=src[valid], return_predecessors=True)
             offset = np.hypot(*(starts - pts).T)
             sub = dist[:, dst[valid]] + offset[valid][:, None] + offset[valid][None, :]
             np.fill_diagonal(sub, 0.0)
@@ -293,10 +312,10 @@ def _point(p: ArrayLike, name: str) -> FloatArray:
 
 
 def _astar(graph: Graph, source: int, target: int) -> list[int] | None:
-    """A* over the CSR graph with the straight-line distance to the target as heuristic."""
-    indptr = graph.csr.indptr
-    indices = graph.csr.indices
-    weights = graph.csr.data
+    """A* over the graph's CSR arrays with the straight-line distance to the target as heuristic."""
+    indptr = graph.indptr
+    indices = graph.edges.v
+    weights = graph.edges.w
     gx, gy = graph.pos[target]
     h = np.hypot(graph.pos[:, 0] - gx, graph.pos[:, 1] - gy).tolist()
     best = {source: 0.0}

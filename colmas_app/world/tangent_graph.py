@@ -13,9 +13,9 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING
 
 import numpy as np
-import scipy.sparse as sp
 import shapely
 from numpy.typing import NDArray
 
@@ -32,6 +32,9 @@ from colmas_app.world.tangents import (
     coverage,
     point_tangents,
 )
+
+if TYPE_CHECKING:
+    import scipy.sparse as sp
 
 __all__ = ["GrownZones", "Edges", "Graph", "BaseGraph", "build_base", "extend"]
 
@@ -191,18 +194,24 @@ def _unique_sorted(e: Edges) -> tuple[Edges, NDArray[np.int64]]:
 
 @dataclass
 class Graph:
-    """Node positions and unique directed edges sorted by (u, v), with the CSR matrix scipy searches."""
+    """Node positions and unique directed edges sorted by (u, v), in CSR order (``indptr``)."""
 
     pos: FloatArray
     edges: Edges
     keys: NDArray[np.int64]
-    csr: sp.csr_matrix
+    indptr: IntArray
+    """Node u's edges are ``edges[indptr[u]:indptr[u + 1]]``."""
 
     @staticmethod
     def _of(pos: FloatArray, e: Edges, keys: NDArray[np.int64]) -> Graph:
-        n = len(pos)
-        indptr = np.searchsorted(e.u, np.arange(n + 1))
-        return Graph(pos, e, keys, sp.csr_matrix((e.w, e.v, indptr), shape=(n, n)))
+        return Graph(pos, e, keys, np.searchsorted(e.u, np.arange(len(pos) + 1)))
+
+    def csr(self) -> sp.csr_matrix:
+        """The edge weights as the sparse matrix scipy's all-pairs search takes (scipy loads on first use)."""
+        import scipy.sparse as sp
+
+        n = len(self.pos)
+        return sp.csr_matrix((self.edges.w, self.edges.v, self.indptr), shape=(n, n))
 
     @staticmethod
     def assemble(pos: FloatArray, parts: list[Edges]) -> Graph:

@@ -82,7 +82,7 @@ def test_output_equal_to_the_dem_is_refused(tmp_path, capsys):
     doc["colmas"]["terrain"] = {"dem": "dem.tif"}
     import shutil
 
-    from colmas_app.terrain.dem import DEFAULT_DEM
+    from colmas_app.terrain import DEFAULT_DEM
 
     shutil.copy(DEFAULT_DEM, tmp_path / "dem.tif")
     s = tmp_path / "s.geojson"

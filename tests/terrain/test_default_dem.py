@@ -1,12 +1,18 @@
-"""The shipped default DEM lands where the real landscape is (Cross Mountain, Clinch River)."""
+"""The shipped default DEM lands where the real landscape is (Cross Mountain, Clinch River), and its shipped
+reprojection is what loading the GeoTIFF gives."""
 
 from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import rasterio
 from pyproj import Geod
 
-from colmas_app.terrain import DEFAULT_DEM, Terrain, default_terrain
+from colmas_app.terrain import DEFAULT_DEM, Terrain, default_terrain, load_dem
+from colmas_app.terrain.default import DEFAULT_TERRAIN_CACHE, read_terrain_cache
 
 CROSS_MOUNTAIN_LONLAT = (-84.23056, 36.19833)  # summit 1077 m
 GEOD = Geod(ellps="WGS84")
@@ -67,3 +73,30 @@ def test_elevation_matches_the_source_file(terrain: Terrain) -> None:
     diff = np.abs(got - data[rows.ravel(), cols.ravel()])
     assert np.median(diff) < 5.0
     assert np.percentile(diff, 95) < 25.0
+
+
+def test_the_shipped_cache_is_the_geotiff_reprojected_bit_for_bit(terrain: Terrain) -> None:
+    """The default terrain comes from the shipped .npz; it must equal a fresh reprojection of the GeoTIFF
+    (if GDAL's resampling changes, regenerate it: python scripts/make_default_dem.py)."""
+    fresh = load_dem(DEFAULT_DEM)
+    assert read_terrain_cache(DEFAULT_TERRAIN_CACHE, DEFAULT_DEM) is not None, "the cache is stale or missing"
+    np.testing.assert_array_equal(terrain.elevation_m, fresh.elevation_m)
+    np.testing.assert_array_equal(terrain.valid, fresh.valid)
+    assert (terrain.cell_m, terrain.epsg, terrain.origin_e, terrain.origin_n) == \
+        (fresh.cell_m, fresh.epsg, fresh.origin_e, fresh.origin_n)
+    assert (terrain.source, terrain.attribution) == (fresh.source, fresh.attribution)
+    assert terrain.crs == fresh.crs
+
+
+def test_a_cache_of_another_geotiff_is_not_used(tmp_path: Path) -> None:
+    changed = tmp_path / "dem.tif"
+    changed.write_bytes(DEFAULT_DEM.read_bytes() + b"\0")
+    assert read_terrain_cache(DEFAULT_TERRAIN_CACHE, changed) is None
+    assert read_terrain_cache(tmp_path / "missing.npz", DEFAULT_DEM) is None
+
+
+def test_the_default_terrain_loads_without_rasterio() -> None:
+    code = ("import sys; from colmas_app.terrain import default_terrain; default_terrain(); "
+            "print(sorted(m for m in ('rasterio', 'scipy') if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"
