@@ -1,8 +1,9 @@
 """Start-up and memory of the ``colmas`` command, measured as a user runs it (fresh processes).
 
 For ``colmas --help``, ``colmas validate`` and ``colmas run`` on the 5-UAV / 25-target scenario for
-2·10⁵ simulated s it prints the wall time (median of ``--repeat`` runs) and the share of it spent
-importing modules (``python -X importtime``, top-level imports summed). Then it prints the peak
+2·10⁵ simulated s it prints the wall time and the CPU time (user + system) of the process (medians of
+``--repeat`` runs) and the share of the wall time spent importing modules (``python -X importtime``,
+top-level imports summed). On a loaded machine the CPU time is the steadier figure. Then it prints the peak
 memory (max RSS) of the same run for 2·10⁵ s and for 2·10⁷ s, and their ratio.
 
 Goals on a 2-core machine: ``--help`` ≤ 0.3 s, the 2·10⁵ s run ≤ 1.0 s in all, memory at 2·10⁷ s ≤ 1.2 ×
@@ -31,8 +32,8 @@ def _cli(*args: str) -> list[str]:
     return [sys.executable, "-m", "colmas_app.cli", *args]
 
 
-def run_once(argv: list[str], *, importtime: bool = False) -> tuple[float, float, int]:
-    """(wall [s], import time [s], peak RSS [KB]) of one fresh process (run outside the source tree, so
+def run_once(argv: list[str], *, importtime: bool = False) -> tuple[float, float, int, float]:
+    """(wall [s], import time [s], peak RSS [KB], CPU time [s]) of one fresh process (run outside the source tree, so
     ``PYTHONPATH`` decides which checkout is measured)."""
     cmd = [argv[0], "-X", "importtime", *argv[1:]] if importtime else argv
     t0 = time.perf_counter()
@@ -49,7 +50,7 @@ def run_once(argv: list[str], *, importtime: bool = False) -> tuple[float, float
         m = re.match(r"import time:\s+\d+ \|\s+(\d+) \| ( *)(\S+)", line)
         if m and not m.group(2):  # a top-level import: its cumulative time holds its children
             imports_us += int(m.group(1))
-    return wall, imports_us / 1e6, int(usage.ru_maxrss)
+    return wall, imports_us / 1e6, int(usage.ru_maxrss), usage.ru_utime + usage.ru_stime
 
 
 def main() -> None:
@@ -70,12 +71,13 @@ def main() -> None:
 
         print(f"measuring {Path(colmas_app.__file__).parent}")
         print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs (figures are upper bounds when loaded)")
-        print(f"{'command':34s} {'wall s':>8s} {'imports s':>10s} {'import share':>13s}")
+        print(f"{'command':34s} {'wall s':>8s} {'cpu s':>7s} {'imports s':>10s} {'import share':>13s}")
         for name, argv in commands.items():
-            walls = [run_once(argv)[0] for _ in range(args.repeat)]
-            _, imports, _ = run_once(argv, importtime=True)
-            wall = statistics.median(walls)
-            print(f"{name:34s} {wall:8.2f} {imports:10.2f} {min(1.0, imports / wall):12.0%}")
+            runs = [run_once(argv) for _ in range(args.repeat)]
+            imports = run_once(argv, importtime=True)[1]
+            wall = statistics.median(r[0] for r in runs)
+            cpu = statistics.median(r[3] for r in runs)
+            print(f"{name:34s} {wall:8.2f} {cpu:7.2f} {imports:10.2f} {min(1.0, imports / wall):12.0%}")
         short = run_once(_cli("run", str(SCENARIO), "-o", out, "--sim-time", str(args.short_s), "--json"))
         long = run_once(_cli("run", str(SCENARIO), "-o", out, "--sim-time", str(args.long_s), "--json"))
         print(f"peak memory: {short[2] / 1024:.0f} MB at {args.short_s:.0e} s, {long[2] / 1024:.0f} MB at "

@@ -2,8 +2,9 @@
 
 ``import colmas_app as colmas`` gives the public API, imported on first use so that importing the
 package stays cheap: :func:`open_scenario` (a scenario file → scenario and world), :class:`Engine`
-(the run loop as an environment), :class:`EngineSettings`, :func:`make_policy` (the learner or a
-baseline by name), :class:`PatrolEnv` (the PettingZoo environment; extra ``rl``) and the metric
+(the run loop as an environment), :func:`drive` (a policy answering its decision points),
+:class:`EngineSettings`, :func:`make_policy` (the learner or a baseline by name), :class:`PatrolEnv`
+(the PettingZoo environment; extra ``rl``) and the metric
 functions of visit histories (:class:`IdlenessLedger`, :func:`idleness_series`, :func:`extract_cycle`,
 :func:`evaluate_cyclic_plans`, :func:`cycle_schedule`).
 
@@ -18,7 +19,7 @@ from typing import TYPE_CHECKING
 from colmas_app.lazy import lazy_attributes
 
 if TYPE_CHECKING:
-    from colmas_app.engine.engine import Engine
+    from colmas_app.engine.engine import Engine, drive
     from colmas_app.engine.space import EngineSettings
     from colmas_app.env.patrol import PatrolEnv
     from colmas_app.evaluation.idleness import IdlenessLedger, IdlenessSummary, idleness_series
@@ -31,6 +32,7 @@ __version__ = "0.1.0"
 _LAZY = {
     "open_scenario": "colmas_app.world.load",
     "Engine": "colmas_app.engine.engine",
+    "drive": "colmas_app.engine.engine",
     "EngineSettings": "colmas_app.engine.space",
     "make_policy": "colmas_app.policies.registry",
     "PatrolEnv": "colmas_app.env.patrol",
@@ -50,6 +52,7 @@ __all__ = [
     "PatrolEnv",
     "__version__",
     "cycle_schedule",
+    "drive",
     "evaluate_cyclic_plans",
     "extract_cycle",
     "idleness_series",

@@ -3,9 +3,9 @@
 :meth:`Engine.reset` starts a run from one root seed; :meth:`Engine.advance` simulates until a UAV
 must choose its next target and returns that :class:`~colmas_app.engine.legs.Decision` (observation:
 the context, the action mask, the reward of the transition that just ended); :meth:`Engine.act`
-applies the choice. :meth:`Engine.run` is the short driver that lets the engine's own policy make
-every choice. Rewards are computed here by a reward object chosen by name
-(:mod:`colmas_app.engine.rewards`) and handed to the policy in ``ctx.rewards``.
+applies the choice. :func:`drive` is the short driver that lets a policy make every choice
+(:meth:`Engine.run` drives with the engine's own). Rewards are computed here by a reward object
+chosen by name (:mod:`colmas_app.engine.rewards`) and handed to the policy in ``ctx.rewards``.
 
 While nothing moves the loop jumps from arrival to arrival with a heap (event-driven, exact arrival
 times). When targets move it steps in ``dt_s``, re-planning each leg toward its target's current
@@ -26,7 +26,7 @@ import numpy as np
 
 from colmas_app.engine.legs import Decision, Leg, Visit, constraints_of
 from colmas_app.engine.rewards import Reward, RewardBook, make_reward
-from colmas_app.engine.space import EngineSettings, Space
+from colmas_app.engine.space import EngineSettings, Space, run_seeds
 from colmas_app.engine.watchdog import Watchdog
 from colmas_app.errors import ColmasError
 from colmas_app.evaluation.idleness import IdlenessLedger
@@ -37,7 +37,7 @@ from colmas_app.scenario.model import Event, Scenario
 if TYPE_CHECKING:
     from colmas_app.engine.fast_forward import FastForward
 
-__all__ = ["Decision", "Engine", "Leg", "Visit", "MIN_LEG_S"]
+__all__ = ["Decision", "Engine", "Leg", "Visit", "MIN_LEG_S", "drive"]
 
 PATTERN_CHECK_EVERY = 25
 """Patterns are re-extracted every this many decisions of a UAV (stability is judged on whole windows)."""
@@ -54,14 +54,6 @@ VISIT_LOG = 100_000
 _APPLIED = object()
 """What the loop yields once a choice is applied (the driver may stop there)."""
 Loop = Generator["Decision | object | None", "str | None", None]
-
-
-def run_seeds(seed: int) -> tuple[np.random.SeedSequence, np.random.SeedSequence]:
-    """(target motion, policy) seeds of a run: the root ``SeedSequence(seed)``'s first child, and
-    ``SeedSequence([seed, 1])``. The policy's is not the root's second child so that every seeded figure
-    published before the root existed stays the same bit for bit (the second child changes the
-    exploration draws: +25 % steady idleness on paper_25targets_5uavs at seed 3, a different pattern)."""
-    return np.random.SeedSequence(seed).spawn(1)[0], np.random.SeedSequence([seed, 1])
 
 
 class Engine:
@@ -96,8 +88,9 @@ class Engine:
     def reset(self, seed: int | None = None, *, advance: bool = True) -> Decision | None:
         """Start afresh from ``seed`` (default: the last one) and return the first decision point.
 
-        Every generator comes from ``seed`` (:func:`run_seeds`): the space's target motion and the
-        policy's seed, whose children drive each UAV's exploration, so one seed reproduces the whole run.
+        Every generator comes from one root ``SeedSequence(seed)`` (:func:`~colmas_app.engine.space.run_seeds`):
+        its first child drives the space's target motion, its second the policy, whose children drive each
+        UAV's exploration, so one seed reproduces the whole run.
         """
         self.seed = self.seed if seed is None else int(seed)
         motion_seed, policy_seed = run_seeds(self.seed)
@@ -169,24 +162,17 @@ class Engine:
         assert self._loop.send(target) is _APPLIED
 
     def run(self, until_s: float, *, stop: Callable[[], bool] | None = None) -> None:
-        """Let the engine's policy make every choice until ``until_s`` (or until ``stop()`` says so,
-        checked after each decision)."""
-        policy = self.policy
-        if policy is None:
-            raise RuntimeError("this engine has no policy: drive it with advance() and act()")
-        self._batch = stop is None and self.fast_forward is not False
-        loop = self._loop
-        try:
-            decision = self.advance(until_s)
-            while decision is not None:  # advance() and act(), inlined: this is the plain loop's hot path
-                self._pending = None
-                loop.send(policy.choose(decision.uav, decision.at, self.ctx))
-                if stop is not None and stop():
-                    return
-                out = loop.send(None)
-                decision = self._pending = out if out.__class__ is Decision else None  # type: ignore[assignment]
-        finally:
-            self._batch = False
+        """Let the engine's own policy make every choice until ``until_s``: :func:`drive` with it."""
+        if self.policy is None:
+            raise RuntimeError("this engine has no policy: drive(engine, policy, until_s), or advance() and act()")
+        drive(self, self.policy, until_s, stop=stop)
+
+    def use_policy(self, policy: Policy) -> None:
+        """Let ``policy`` make the choices from now on (and hear of live edits). It is reset on the current
+        context with the run's policy seed, as the constructor's policy is by :meth:`reset`."""
+        self.policy = policy
+        self._fast = None  # the compiled path is built for one policy
+        policy.reset(self.ctx, run_seeds(self.seed)[1])
 
     # ------------------------------------------------------------------ context
     def _make_context(self) -> PatrolContext:
@@ -456,3 +442,39 @@ class Engine:
             return False
         need = self.settings.learning.stable_decisions
         return all(self.tracker.decisions(u) - self._decisions_at_change.get(u, 0) >= need for u in self.space.uavs)
+
+
+def drive(engine: Engine, policy: Policy, until_s: float, *, stop: Callable[[], bool] | None = None) -> None:
+    """Run ``engine`` until ``until_s`` with ``policy`` answering every decision point.
+
+    The driver over :meth:`Engine.advance` / :meth:`Engine.act`: each decision goes to
+    ``policy.choose(uav, at, ctx)`` and is applied; ``stop()``, if given, is checked after each one and
+    ends the drive early. A policy new to the engine takes over through :meth:`Engine.use_policy`
+    (reset from the run's policy seed), so ``drive(Engine(space), policy, t)`` is
+    ``Engine(space, policy).run(t)``. Without ``stop``, static stretches may run in compiled batches
+    (:attr:`Engine.fast_forward`; the same visits bit for bit).
+
+    >>> from colmas_app.experiments.plans import FixedCyclePolicy
+    >>> from colmas_app.graphs import build_graph
+    >>> from colmas_app.graphs.space import graph_settings, graph_space
+    >>> graph = build_graph("pair", ["a", "b"], [("a", "b", 5.0)], positions={"a": (0, 0), "b": (3, 4)})
+    >>> engine = Engine(graph_space(graph, 1), settings=graph_settings(graph, horizon_s=20.0))
+    >>> drive(engine, FixedCyclePolicy({"u-1": ["a", "b"]}), 20.0)
+    >>> [(v.time_s, v.target) for v in engine.visits]  # it starts on b, where graph_space put it
+    [(0.0, 'b'), (5.0, 'a'), (10.0, 'b'), (15.0, 'a'), (20.0, 'b')]
+    """
+    if policy is not engine.policy:
+        engine.use_policy(policy)
+    engine._batch = stop is None and engine.fast_forward is not False
+    loop = engine._loop
+    try:
+        decision = engine.advance(until_s)
+        while decision is not None:  # act() and advance(), inlined: this is the plain loop's hot path
+            engine._pending = None
+            loop.send(policy.choose(decision.uav, decision.at, engine.ctx))
+            if stop is not None and stop():
+                return
+            out = loop.send(None)
+            decision = engine._pending = out if out.__class__ is Decision else None  # type: ignore[assignment]
+    finally:
+        engine._batch = False

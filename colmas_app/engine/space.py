@@ -1,4 +1,4 @@
-"""What the engine needs from the space it runs in, and the settings it runs with.
+"""What the engine needs from the space it runs in, the settings it runs with, and the seeds of a run.
 
 Two kinds of space answer the same questions ("which targets, where, how far, which path from here
 to target m"), so policies, metrics and export never look at geometry:
@@ -22,7 +22,16 @@ from colmas_app.scenario.model import Constraint, Event, LearningSettings, Scena
 if TYPE_CHECKING:  # a type only: the world package imports this module, never the other way at run time
     from colmas_app.world.geometry import Path as Route
 
-__all__ = ["EngineSettings", "Space", "UavSpec"]
+__all__ = ["EngineSettings", "Space", "UavSpec", "run_seeds"]
+
+
+def run_seeds(seed: int) -> tuple[np.random.SeedSequence, np.random.SeedSequence]:
+    """(target motion, policy) seeds of a run: the first two children of the one root
+    ``numpy.random.SeedSequence(seed)``. The space draws each moving target's generator from the first
+    (:meth:`Space.fork`), the policy each UAV's exploration generator from the second, so one seed
+    reproduces the whole run and the streams never overlap."""
+    motion, policy = np.random.SeedSequence(seed).spawn(2)
+    return motion, policy
 
 
 @dataclass(frozen=True)

@@ -2,8 +2,7 @@
 
 from __future__ import annotations
 
-import numpy as np
-
+from colmas_app.engine.space import run_seeds
 from colmas_app.env.patrol import PatrolEnv
 from colmas_app.policies.base import Policy
 
@@ -21,7 +20,9 @@ class PolicyAgent:
         self.policy = policy
 
     def reset(self, env: PatrolEnv, seed: int | None = None) -> None:
-        self.policy.reset(env.ctx, np.random.SeedSequence(seed))
+        """Start afresh on ``env``'s context with the policy seed of ``seed``'s root (default: the env's
+        seed), the one the engine would give its own policy: the agent chooses as the engine's policy would."""
+        self.policy.reset(env.ctx, run_seeds(env.engine.seed if seed is None else seed)[1])
 
     def act(self, env: PatrolEnv) -> int:
         """The action (target index) for ``env.agent_selection``."""

@@ -32,7 +32,7 @@ from typing import Any
 
 import numpy as np
 
-from colmas_app.engine.engine import Engine
+from colmas_app.engine.engine import Engine, drive
 from colmas_app.engine.space import EngineSettings, Space
 from colmas_app.errors import ColmasError
 from colmas_app.evaluation.idleness import IdlenessSummary, idleness_series
@@ -183,8 +183,8 @@ def compare(space_factory: Callable[[], Space], strategies: list[str], *, seeds:
             space = space_factory()
             result.objective = settings.learning.objective
             t0 = time.perf_counter()
-            engine = Engine(space, make_policy(name, settings.learning), settings=settings, seed=seed)
-            engine.run(horizon_s)
+            engine = Engine(space, settings=settings, seed=seed)
+            drive(engine, make_policy(name, settings.learning), horizon_s)
             wall = time.perf_counter() - t0
             whole = engine.ledger.summary(engine.time_s, steady_from_s=warmup_fraction * engine.time_s)
             entry.runs.append(_figures(seed, engine, whole, wall))

@@ -12,7 +12,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
-from colmas_app.engine.engine import Engine
+from colmas_app.engine.engine import Engine, drive
 from colmas_app.engine.space import EngineSettings, Space
 from colmas_app.evaluation.idleness import IdlenessSummary
 
@@ -52,11 +52,11 @@ def run_headless(space: Space, policy: Any, *, strategy: str, settings: EngineSe
                  evaluate_plan: bool = True) -> RunResult:
     """Run until ``sim_time_s`` (default: the settings' horizon), stopping early on convergence if asked."""
     t0 = time.perf_counter()
-    engine = Engine(space, policy, settings=settings, seed=seed)
+    engine = Engine(space, settings=settings, seed=seed)
     horizon = sim_time_s if sim_time_s is not None else engine.settings.horizon_s
     chunks = 200
     for k in range(1, chunks + 1):
-        engine.run(horizon * k / chunks)
+        drive(engine, policy, horizon * k / chunks)
         if progress is not None:
             progress(engine.time_s, horizon, engine)
         if until_converged and engine.converged():

@@ -18,7 +18,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from colmas_app.engine.engine import Engine
+from colmas_app.engine.engine import Engine, drive
 from colmas_app.engine.legs import constraints_of
 from colmas_app.engine.space import EngineSettings, Space
 from colmas_app.evaluation.idleness import IdlenessSummary
@@ -95,8 +95,8 @@ def evaluate_patterns(source: Engine | Callable[[], Space], cycles: Mapping[str,
         horizon_s = min(settings.horizon_s, PERIODS * max(_longest_period_s(space, cycles), 1.0))
     if cover:
         cycles = cover_targets(cycles, space.cost_matrix(), space.target_ids, _banned(space))
-    engine = Engine(space, FixedCyclePolicy(cycles), settings=settings, seed=seed)
-    engine.run(horizon_s)
+    engine = Engine(space, settings=settings, seed=seed)
+    drive(engine, FixedCyclePolicy(cycles), horizon_s)
     return engine.ledger.summary(engine.time_s, steady_from_s=settings.warmup_fraction * engine.time_s)
 
 

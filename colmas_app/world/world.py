@@ -16,7 +16,7 @@ import shapely
 import shapely.ops
 from shapely.geometry import Point, Polygon, box
 
-from colmas_app.engine.space import UavSpec
+from colmas_app.engine.space import UavSpec, run_seeds
 from colmas_app.errors import Problem
 from colmas_app.scenario.model import Constraint, Scenario, Target, Zone
 from colmas_app.terrain import Terrain
@@ -64,8 +64,7 @@ class World:
     def __init__(self, scenario: Scenario, terrain: Terrain, *, seed: int | None = None) -> None:
         self.terrain = terrain
         self.seed = scenario.settings.simulation.seed if seed is None else seed
-        self._seeds = np.random.SeedSequence(self.seed)
-        self._motion_seed = self._seeds.spawn(1)[0]
+        self._motion_seed = run_seeds(self.seed)[0]  # as an engine run of this seed forks it
         self.version = 0
         self.passes_nodes = False
         self.target_xy: dict[str, np.ndarray] = {}

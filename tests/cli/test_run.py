@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -85,3 +87,15 @@ def test_unknown_strategy(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "cyclic" in err and "Traceback" not in err
     assert not (tmp_path / "x.geojson").exists()
+
+
+def test_a_run_on_the_default_terrain_loads_none_of_the_heavy_libraries(tmp_path):
+    """The lean start: on open terrain (every pair of targets in sight) with the embedded DEM, a short
+    learner run needs neither scipy, nor a DEM reader, nor graphs, nor the compiled path, nor plots."""
+    heavy = ("scipy", "rasterio", "networkx", "numba", "matplotlib", "viser")
+    code = ("import sys; from colmas_app.cli import main; "
+            f"code = main(['run', {str(SCEN / 'paper_25targets_5uavs.geojson')!r}, '-o', {str(tmp_path / 'o.geojson')!r}, "
+            "'--sim-time', '20000', '--json']); "
+            f"print(code, sorted(m for m in {heavy!r} if m in sys.modules), file=sys.stderr)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stderr.strip().splitlines()[-1] == "0 []"

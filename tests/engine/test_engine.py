@@ -2,13 +2,16 @@
 
 from __future__ import annotations
 
+import doctest
 import subprocess
 import sys
 
 import numpy as np
 import pytest
 
-from colmas_app.engine.engine import Engine
+from colmas_app.engine import engine as engine_module
+from colmas_app.engine.engine import Engine, drive
+from colmas_app.engine.space import run_seeds
 from colmas_app.policies.base import PatrolContext
 from colmas_app.scenario import Event, Zone, scenario_from_dict
 from colmas_app.terrain import default_terrain
@@ -186,3 +189,51 @@ def test_an_edit_before_the_first_decision_drops_a_removed_uav_and_moves_a_waiti
     assert np.allclose(e.legs[moved.id].path.points[0], e.space.uavs[moved.id].start_xy)  # from its new start
     e.run(5_000)
     assert {v.uav for v in e.visits} <= {u.id for u in rest}
+
+
+def test_drive_with_a_policy_is_running_an_engine_built_with_it(small_doc):
+    w = world_of(small_doc)
+    own = Engine(w, Seeded(), seed=4)
+    own.run(20_000)
+    driven = Engine(w, seed=4)
+    drive(driven, Seeded(), 20_000)
+    assert [(v.time_s, v.uav, v.target) for v in driven.visits] == [(v.time_s, v.uav, v.target) for v in own.visits]
+    assert len(own.visits) > 20
+
+
+def test_a_policy_driving_midway_takes_over_the_choices_and_the_edits(small_doc):
+    w = world_of(small_doc)
+    e = Engine(w, RoundRobin())
+    e.run(5_000)
+    heard: list[int] = []
+
+    class Listening(Seeded):
+        def world_changed(self, ctx: PatrolContext) -> None:
+            heard.append(ctx.version)
+
+    second = Listening()
+    drive(e, second, 10_000)
+    assert e.policy is second and e.time_s == 10_000
+    e.apply_scenario(w.scenario.with_feature(Zone(id="nfz-new", kind="no_flight_zone", centre=lonlat(0, 0),
+                                                  radius_m=300.0)))
+    assert heard, "the edit reached the policy that drives now"
+    with pytest.raises(RuntimeError, match="no policy"):
+        Engine(w).run(100.0)
+
+
+def test_every_generator_comes_from_one_root_seed(small_doc):
+    """The policy's seed is the root SeedSequence(seed)'s second child; target motion its first."""
+    w = world_of(small_doc)
+    policy = Seeded()
+    seen: list[np.random.SeedSequence] = []
+    policy.reset = lambda ctx, seed: seen.append(seed) or Seeded.reset(policy, ctx, seed)  # type: ignore[method-assign]
+    Engine(w, policy, seed=11)
+    (seed,) = seen
+    assert (seed.entropy, seed.spawn_key) == (11, (1,))
+    motion, policy_seed = run_seeds(11)
+    assert (motion.entropy, motion.spawn_key) == (11, (0,))
+    assert policy_seed.generate_state(4).tolist() == seed.generate_state(4).tolist()
+
+
+def test_the_drive_example_runs():
+    assert doctest.testmod(engine_module, optionflags=doctest.ELLIPSIS).failed == 0

@@ -81,7 +81,7 @@ def test_the_learner_through_the_env_makes_the_engine_run() -> None:
     env = PatrolEnv(space, settings, horizon_s=30_000.0)
     env.reset(seed=5)
     agent = PolicyAgent(QLearningPolicy(settings.learning))
-    agent.policy.reset(env.ctx, np.random.SeedSequence([5, 1]))  # the engine's own policy seed for seed 5
+    agent.reset(env)  # the engine's own policy seed for the env's seed, 5
     for name in env.agent_iter():
         if env.truncations[name]:
             env.step(None)
