@@ -3,7 +3,9 @@
 For ``colmas --help``, ``colmas validate`` and ``colmas run`` on the 5-UAV / 25-target scenario for
 2·10⁵ simulated s it prints the wall time and the CPU time (user + system) of the process (medians of
 ``--repeat`` runs) and the share of the wall time spent importing modules (``python -X importtime``,
-top-level imports summed). On a loaded machine the CPU time is the steadier figure. Then it prints the peak
+top-level imports summed). On a loaded machine the CPU time is the steadier figure. The children
+run as a user's Python does, with bytecode caching on (``PYTHONDONTWRITEBYTECODE`` is dropped for
+them, and one warm-up run writes the caches first): without it every start compiles every module. Then it prints the peak
 memory (max RSS) of the same run for 2·10⁵ s and for 2·10⁷ s, and their ratio.
 
 Goals on a 2-core machine: ``--help`` ≤ 0.3 s, the 2·10⁵ s run ≤ 1.0 s in all, memory at 2·10⁷ s ≤ 1.2 ×
@@ -37,8 +39,9 @@ def run_once(argv: list[str], *, importtime: bool = False) -> tuple[float, float
     ``PYTHONPATH`` decides which checkout is measured)."""
     cmd = [argv[0], "-X", "importtime", *argv[1:]] if importtime else argv
     t0 = time.perf_counter()
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
-                            cwd=tempfile.gettempdir())
+                            cwd=tempfile.gettempdir(), env=env)
     _stderr = proc.stderr.read() if proc.stderr is not None else ""
     _pid, status, usage = os.wait4(proc.pid, 0)
     wall = time.perf_counter() - t0
@@ -73,6 +76,7 @@ def main() -> None:
         print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs (figures are upper bounds when loaded)")
         print(f"{'command':34s} {'wall s':>8s} {'cpu s':>7s} {'imports s':>10s} {'import share':>13s}")
         for name, argv in commands.items():
+            run_once(argv)  # warm-up: bytecode caches written, files in the page cache
             runs = [run_once(argv) for _ in range(args.repeat)]
             imports = run_once(argv, importtime=True)[1]
             wall = statistics.median(r[0] for r in runs)

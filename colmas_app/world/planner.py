@@ -157,15 +157,17 @@ class Planner:
         pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
         n = len(pts)
         starts, valid, _ = self._starts(pts)
+        pairs_free = None
         if valid.all() and np.array_equal(starts, pts):
             i, j = np.triu_indices(n, k=1)
-            if not segments_blocked(self._obs.zones, pts[i], pts[j]).any():  # all in sight: straight lines
+            pairs_free = ~segments_blocked(self._obs.zones, pts[i], pts[j])
+            if pairs_free.all():  # all in sight: straight lines
                 lengths = np.zeros((n, n))
                 lengths[i, j] = lengths[j, i] = np.hypot(*(pts[j] - pts[i]).T)
                 none = np.zeros(0, dtype=np.intp)
                 self._last = PathTable(self, pts, None, none, none, starts, lengths, none, np.arange(n))
                 return self._last
-        graph, src, dst = extend(self._base, self._obs, starts, valid)
+        graph, src, dst = extend(self._base, self._obs, starts, valid, pairs_free)
         rows = np.full(n, -1, dtype=np.intp)
         rows[valid] = np.arange(int(valid.sum()))
         lengths = np.full((n, n), np.inf)

@@ -305,11 +305,13 @@ def build_base(obs: GrownZones) -> BaseGraph:
     return BaseGraph(graph, ring_keys, ring_sorted, lo, hi)
 
 
-def extend(base: BaseGraph, obs: GrownZones, points: FloatArray, valid: BoolArray) -> tuple[Graph, IntArray, IntArray]:
+def extend(base: BaseGraph, obs: GrownZones, points: FloatArray, valid: BoolArray,
+           pairs_free: BoolArray | None = None) -> tuple[Graph, IntArray, IntArray]:
     """The base graph plus query points: returns the graph and each point's source and destination node.
 
     ``points`` are graph positions (clear of every grown zone where ``valid``); invalid points get
-    nodes without edges.
+    nodes without edges. ``pairs_free``, when the caller has it, says which straight legs between the
+    valid points (in ``np.triu_indices(valid.sum(), 1)`` order) enter no zone.
     """
     g = base.graph
     nb = len(g.pos)
@@ -326,9 +328,14 @@ def extend(base: BaseGraph, obs: GrownZones, points: FloatArray, valid: BoolArra
     qk = vq[qk]
     a_idx, b_idx = np.triu_indices(len(vq), k=1)
     qa, qb = vq[a_idx], vq[b_idx]
-    a = np.concatenate([points[tq], points[qk], points[qa]])
-    b = np.concatenate([t_xy, obs.corner_xy[kk], points[qb]])
-    free = ~obs.zones.segments_blocked(a, b)
+    if pairs_free is None:
+        a = np.concatenate([points[tq], points[qk], points[qa]])
+        b = np.concatenate([t_xy, obs.corner_xy[kk], points[qb]])
+        free = ~obs.zones.segments_blocked(a, b)
+    else:
+        a = np.concatenate([points[tq], points[qk]])
+        b = np.concatenate([t_xy, obs.corner_xy[kk]])
+        free = np.concatenate([~obs.zones.segments_blocked(a, b), pairs_free])
     n_t, n_k = len(tq), len(qk)
     f_t, f_k, f_q = free[:n_t], free[n_t:n_t + n_k], free[n_t + n_k:]
     tq, tc, ta, t_xy = tq[f_t], tc[f_t], ta[f_t], t_xy[f_t]
