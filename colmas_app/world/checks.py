@@ -135,7 +135,7 @@ def _colocated_problems(world: World, on_map: set[str] | None = None) -> list[Pr
     first = np.concatenate([[True], a[1:] != a[:-1]]) if len(a) else np.zeros(0, dtype=bool)
     nearest = {int(i): (int(j), float(dij)) for i, j, dij in zip(a[first], b[first], d[first], strict=True)}
     problems: list[Problem] = []
-    for i, (j, dij) in nearest.items():  # each close pair once: a mutual pair by its later point
+    for i, (j, dij) in nearest.items():  # each close pair once: a mutual pair at its first point
         if j > i or nearest[j][0] != i:
             problems.append(Problem(f"feature '{ids[i]}'", "geometry.coordinates",
                                     f"{dij:.1f} m from target '{ids[j]}', closer than visit_radius_m "

@@ -90,7 +90,8 @@ def test_loop_through_a_no_flight_zone_names_it(tmp_path, capsys):
 def test_co_located_targets_are_refused(tmp_path, capsys):
     doc = base()
     feature(doc, "t-2")["geometry"]["coordinates"] = feature(doc, "t-1")["geometry"]["coordinates"]
-    err = refused(doc, tmp_path, capsys, "0.0 m from target 't-1', closer than visit_radius_m (50 m)")
+    err = refused(doc, tmp_path, capsys, "feature 't-1': geometry.coordinates: 0.0 m from target 't-2', closer than "
+                                         "visit_radius_m (50 m)")  # a pair is named at its first target
     assert err.count("closer than visit_radius_m") == 1  # one pair, one problem
 
 
