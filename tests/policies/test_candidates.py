@@ -13,6 +13,7 @@ from colmas_app.policies.candidates import (
     nearest_actions,
     repair,
     strong_components,
+    strongly_connected,
     tour_neighbours,
 )
 from colmas_app.policies.qlearning import shared_tour
@@ -158,3 +159,17 @@ def test_unreachable_targets_are_left_out_and_the_rest_stays_connected() -> None
     assert not sets.visitable[11] and all(sets.visitable[:11])
     assert all(11 not in row for row in sets.actions)
     assert connected_on(sets.actions, np.array(sets.visitable))
+
+
+def test_strongly_connected_on_hand_checked_graphs() -> None:
+    cycle = np.zeros((4, 4), dtype=bool)
+    cycle[[0, 1, 2, 3], [1, 2, 3, 0]] = True
+    everyone = np.ones(4, dtype=bool)
+    assert strongly_connected(cycle, everyone)
+    path = cycle.copy()
+    path[3, 0] = False  # 0 → 1 → 2 → 3, no way back
+    assert not strongly_connected(path, everyone)
+    assert strongly_connected(path, np.array([False, False, True, False]))  # one node alone
+    assert not strongly_connected(cycle, np.array([True, True, False, True]))  # 1 → 2 → 3 is cut
+    for edges in (cycle, path):
+        assert strongly_connected(edges, everyone) == (strong_components(edges)[0] == 1)

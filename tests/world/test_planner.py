@@ -223,3 +223,22 @@ def test_grid_path_walled_in_and_outside_bounds() -> None:
                      connectivity=8) is not None
     with pytest.raises(ValueError, match="outside bounds"):
         grid_path(zones, (3000.0, 0.0), (0.0, 0.0), cell_m=20.0, bounds=(0, 0, 2000, 2000))
+
+
+def test_points_all_in_sight_get_straight_lines_without_a_graph() -> None:
+    """No zone between any two points (zones elsewhere): the all-pairs answer is the straight lines,
+    equal to the single queries exactly, and the tangent graph is never built."""
+    planner = Planner([Circle(5000.0, 5000.0, 300.0)], bounds_m=(0.0, 0.0, 10_000.0, 10_000.0))
+    pts = np.array([[100.0, 100.0], [900.0, 400.0], [300.0, 2000.0], [2500.0, 700.0]])
+    cost = planner.cost_matrix(pts)
+    assert "_base" not in vars(planner), "no graph was needed"
+    for i in range(len(pts)):
+        for j in range(len(pts)):
+            assert cost[i, j] == planner.path(pts[i], pts[j]).length_m == math.dist(pts[i], pts[j])
+            assert np.array_equal(planner.path_between(i, j).points, [pts[i], pts[j]])
+    blocked = np.vstack([pts, [[9000.0, 9000.0]]])  # its legs to (100, 100) and (900, 400) cross the circle
+    cost = planner.cost_matrix(blocked)
+    assert "_base" in vars(planner)
+    assert cost[0, 4] > math.dist(blocked[0], blocked[4])
+    assert cost[0, 4] == pytest.approx(planner.path(blocked[0], blocked[4]).length_m, rel=1e-12)
+    assert cost[2, 3] == math.dist(blocked[2], blocked[3])
