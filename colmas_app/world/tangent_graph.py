@@ -13,9 +13,9 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING
 
 import numpy as np
-import scipy.sparse as sp
 import shapely
 from numpy.typing import NDArray
 
@@ -32,6 +32,9 @@ from colmas_app.world.tangents import (
     coverage,
     point_tangents,
 )
+
+if TYPE_CHECKING:
+    import scipy.sparse as sp
 
 __all__ = ["GrownZones", "Edges", "Graph", "BaseGraph", "build_base", "extend"]
 
@@ -191,18 +194,24 @@ def _unique_sorted(e: Edges) -> tuple[Edges, NDArray[np.int64]]:
 
 @dataclass
 class Graph:
-    """Node positions and unique directed edges sorted by (u, v), with the CSR matrix scipy searches."""
+    """Node positions and unique directed edges sorted by (u, v), in CSR order (``indptr``)."""
 
     pos: FloatArray
     edges: Edges
     keys: NDArray[np.int64]
-    csr: sp.csr_matrix
+    indptr: IntArray
+    """Node u's edges are ``edges[indptr[u]:indptr[u + 1]]``."""
 
     @staticmethod
     def _of(pos: FloatArray, e: Edges, keys: NDArray[np.int64]) -> Graph:
-        n = len(pos)
-        indptr = np.searchsorted(e.u, np.arange(n + 1))
-        return Graph(pos, e, keys, sp.csr_matrix((e.w, e.v, indptr), shape=(n, n)))
+        return Graph(pos, e, keys, np.searchsorted(e.u, np.arange(len(pos) + 1)))
+
+    def csr(self) -> sp.csr_matrix:
+        """The edge weights as the sparse matrix scipy's all-pairs search takes (scipy loads on first use)."""
+        import scipy.sparse as sp
+
+        n = len(self.pos)
+        return sp.csr_matrix((self.edges.w, self.edges.v, self.indptr), shape=(n, n))
 
     @staticmethod
     def assemble(pos: FloatArray, parts: list[Edges]) -> Graph:
@@ -296,11 +305,13 @@ def build_base(obs: GrownZones) -> BaseGraph:
     return BaseGraph(graph, ring_keys, ring_sorted, lo, hi)
 
 
-def extend(base: BaseGraph, obs: GrownZones, points: FloatArray, valid: BoolArray) -> tuple[Graph, IntArray, IntArray]:
+def extend(base: BaseGraph, obs: GrownZones, points: FloatArray, valid: BoolArray,
+           pairs_free: BoolArray | None = None) -> tuple[Graph, IntArray, IntArray]:
     """The base graph plus query points: returns the graph and each point's source and destination node.
 
     ``points`` are graph positions (clear of every grown zone where ``valid``); invalid points get
-    nodes without edges.
+    nodes without edges. ``pairs_free``, when the caller has it, says which straight legs between the
+    valid points (in ``np.triu_indices(valid.sum(), 1)`` order) enter no zone.
     """
     g = base.graph
     nb = len(g.pos)
@@ -317,9 +328,14 @@ def extend(base: BaseGraph, obs: GrownZones, points: FloatArray, valid: BoolArra
     qk = vq[qk]
     a_idx, b_idx = np.triu_indices(len(vq), k=1)
     qa, qb = vq[a_idx], vq[b_idx]
-    a = np.concatenate([points[tq], points[qk], points[qa]])
-    b = np.concatenate([t_xy, obs.corner_xy[kk], points[qb]])
-    free = ~obs.zones.segments_blocked(a, b)
+    if pairs_free is None:
+        a = np.concatenate([points[tq], points[qk], points[qa]])
+        b = np.concatenate([t_xy, obs.corner_xy[kk], points[qb]])
+        free = ~obs.zones.segments_blocked(a, b)
+    else:
+        a = np.concatenate([points[tq], points[qk]])
+        b = np.concatenate([t_xy, obs.corner_xy[kk]])
+        free = np.concatenate([~obs.zones.segments_blocked(a, b), pairs_free])
     n_t, n_k = len(tq), len(qk)
     f_t, f_k, f_q = free[:n_t], free[n_t:n_t + n_k], free[n_t + n_k:]
     tq, tc, ta, t_xy = tq[f_t], tc[f_t], ta[f_t], t_xy[f_t]
