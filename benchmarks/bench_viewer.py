@@ -13,7 +13,7 @@ UAV starts from a seeded RNG in a 16 km square around its centre, three no-fligh
   - the browser's frame rate and the GUI click latency meanwhile (software WebGL here: a GPU does far
     better). Goals: >= 20 fps and <= 300 ms at the default scenario while running; >= 10 fps at 50/500.
 
-    python benchmarks/bench_viewer.py [--uavs 50] [--targets 500] [--seconds 8] [--no-browser]
+    python benchmarks/bench_viewer.py [--uavs 50] [--targets 500] [--seconds 8] [--no-browser] [--detail high]
     python benchmarks/bench_viewer.py --uavs 0        # the default scenario
 """
 
@@ -29,6 +29,7 @@ import numpy as np
 from colmas_app.scenario.model import PALETTE, Scenario, Settings, SimulationSettings, Target, Uav, Zone
 from colmas_app.terrain import default_terrain
 from colmas_app.viewer.app import ViewerApp, open_scenario_for_viewer
+from colmas_app.viewer.terrain_mesh import DEFAULT_DETAIL, DETAIL_LEVELS
 
 CHROMIUM = Path("/usr/bin/chromium")
 CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--no-first-run", "--disable-background-networking",
@@ -48,7 +49,9 @@ def build_scenario(n_uavs: int, n_targets: int, seed: int = 5) -> Scenario:
         pts: list[np.ndarray] = []
         while len(pts) < n:
             p = np.array([cx, cy]) + rng.uniform(-8000, 8000, size=2)
-            if all(np.hypot(p[0] - zx, p[1] - zy) > r + 100 for zx, zy, r in zones_xy):
+            clear = all(np.hypot(p[0] - zx, p[1] - zy) > r + 100 for zx, zy, r in zones_xy)
+            # Targets closer than the visit radius (50 m) are a validation problem, and the run would refuse.
+            if clear and all(np.hypot(*(p - q)) > 120.0 for q in pts):
                 pts.append(p)
         return np.array(pts)
 
@@ -113,6 +116,8 @@ def main() -> None:
     ap.add_argument("--seconds", type=float, default=8.0, help="wall seconds of the full-speed run")
     ap.add_argument("--no-browser", action="store_true")
     ap.add_argument("--hz", type=float, default=1.0, help="the live scene update rate [1/s] (the Map panel default: 1)")
+    ap.add_argument("--detail", choices=tuple(DETAIL_LEVELS), default=DEFAULT_DETAIL,
+                    help="the Map panel's terrain detail (high: the mesh drawn before the setting existed)")
     args = ap.parse_args()
 
     t0 = time.perf_counter()
@@ -121,8 +126,10 @@ def main() -> None:
     else:
         scenario, terrain = open_scenario_for_viewer(None)
     app = ViewerApp(scenario, terrain, port=0, update_hz=args.hz)
+    app.map_panel.detail.value = args.detail
+    app.scene.set_detail(DETAIL_LEVELS[args.detail])
     print(f"viewer up in {time.perf_counter() - t0:.1f} s: {len(scenario.uavs)} UAVs, {len(scenario.targets)} targets, "
-          f"{len(app.session.problems)} validation problems")
+          f"{len(app.session.problems)} validation problems, terrain detail {args.detail}")
     browser = page = pw = None
     try:
         if not args.no_browser and CHROMIUM.exists():

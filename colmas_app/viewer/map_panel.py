@@ -1,4 +1,5 @@
-"""How the map is shown: the Map panel (camera views, go-to, live update rate, exaggeration, labels, legend).
+"""How the map is shown: the Map panel (camera views, go-to, live update rate, terrain detail, exaggeration,
+labels, basemap, legend).
 
 The camera looks at the scenario's features from the south-south-west, far enough to see them all
 (the whole map when there are none); "Reset View" in the browser returns there. The panel's buttons
@@ -19,6 +20,7 @@ from colmas_app.scenario.model import Scenario
 from colmas_app.terrain import Terrain
 from colmas_app.viewer.messages import Notices
 from colmas_app.viewer.scene import LAYERS, MapScene
+from colmas_app.viewer.terrain_mesh import DEFAULT_DETAIL, DETAIL_LEVELS
 from colmas_app.world.world import terrain_bounds_lonlat
 
 __all__ = ["LEGEND", "MapPanel", "UPDATE_RATES", "extent_markdown", "frame_camera", "parse_lonlat", "set_view"]
@@ -74,6 +76,9 @@ class MapPanel:
                                      hint="Lower it when the page stutters while a run streams (software rendering)")
         self.exaggeration = gui.add_slider("Vertical exaggeration", min=1.0, max=10.0, step=0.5,
                                            initial_value=scene.frame.exaggeration)
+        self.detail = gui.add_dropdown("Terrain detail", tuple(DETAIL_LEVELS), initial_value=DEFAULT_DETAIL,
+                                       hint="Vertices drawn per side of the terrain (low 97, medium 161, high 257): "
+                                            "lower it when the page stutters; picking always uses the full DEM")
         self.labels = gui.add_checkbox("Labels", scene.labels)
         self.extent = gui.add_markdown(extent_markdown(scene.terrain, scene.frame.exaggeration))
         with gui.add_folder("Layers", expand_by_default=False):
@@ -85,6 +90,7 @@ class MapPanel:
             self.legend = gui.add_markdown(LEGEND)
         self.exaggeration.on_update(notices.guard(lambda _: self._exaggerate()))
         self.labels.on_update(notices.guard(lambda _: self._labels()))
+        self.detail.on_update(notices.guard(lambda _: scene.set_detail(DETAIL_LEVELS[str(self.detail.value)])))
         self.fit_scenario.on_click(notices.guard(lambda _: frame_camera(server, scene, scenario(), move_tabs=True)))
         self.fit_terrain.on_click(notices.guard(lambda _: frame_camera(server, scene, Scenario(), move_tabs=True)))
         self.top_down.on_click(notices.guard(lambda _: self.look_down()))

@@ -21,7 +21,7 @@ from colmas_app.viewer.authoring import anchor_xy
 from colmas_app.viewer.frame import SceneFrame
 from colmas_app.viewer.picking import Shapes
 from colmas_app.viewer.shapes import extruded_polygon, hex_rgb, ring, sphere
-from colmas_app.viewer.terrain_mesh import terrain_glb
+from colmas_app.viewer.terrain_mesh import DEFAULT_DETAIL, DETAIL_LEVELS, terrain_glb
 from colmas_app.world.world import CLEARANCE_M
 
 __all__ = ["LABEL_LIMIT", "LAYERS", "MapScene", "TARGET_RGB"]
@@ -55,7 +55,8 @@ def nice_length_m(span_m: float) -> float:
 class MapScene:
     """Scene nodes of the terrain and the authored scenario."""
 
-    def __init__(self, server: viser.ViserServer, terrain: Terrain, *, exaggeration: float = 2.0) -> None:
+    def __init__(self, server: viser.ViserServer, terrain: Terrain, *, exaggeration: float = 2.0,
+                 detail: int = DETAIL_LEVELS[DEFAULT_DETAIL]) -> None:
         self.server = server
         self.scene = server.scene
         self.frame = SceneFrame(terrain, exaggeration=exaggeration)
@@ -76,6 +77,8 @@ class MapScene:
         self._sphere = sphere()
         self._ring = ring()
         self._terrain_node: viser.GlbHandle | None = None
+        self.detail = detail
+        """Most vertices per side of the drawn terrain."""
         self.uav_markers: tuple[tuple[str, ...], NDArray[np.float64], float] = ((), np.zeros((0, 3)), 0.0)
         """(ids, scene centres, radius) of the UAV glyphs as the live layer last drew them."""
         self.on_node_click: Any = None
@@ -95,10 +98,21 @@ class MapScene:
     def terrain(self) -> Terrain:
         return self.frame.terrain
 
+    def set_detail(self, vertices_per_side: int) -> None:
+        """Draw the terrain with at most this many vertices per side (display only; picking keeps the full grid)."""
+        if vertices_per_side != self.detail:
+            self.detail = vertices_per_side
+            self._send_terrain_mesh()
+
+    def _send_terrain_mesh(self) -> None:
+        f = self.frame
+        self._terrain_node = self.scene.add_glb("/terrain", terrain_glb(f.terrain, f, self.detail),
+                                                scale=(1.0, 1.0, f.exaggeration), cast_shadow=False,
+                                                receive_shadow=False)
+
     def _build_terrain(self) -> None:
         f = self.frame
-        self._terrain_node = self.scene.add_glb("/terrain", terrain_glb(f.terrain, f), scale=(1.0, 1.0, f.exaggeration),
-                                                cast_shadow=False, receive_shadow=False)
+        self._send_terrain_mesh()
         bar_m = nice_length_m(f.terrain.width_m)
         x0 = -f.centre_x_m + 0.05 * f.terrain.width_m
         y0 = -f.centre_y_m - 0.04 * f.terrain.height_m

@@ -25,11 +25,15 @@ from trimesh.visual import ColorVisuals
 from colmas_app.terrain import Terrain, elevation_colours
 from colmas_app.viewer.frame import SceneFrame
 
-__all__ = ["MAX_DISPLAY_VERTICES", "display_indices", "display_terrain", "srgb_to_linear_bytes", "terrain_glb", "terrain_trimesh",
+__all__ = ["DEFAULT_DETAIL", "DETAIL_LEVELS", "MAX_DISPLAY_VERTICES", "display_indices", "display_terrain", "srgb_to_linear_bytes", "terrain_glb", "terrain_trimesh",
            "unlit_glb"]
 
 MAX_DISPLAY_VERTICES = 257
 """Most vertices per side of the displayed terrain mesh."""
+DETAIL_LEVELS = {"low": 97, "medium": 161, "high": MAX_DISPLAY_VERTICES}
+"""Terrain display detail (Map panel): most vertices per side. Software WebGL is bound by the terrain's
+vertices while a run streams: on the default scenario, 257 per side drew 22–26 frames/s, 161 drew 33, 129 drew 33–39."""
+DEFAULT_DETAIL = "medium"
 
 
 def display_indices(n: int, max_vertices: int = MAX_DISPLAY_VERTICES) -> NDArray[np.intp]:
