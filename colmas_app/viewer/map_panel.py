@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from urllib.parse import urlsplit
 
 import numpy as np
 import viser
@@ -18,7 +19,8 @@ import viser
 from colmas_app.errors import ColmasError
 from colmas_app.scenario.model import Scenario
 from colmas_app.terrain import Terrain
-from colmas_app.viewer.messages import Notices
+from colmas_app.viewer.basemap import OSM_ATTRIBUTION, OSM_TEMPLATE
+from colmas_app.viewer.messages import Notices, escape_md
 from colmas_app.viewer.scene import LAYERS, MapScene
 from colmas_app.viewer.terrain_mesh import DEFAULT_DETAIL, DETAIL_LEVELS
 from colmas_app.world.world import terrain_bounds_lonlat
@@ -37,6 +39,9 @@ LEGEND = """\
 - **black ring "not u-N"** under a target: a no-flight target for that UAV
 - **red ring**: a feature with a problem (see Problems); **white wire sphere**: the selection
 - **black bar**: scale; **red N arrow**: north"""
+
+
+BASEMAP_OFF = "Off: the terrain shows its elevation tint and hillshade. Nothing is fetched until you tick it."
 
 
 def extent_markdown(terrain: Terrain, exaggeration: float) -> str:
@@ -86,6 +91,17 @@ class MapPanel:
                            for name in LAYERS}
         for name, box in self.layers.items():
             box.on_update(notices.guard(lambda _, n=name, b=box: scene.set_layer(n, bool(b.value))))
+        with gui.add_folder("Basemap", expand_by_default=False):
+            self.basemap_on = gui.add_checkbox("Basemap tiles", False,
+                                               hint="Drape web map tiles on the terrain instead of the hillshade; "
+                                                    "your browser fetches them from the tile server (the editor never does)")
+            self.tile_url = gui.add_text("Tile URL", OSM_TEMPLATE, hint="Any XYZ raster tile template: http(s), "
+                                         "with {z}, {x} and {y}")
+            self.tile_attribution = gui.add_text("Tile attribution", OSM_ATTRIBUTION,
+                                                 hint="Shown on the map and here, as the tile provider requires")
+            self.basemap_status = gui.add_markdown(BASEMAP_OFF)
+        for handle in (self.basemap_on, self.tile_url, self.tile_attribution):
+            handle.on_update(notices.guard(lambda _: self._basemap()))
         with gui.add_folder("Legend", expand_by_default=False):
             self.legend = gui.add_markdown(LEGEND)
         self.exaggeration.on_update(notices.guard(lambda _: self._exaggerate()))
@@ -120,6 +136,26 @@ class MapPanel:
         sx, sy = x - self.scene.frame.centre_x_m, y - self.scene.frame.centre_y_m
         self.look_down((sx, sy), span_m=max(self.scene.terrain.width_m, self.scene.terrain.height_m) / 6.0)
         self.notices.show(f"Centred on {lon:.5f}, {lat:.5f}.")
+
+    def _basemap(self) -> None:
+        if not self.basemap_on.value:
+            if self.scene.basemap is not None:
+                self.scene.show_basemap(None)
+            self.basemap_status.content = BASEMAP_OFF
+            return
+        wanted = (str(self.tile_url.value).strip(), " ".join(str(self.tile_attribution.value).split()))
+        if self.scene.basemap == wanted:
+            return
+        try:
+            shown = self.scene.show_basemap(*wanted)
+        except ColmasError:
+            self.basemap_on.value = False  # type: ignore[misc]  # viser's setter
+            raise
+        assert shown is not None
+        host = urlsplit(wanted[0]).netloc
+        self.basemap_status.content = (f"Zoom {shown.zoom}: {len(shown.tiles)} tiles from **{escape_md(host)}**, fetched "
+                                       f"by your browser. If the map stays blank, that server refused them (it must "
+                                       f"allow cross-origin requests) or is unreachable.  \n_{escape_md(wanted[1])}_")
 
     def _exaggerate(self) -> None:
         if float(self.exaggeration.value) == self.scene.frame.exaggeration:

@@ -18,6 +18,7 @@ from numpy.typing import NDArray
 from colmas_app.scenario.model import Constraint, Scenario, Zone
 from colmas_app.terrain import Terrain
 from colmas_app.viewer.authoring import anchor_xy
+from colmas_app.viewer.basemap import BasemapGlb, basemap_glb, check_attribution, check_template
 from colmas_app.viewer.frame import SceneFrame
 from colmas_app.viewer.picking import Shapes
 from colmas_app.viewer.shapes import extruded_polygon, hex_rgb, ring, sphere
@@ -77,6 +78,9 @@ class MapScene:
         self._sphere = sphere()
         self._ring = ring()
         self._terrain_node: viser.GlbHandle | None = None
+        self.basemap: tuple[str, str] | None = None
+        """(URL template, attribution) of the tiles draped instead of the hillshade; None: the hillshade."""
+        self._basemap_nodes: list[Any] = []
         self.detail = detail
         """Most vertices per side of the drawn terrain."""
         self.uav_markers: tuple[tuple[str, ...], NDArray[np.float64], float] = ((), np.zeros((0, 3)), 0.0)
@@ -108,7 +112,35 @@ class MapScene:
         f = self.frame
         self._terrain_node = self.scene.add_glb("/terrain", terrain_glb(f.terrain, f, self.detail),
                                                 scale=(1.0, 1.0, f.exaggeration), cast_shadow=False,
-                                                receive_shadow=False)
+                                                receive_shadow=False, visible=self.basemap is None)
+        self._send_basemap()
+
+    # ------------------------------------------------------------------ basemap
+    def show_basemap(self, template: str | None, attribution: str = "") -> BasemapGlb | None:
+        """Drape XYZ tiles from ``template`` on the terrain in place of the hillshade (None: the hillshade again).
+
+        The browser fetches the tiles (see :mod:`colmas_app.viewer.basemap`); ``attribution`` is shown on the map.
+        """
+        self.basemap = (check_template(template), check_attribution(attribution)) if template is not None else None
+        if self._terrain_node is not None:
+            self._terrain_node.visible = self.basemap is None
+        return self._send_basemap()
+
+    def _send_basemap(self) -> BasemapGlb | None:
+        for h in self._basemap_nodes:
+            h.remove()
+        self._basemap_nodes = []
+        if self.basemap is None:
+            return None
+        f = self.frame
+        template, attribution = self.basemap
+        out = basemap_glb(f.terrain, f, template, vertex_budget=self.detail ** 2)
+        self._basemap_nodes.append(self.scene.add_glb("/basemap", out.glb, scale=(1.0, 1.0, f.exaggeration),
+                                                      cast_shadow=False, receive_shadow=False))
+        self._basemap_nodes.append(self.scene.add_label(
+            "/basemap_attribution", attribution, anchor="top-right", font_screen_scale=0.9,
+            position=(f.terrain.width_m / 2, -f.terrain.height_m / 2 - 2.0 * f.marker_m, 0.0)))
+        return out
 
     def _build_terrain(self) -> None:
         f = self.frame
@@ -142,6 +174,8 @@ class MapScene:
         self.frame = SceneFrame(self.frame.terrain, exaggeration=exaggeration)
         if self._terrain_node is not None:
             self._terrain_node.scale = (1.0, 1.0, exaggeration)
+        if self._basemap_nodes:
+            self._basemap_nodes[0].scale = (1.0, 1.0, exaggeration)
         self.redraw()
 
     def set_labels(self, on: bool) -> None:
