@@ -15,6 +15,7 @@ UAV starts from a seeded RNG in a 16 km square around its centre, three no-fligh
 
     python benchmarks/bench_viewer.py [--uavs 50] [--targets 500] [--seconds 8] [--no-browser] [--detail high]
     python benchmarks/bench_viewer.py --uavs 0        # the default scenario
+    python benchmarks/bench_viewer.py --uavs 0 --compare high,medium   # detail levels in turns, one run
 """
 
 from __future__ import annotations
@@ -118,7 +119,13 @@ def main() -> None:
     ap.add_argument("--hz", type=float, default=1.0, help="the live scene update rate [1/s] (the Map panel default: 1)")
     ap.add_argument("--detail", choices=tuple(DETAIL_LEVELS), default=DEFAULT_DETAIL,
                     help="the Map panel's terrain detail (high: the mesh drawn before the setting existed)")
+    ap.add_argument("--compare", default="", help="comma-separated detail levels measured in turns during one run, "
+                                                   "e.g. high,medium")
+    ap.add_argument("--rounds", type=int, default=3, help="turns of each level with --compare")
     args = ap.parse_args()
+    for lv in filter(None, args.compare.split(",")):
+        if lv not in DETAIL_LEVELS:
+            ap.error(f"--compare: unknown detail level {lv!r} (choose from {', '.join(DETAIL_LEVELS)})")
 
     t0 = time.perf_counter()
     if args.uavs > 0:
@@ -161,8 +168,17 @@ def main() -> None:
         sim0, w0 = app.runner.snapshot().time_s, time.perf_counter()
         app.runner.start()
         time.sleep(1.0)
-        fps = page.evaluate(FPS_JS) if page is not None else None
-        latency = statistics.median(click_latency_ms(app, page)) if page is not None else None
+        # Each level's (fps, latency) samples; with --compare, the levels take turns (one round after another),
+        # so a change of the shared CPU's load hits them alike.
+        levels = args.compare.split(",") if args.compare else [args.detail]
+        seen: dict[str, list[tuple[float, float]]] = {lv: [] for lv in levels}
+        for _ in range(args.rounds if args.compare and page is not None else int(page is not None)):
+            for lv in levels:
+                if args.compare:
+                    app.scene.set_detail(DETAIL_LEVELS[lv])
+                    time.sleep(1.5)  # the browser parses the new mesh
+                fps = page.evaluate(FPS_JS)
+                seen[lv].append((fps, statistics.median(click_latency_ms(app, page, 3 if args.compare else 5))))
         time.sleep(max(0.0, args.seconds - (time.perf_counter() - w0)))
         app.runner.pause()
         wall = time.perf_counter() - w0
@@ -172,9 +188,12 @@ def main() -> None:
               f"{1000.0 * (app.pump.busy_s - busy0) / max(frames, 1):.1f} ms each on the server, "
               f"{(snap.time_s - sim0) / wall:,.0f} simulated s per wall s, {snap.decisions} decisions; "
               f"the runner offered {(app.pump.offers - offers0) / wall:.1f} snapshots/s")
-        if fps is not None:
-            print(f"browser frame rate meanwhile: {fps:.1f} fps (software WebGL), "
-                  f"GUI click -> handler median {latency:.0f} ms")
+        for lv, samples in seen.items():
+            if samples:
+                rates, waits = [f for f, _ in samples], [w for _, w in samples]
+                print(f"browser frame rate meanwhile, terrain detail {lv}: {statistics.median(rates):.1f} fps "
+                      f"[{min(rates):.1f}-{max(rates):.1f}] (software WebGL), GUI click -> handler median "
+                      f"{statistics.median(waits):.0f} ms [{min(waits):.0f}-{max(waits):.0f}], {len(samples)} rounds")
     finally:
         if browser is not None:
             browser.close()

@@ -25,7 +25,7 @@ from colmas_app.viewer.shapes import extruded_polygon, hex_rgb, ring, sphere
 from colmas_app.viewer.terrain_mesh import DEFAULT_DETAIL, DETAIL_LEVELS, terrain_glb
 from colmas_app.world.world import CLEARANCE_M
 
-__all__ = ["LABEL_LIMIT", "LAYERS", "MapScene", "TARGET_RGB"]
+__all__ = ["LABEL_LIMIT", "LAYERS", "MapScene", "TARGET_RGB", "marker_subdivisions"]
 
 TARGET_RGB = (30, 100, 230)
 """Target marker colour while no run streams idleness."""
@@ -35,6 +35,14 @@ LAYERS = ("targets", "uavs", "zones", "constraints", "patterns", "trails")
 """Scene layers the user can hide (Map panel); each is a frame node whose children are its shapes."""
 LABEL_LIMIT = 60
 """Targets are labelled only up to this many (labels cost as much as separate scene nodes)."""
+TARGET_TRIANGLES = 20_000
+"""Most triangles of all target markers together. Software WebGL slows with them: at 50 UAVs / 500 targets
+a run drew 3.5 frames/s with 320-face spheres (160 000 triangles), 5 with 80-face ones, 20 with 20-face ones."""
+
+
+def marker_subdivisions(count: int) -> int:
+    """Icosphere subdivisions of the target markers: the finest (at most 2) within ``TARGET_TRIANGLES``."""
+    return next((s for s in (2, 1) if 20 * 4**s * count <= TARGET_TRIANGLES), 0)
 
 
 def flight_altitude_m(scenario: Scenario, terrain: Terrain, uav: str | None = None) -> float:
@@ -236,7 +244,7 @@ class MapScene:
                 self._targets.remove()
                 self._targets = None
             if ids:
-                v, f = self._sphere
+                v, f = sphere(marker_subdivisions(len(ids)))
                 self._targets = self._clickable(self.scene.add_batched_meshes_simple(
                     "/layers/targets/markers", v * self.frame.marker_m, f, batched_wxyzs=np.tile([1.0, 0, 0, 0], (len(ids), 1)),
                     batched_positions=pts, batched_colors=np.tile(TARGET_RGB, (len(ids), 1)).astype(np.uint8),
