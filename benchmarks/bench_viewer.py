@@ -15,7 +15,7 @@ UAV starts from a seeded RNG in a 16 km square around its centre, three no-fligh
 
     python benchmarks/bench_viewer.py [--uavs 50] [--targets 500] [--seconds 8] [--no-browser] [--detail high]
     python benchmarks/bench_viewer.py --uavs 0        # the default scenario
-    python benchmarks/bench_viewer.py --uavs 0 --compare high,medium   # detail levels in turns, one run
+    python benchmarks/bench_viewer.py --uavs 0 --compare before,medium   # drawings in turns, one run
 """
 
 from __future__ import annotations
@@ -29,8 +29,11 @@ import numpy as np
 
 from colmas_app.scenario.model import PALETTE, Scenario, Settings, SimulationSettings, Target, Uav, Zone
 from colmas_app.terrain import default_terrain
+from colmas_app.viewer import scene as scene_module
 from colmas_app.viewer.app import ViewerApp, open_scenario_for_viewer
 from colmas_app.viewer.terrain_mesh import DEFAULT_DETAIL, DETAIL_LEVELS
+
+MARKER_SUBDIVISIONS = scene_module.marker_subdivisions
 
 CHROMIUM = Path("/usr/bin/chromium")
 CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--no-first-run", "--disable-background-networking",
@@ -98,6 +101,15 @@ def click_latency_ms(app: ViewerApp, page: object, clicks: int = 5) -> list[floa
     return out
 
 
+def draw_as(app: ViewerApp, profile: str) -> None:
+    """Draw the map at a terrain detail level, or as before the detail setting and marker budget ("before":
+    257 vertices per side, 320-face target spheres whatever their number)."""
+    scene_module.marker_subdivisions = (lambda n: 2) if profile == "before" else MARKER_SUBDIVISIONS
+    with app.pump.lock:
+        app.scene.set_detail(DETAIL_LEVELS["high" if profile == "before" else profile])
+        app.scene.redraw()  # the target markers are re-made with the profile's subdivisions
+
+
 def push_cost_ms(app: ViewerApp, frames: int) -> list[float]:
     """Wall milliseconds of SnapshotPump.push for snapshots taken while the run advances."""
     out = []
@@ -119,13 +131,13 @@ def main() -> None:
     ap.add_argument("--hz", type=float, default=1.0, help="the live scene update rate [1/s] (the Map panel default: 1)")
     ap.add_argument("--detail", choices=tuple(DETAIL_LEVELS), default=DEFAULT_DETAIL,
                     help="the Map panel's terrain detail (high: the mesh drawn before the setting existed)")
-    ap.add_argument("--compare", default="", help="comma-separated detail levels measured in turns during one run, "
-                                                   "e.g. high,medium")
+    ap.add_argument("--compare", default="", help="comma-separated detail levels (or 'before': the drawing before "
+                                                   "the detail setting) measured in turns during one run, e.g. before,medium")
     ap.add_argument("--rounds", type=int, default=3, help="turns of each level with --compare")
     args = ap.parse_args()
     for lv in filter(None, args.compare.split(",")):
-        if lv not in DETAIL_LEVELS:
-            ap.error(f"--compare: unknown detail level {lv!r} (choose from {', '.join(DETAIL_LEVELS)})")
+        if lv not in (*DETAIL_LEVELS, "before"):
+            ap.error(f"--compare: unknown profile {lv!r} (choose from before, {', '.join(DETAIL_LEVELS)})")
 
     t0 = time.perf_counter()
     if args.uavs > 0:
@@ -175,8 +187,8 @@ def main() -> None:
         for _ in range(args.rounds if args.compare and page is not None else int(page is not None)):
             for lv in levels:
                 if args.compare:
-                    app.scene.set_detail(DETAIL_LEVELS[lv])
-                    time.sleep(1.5)  # the browser parses the new mesh
+                    draw_as(app, lv)
+                    time.sleep(1.5)  # the browser parses the new meshes
                 fps = page.evaluate(FPS_JS)
                 seen[lv].append((fps, statistics.median(click_latency_ms(app, page, 3 if args.compare else 5))))
         time.sleep(max(0.0, args.seconds - (time.perf_counter() - w0)))
@@ -191,7 +203,7 @@ def main() -> None:
         for lv, samples in seen.items():
             if samples:
                 rates, waits = [f for f, _ in samples], [w for _, w in samples]
-                print(f"browser frame rate meanwhile, terrain detail {lv}: {statistics.median(rates):.1f} fps "
+                print(f"browser frame rate meanwhile, drawing {lv}: {statistics.median(rates):.1f} fps "
                       f"[{min(rates):.1f}-{max(rates):.1f}] (software WebGL), GUI click -> handler median "
                       f"{statistics.median(waits):.0f} ms [{min(waits):.0f}-{max(waits):.0f}], {len(samples)} rounds")
     finally:
