@@ -154,8 +154,8 @@ class MapPanel:
         assert shown is not None
         host = urlsplit(wanted[0]).netloc
         self.basemap_status.content = (f"Zoom {shown.zoom}: {len(shown.tiles)} tiles from **{escape_md(host)}**, fetched "
-                                       f"by your browser. If the map stays blank, that server refused them (it must "
-                                       f"allow cross-origin requests) or is unreachable.  \n_{escape_md(wanted[1])}_")
+                                       f"by your browser. Tiles drawn plain grey were refused by that server (it must "
+                                       f"allow cross-origin requests) or could not be reached.  \n_{escape_md(wanted[1])}_")
 
     def _exaggerate(self) -> None:
         if float(self.exaggeration.value) == self.scene.frame.exaggeration:
