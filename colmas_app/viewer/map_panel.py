@@ -147,15 +147,21 @@ class MapPanel:
         if self.scene.basemap == wanted:
             return
         try:
-            shown = self.scene.show_basemap(*wanted)
+            self.scene.show_basemap(*wanted)
         except ColmasError:
             self.basemap_on.value = False  # type: ignore[misc]  # viser's setter
             raise
-        assert shown is not None
-        host = urlsplit(wanted[0]).netloc
+        self._basemap_status()
+
+    def _basemap_status(self) -> None:
+        shown, chosen = self.scene.basemap_sent, self.scene.basemap
+        if shown is None or chosen is None:
+            self.basemap_status.content = BASEMAP_OFF
+            return
+        host = urlsplit(chosen[0]).netloc
         self.basemap_status.content = (f"Zoom {shown.zoom}: {len(shown.tiles)} tiles from **{escape_md(host)}**, fetched "
                                        f"by your browser. Tiles drawn plain grey were refused by that server (it must "
-                                       f"allow cross-origin requests) or could not be reached.  \n_{escape_md(wanted[1])}_")
+                                       f"allow cross-origin requests) or could not be reached.  \n_{escape_md(chosen[1])}_")
 
     def _exaggerate(self) -> None:
         if float(self.exaggeration.value) == self.scene.frame.exaggeration:
@@ -169,8 +175,9 @@ class MapPanel:
         self.on_redraw()
 
     def refresh(self) -> None:
-        """Show the current terrain's extent."""
+        """Show the current terrain's extent (and the basemap's tiles over it)."""
         self.extent.content = extent_markdown(self.scene.terrain, self.scene.frame.exaggeration)
+        self._basemap_status()
 
 
 def parse_lonlat(text: str) -> tuple[float, float]:

@@ -89,6 +89,8 @@ class MapScene:
         self.basemap: tuple[str, str] | None = None
         """(URL template, attribution) of the tiles draped instead of the hillshade; None: the hillshade."""
         self._basemap_nodes: list[Any] = []
+        self.basemap_sent: BasemapGlb | None = None
+        """The basemap as last sent (zoom, tiles, URLs), None while the hillshade shows."""
         self.detail = detail
         """Most vertices per side of the drawn terrain."""
         self.uav_markers: tuple[tuple[str, ...], NDArray[np.float64], float] = ((), np.zeros((0, 3)), 0.0)
@@ -138,6 +140,7 @@ class MapScene:
         for h in self._basemap_nodes:
             h.remove()
         self._basemap_nodes = []
+        self.basemap_sent = None
         if self.basemap is None:
             return None
         f = self.frame
@@ -148,6 +151,7 @@ class MapScene:
         self._basemap_nodes.append(self.scene.add_label(
             "/basemap_attribution", attribution, anchor="top-right", font_screen_scale=0.9,
             position=(f.terrain.width_m / 2, -f.terrain.height_m / 2 - 2.0 * f.marker_m, 0.0)))
+        self.basemap_sent = out
         return out
 
     def _build_terrain(self) -> None:

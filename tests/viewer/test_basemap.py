@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from colmas_app.errors import ColmasError
-from colmas_app.terrain import default_terrain
+from colmas_app.terrain import Terrain, default_terrain
 from colmas_app.viewer.basemap import (
     MAX_TILES,
     OSM_TEMPLATE,
@@ -148,3 +148,24 @@ def test_the_scene_swaps_hillshade_and_basemap(app) -> None:
     assert not scene._terrain_node.visible and scene.basemap is not None
     assert scene.show_basemap(None) is None
     assert scene._terrain_node.visible and scene._basemap_nodes == []
+
+
+def test_a_new_terrain_gets_its_own_tiles(app) -> None:
+    panel = app.map_panel
+    panel.basemap_on.value = True
+    panel._basemap()  # what ticking the box runs
+    before = app.scene.basemap_sent
+    assert before is not None and f"Zoom {before.zoom}: {len(before.tiles)} tiles" in panel.basemap_status.content
+    assert "tile.openstreetmap.org" in panel.basemap_status.content and "OpenStreetMap contributors" in panel.basemap_status.content
+    small = Terrain(np.full((40, 50), 300.0) + np.arange(50.0), cell_m=100.0, crs=32616,
+                    origin_e=200_000.0, origin_n=3_000_000.0, source="small")  # 5 km x 4 km
+    app.use_terrain(small, "small.tif")
+    after = app.scene.basemap_sent
+    assert after is not None and not app.scene._terrain_node.visible
+    want = choose_zoom(terrain_bounds_lonlat(small))
+    assert after.zoom == want > before.zoom  # a smaller map: closer tiles
+    assert f"Zoom {want}: {len(after.tiles)} tiles" in panel.basemap_status.content
+    panel.basemap_on.value = False
+    panel._basemap()
+    assert app.scene.basemap_sent is None and app.scene._terrain_node.visible
+    assert panel.basemap_status.content.startswith("Off")
