@@ -9,8 +9,9 @@ fetches the images as anonymous CORS requests, so the tile server must send
 Geometry: the DEM's lon/lat box is cut along the Web-Mercator tile edges of a zoom level chosen so that
 at most ``MAX_TILES`` tiles cover it. Each tile becomes one primitive: a regular grid in tile
 coordinates (so UVs are exact and neighbouring tiles share their edge vertices), each vertex placed at
-its lon/lat on the terrain (local UTM metres, bilinear elevation). Vertices beyond the DEM are pulled
-onto its edge, so the draped map covers exactly the hillshade's rectangle.
+its lon/lat on the terrain (local UTM metres, bilinear elevation), with a grey vertex colour that shades
+the relief (the tile colour is kept on flat ground). Vertices beyond the DEM are pulled onto its edge, so
+the draped map covers exactly the hillshade's rectangle.
 """
 
 from __future__ import annotations
@@ -26,7 +27,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from colmas_app.errors import ColmasError
-from colmas_app.terrain import Terrain
+from colmas_app.terrain import Terrain, hillshade
+from colmas_app.terrain.visibility import bilinear
 from colmas_app.viewer.frame import SceneFrame
 from colmas_app.world.world import terrain_bounds_lonlat
 
@@ -40,6 +42,9 @@ MAX_TILES = 100
 MAX_ZOOM = 19
 MAX_TEMPLATE_CHARS = 500
 MAX_ATTRIBUTION_CHARS = 200
+RELIEF_FLOOR = 0.5
+"""Relief shading of the tiles: light = floor + (1 - floor) * hillshade, scaled so flat ground keeps the tile's
+colours (and slopes facing away from the sun darken to ~0.59 in linear light)."""
 MAX_LAT = 85.05112878
 """Web Mercator's latitude limit."""
 _PLACEHOLDER = re.compile(r"\{[^{}]*\}")
@@ -160,6 +165,8 @@ def basemap_glb(terrain: Terrain, frame: SceneFrame, template: str, *, vertex_bu
                           "type": kind, **extra})
         return len(accessors) - 1
 
+    shade = hillshade(terrain)
+    flat = RELIEF_FLOOR + (1.0 - RELIEF_FLOOR) * math.sin(math.radians(45.0))  # hillshade's sun is 45 degrees up
     gi, gj = np.meshgrid(np.arange(k - 1), np.arange(k - 1), indexing="ij")
     q = (gi * k + gj).ravel()
     faces = np.concatenate([np.column_stack([q, q + k + 1, q + 1]),  # counter-clockwise seen from above
@@ -176,10 +183,14 @@ def basemap_glb(terrain: Terrain, frame: SceneFrame, template: str, *, vertex_bu
         z = np.where(np.isfinite(z), z, frame.base_m)
         pos = np.column_stack([x - frame.centre_x_m, y - frame.centre_y_m, z - frame.base_m]).astype(np.float32)
         uv = np.column_stack([gu.ravel() - tx, gv.ravel() - ty]).astype(np.float32)
+        light = np.minimum((RELIEF_FLOOR + (1.0 - RELIEF_FLOOR) * bilinear(shade, terrain.cell_m, x, y)) / flat, 1.0)
+        rgb = np.repeat(np.nan_to_num(light, nan=1.0)[:, None], 3, axis=1).astype(np.float32)
         a_pos = add(pos, "VEC3", 5126, 34962, min=pos.min(axis=0).tolist(), max=pos.max(axis=0).tolist())
         a_uv = add(uv, "VEC2", 5126, 34962)
+        a_rgb = add(rgb, "VEC3", 5126, 34962)  # glTF multiplies the texture by COLOR_0 (linear)
         a_idx = add(faces, "SCALAR", 5125, 34963)
-        primitives.append({"attributes": {"POSITION": a_pos, "TEXCOORD_0": a_uv}, "indices": a_idx, "material": m})
+        primitives.append({"attributes": {"POSITION": a_pos, "TEXCOORD_0": a_uv, "COLOR_0": a_rgb}, "indices": a_idx,
+                           "material": m})
     urls = tuple(template.replace("{z}", str(zoom)).replace("{x}", str(tx)).replace("{y}", str(ty)) for tx, ty in tiles)
     doc = {
         "asset": {"version": "2.0", "generator": "colmas basemap"},

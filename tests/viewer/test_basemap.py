@@ -106,7 +106,7 @@ def test_the_glb_names_every_tile_by_url_and_drapes_the_whole_terrain() -> None:
     assert len(prims) == len(out.tiles)
     edge: dict[tuple[int, int], np.ndarray] = {}
     lo = np.array([-t.width_m / 2, -t.height_m / 2])
-    points = []
+    points, shades = [], []
     for (tx, ty), prim in zip(out.tiles, prims, strict=True):
         pos = _accessor(doc, blob, prim["attributes"]["POSITION"])
         uv = _accessor(doc, blob, prim["attributes"]["TEXCOORD_0"])
@@ -121,6 +121,12 @@ def test_the_glb_names_every_tile_by_url_and_drapes_the_whole_terrain() -> None:
         # Heights follow the DEM (z above the lowest cell, unexaggerated).
         z = t.elevation_at(pos[:, 0] + t.width_m / 2, pos[:, 1] + t.height_m / 2) - frame.base_m
         assert np.allclose(pos[:, 2], z, atol=0.1)
+        # Relief shading: a grey vertex colour, 1 (the tile's own colour) on flat or sunny ground, darker on
+        # slopes facing away from the sun (never below the floor 0.5 / 0.854).
+        grey = _accessor(doc, blob, prim["attributes"]["COLOR_0"])
+        assert np.all(grey[:, 0] == grey[:, 1]) and np.all(grey[:, 0] == grey[:, 2])
+        assert np.all((grey >= 0.5 / (0.5 + 0.5 * np.sqrt(0.5)) - 1e-6) & (grey <= 1.0))
+        shades.append(grey[:, 0])
         k = int(round(np.sqrt(len(pos))))
         edge[(tx, ty)] = pos.reshape(k, k, 3)
         points.append(pos)
@@ -129,6 +135,8 @@ def test_the_glb_names_every_tile_by_url_and_drapes_the_whole_terrain() -> None:
         right = edge.get((tx + 1, ty))
         if right is not None:
             assert np.array_equal(grid[:, -1], right[:, 0])
+    allg = np.concatenate(shades)
+    assert np.mean(allg == 1.0) > 0.2 and np.mean(allg < 0.9) > 0.05  # the Jacksboro ridges cast relief
     allp = np.vstack(points)
     assert np.allclose(allp[:, :2].min(axis=0), lo, atol=1.0) and np.allclose(allp[:, :2].max(axis=0), -lo, atol=1.0)
 
