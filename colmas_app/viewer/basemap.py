@@ -40,6 +40,8 @@ OSM_ATTRIBUTION = "© OpenStreetMap contributors"
 MAX_TILES = 100
 """Most tiles requested for one DEM (the zoom is the highest that stays within it)."""
 MAX_ZOOM = 19
+SAMPLER = {"magFilter": 9729, "minFilter": 9987, "wrapS": 33071, "wrapT": 33071}
+"""glTF sampler of the tiles: linear, mipmapped, clamped (no seams from wrapping at the tile edges)."""
 MAX_TEMPLATE_CHARS = 500
 MAX_ATTRIBUTION_CHARS = 200
 RELIEF_FLOOR = 0.5
@@ -201,8 +203,7 @@ def basemap_glb(terrain: Terrain, frame: SceneFrame, template: str, *, vertex_bu
                        "pbrMetallicRoughness": {"baseColorTexture": {"index": m}, "metallicFactor": 0.0,
                                                 "roughnessFactor": 1.0},
                        "extensions": {"KHR_materials_unlit": {}}} for m, (tx, ty) in enumerate(tiles)],
-        # Linear, mipmapped, clamped: no seams from wrapping at the tile edges.
-        "samplers": [{"magFilter": 9729, "minFilter": 9987, "wrapS": 33071, "wrapT": 33071}],
+        "samplers": [SAMPLER],
         "textures": [{"sampler": 0, "source": m} for m in range(len(tiles))],
         "images": [{"uri": u} for u in urls],
         "buffers": [{"byteLength": len(blob)}], "bufferViews": views, "accessors": accessors,
