@@ -13,8 +13,9 @@ UAV starts from a seeded RNG in a 16 km square around its centre, three no-fligh
   - the browser's frame rate and the GUI click latency meanwhile (software WebGL here: a GPU does far
     better). Goals: >= 20 fps and <= 300 ms at the default scenario while running; >= 10 fps at 50/500.
 
-    python benchmarks/bench_viewer.py [--uavs 50] [--targets 500] [--seconds 8] [--no-browser]
+    python benchmarks/bench_viewer.py [--uavs 50] [--targets 500] [--seconds 8] [--no-browser] [--detail high]
     python benchmarks/bench_viewer.py --uavs 0        # the default scenario
+    python benchmarks/bench_viewer.py --uavs 0 --compare before,medium   # drawings in turns, one run
 """
 
 from __future__ import annotations
@@ -28,7 +29,11 @@ import numpy as np
 
 from colmas_app.scenario.model import PALETTE, Scenario, Settings, SimulationSettings, Target, Uav, Zone
 from colmas_app.terrain import default_terrain
+from colmas_app.viewer import scene as scene_module
 from colmas_app.viewer.app import ViewerApp, open_scenario_for_viewer
+from colmas_app.viewer.terrain_mesh import DEFAULT_DETAIL, DETAIL_LEVELS
+
+MARKER_SUBDIVISIONS = scene_module.marker_subdivisions
 
 CHROMIUM = Path("/usr/bin/chromium")
 CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--no-first-run", "--disable-background-networking",
@@ -48,7 +53,9 @@ def build_scenario(n_uavs: int, n_targets: int, seed: int = 5) -> Scenario:
         pts: list[np.ndarray] = []
         while len(pts) < n:
             p = np.array([cx, cy]) + rng.uniform(-8000, 8000, size=2)
-            if all(np.hypot(p[0] - zx, p[1] - zy) > r + 100 for zx, zy, r in zones_xy):
+            clear = all(np.hypot(p[0] - zx, p[1] - zy) > r + 100 for zx, zy, r in zones_xy)
+            # Targets closer than the visit radius (50 m) are a validation problem, and the run would refuse.
+            if clear and all(np.hypot(*(p - q)) > 120.0 for q in pts):
                 pts.append(p)
         return np.array(pts)
 
@@ -94,6 +101,15 @@ def click_latency_ms(app: ViewerApp, page: object, clicks: int = 5) -> list[floa
     return out
 
 
+def draw_as(app: ViewerApp, profile: str) -> None:
+    """Draw the map at a terrain detail level, or as before the detail setting and marker budget ("before":
+    257 vertices per side, 320-face target spheres whatever their number)."""
+    scene_module.marker_subdivisions = (lambda n: 2) if profile == "before" else MARKER_SUBDIVISIONS
+    with app.pump.lock:
+        app.scene.set_detail(DETAIL_LEVELS["high" if profile == "before" else profile])
+        app.scene.redraw()  # the target markers are re-made with the profile's subdivisions
+
+
 def push_cost_ms(app: ViewerApp, frames: int) -> list[float]:
     """Wall milliseconds of SnapshotPump.push for snapshots taken while the run advances."""
     out = []
@@ -113,7 +129,15 @@ def main() -> None:
     ap.add_argument("--seconds", type=float, default=8.0, help="wall seconds of the full-speed run")
     ap.add_argument("--no-browser", action="store_true")
     ap.add_argument("--hz", type=float, default=1.0, help="the live scene update rate [1/s] (the Map panel default: 1)")
+    ap.add_argument("--detail", choices=tuple(DETAIL_LEVELS), default=DEFAULT_DETAIL,
+                    help="the Map panel's terrain detail (high: the mesh drawn before the setting existed)")
+    ap.add_argument("--compare", default="", help="comma-separated detail levels (or 'before': the drawing before "
+                                                   "the detail setting) measured in turns during one run, e.g. before,medium")
+    ap.add_argument("--rounds", type=int, default=3, help="turns of each level with --compare")
     args = ap.parse_args()
+    for lv in filter(None, args.compare.split(",")):
+        if lv not in (*DETAIL_LEVELS, "before"):
+            ap.error(f"--compare: unknown profile {lv!r} (choose from before, {', '.join(DETAIL_LEVELS)})")
 
     t0 = time.perf_counter()
     if args.uavs > 0:
@@ -121,8 +145,10 @@ def main() -> None:
     else:
         scenario, terrain = open_scenario_for_viewer(None)
     app = ViewerApp(scenario, terrain, port=0, update_hz=args.hz)
+    app.map_panel.detail.value = args.detail
+    app.scene.set_detail(DETAIL_LEVELS[args.detail])
     print(f"viewer up in {time.perf_counter() - t0:.1f} s: {len(scenario.uavs)} UAVs, {len(scenario.targets)} targets, "
-          f"{len(app.session.problems)} validation problems")
+          f"{len(app.session.problems)} validation problems, terrain detail {args.detail}")
     browser = page = pw = None
     try:
         if not args.no_browser and CHROMIUM.exists():
@@ -154,8 +180,17 @@ def main() -> None:
         sim0, w0 = app.runner.snapshot().time_s, time.perf_counter()
         app.runner.start()
         time.sleep(1.0)
-        fps = page.evaluate(FPS_JS) if page is not None else None
-        latency = statistics.median(click_latency_ms(app, page)) if page is not None else None
+        # Each level's (fps, latency) samples; with --compare, the levels take turns (one round after another),
+        # so a change of the shared CPU's load hits them alike.
+        levels = args.compare.split(",") if args.compare else [args.detail]
+        seen: dict[str, list[tuple[float, float]]] = {lv: [] for lv in levels}
+        for _ in range(args.rounds if args.compare and page is not None else int(page is not None)):
+            for lv in levels:
+                if args.compare:
+                    draw_as(app, lv)
+                    time.sleep(1.5)  # the browser parses the new meshes
+                fps = page.evaluate(FPS_JS)
+                seen[lv].append((fps, statistics.median(click_latency_ms(app, page, 3 if args.compare else 5))))
         time.sleep(max(0.0, args.seconds - (time.perf_counter() - w0)))
         app.runner.pause()
         wall = time.perf_counter() - w0
@@ -165,9 +200,12 @@ def main() -> None:
               f"{1000.0 * (app.pump.busy_s - busy0) / max(frames, 1):.1f} ms each on the server, "
               f"{(snap.time_s - sim0) / wall:,.0f} simulated s per wall s, {snap.decisions} decisions; "
               f"the runner offered {(app.pump.offers - offers0) / wall:.1f} snapshots/s")
-        if fps is not None:
-            print(f"browser frame rate meanwhile: {fps:.1f} fps (software WebGL), "
-                  f"GUI click -> handler median {latency:.0f} ms")
+        for lv, samples in seen.items():
+            if samples:
+                rates, waits = [f for f, _ in samples], [w for _, w in samples]
+                print(f"browser frame rate meanwhile, drawing {lv}: {statistics.median(rates):.1f} fps "
+                      f"[{min(rates):.1f}-{max(rates):.1f}] (software WebGL), GUI click -> handler median "
+                      f"{statistics.median(waits):.0f} ms [{min(waits):.0f}-{max(waits):.0f}], {len(samples)} rounds")
     finally:
         if browser is not None:
             browser.close()

@@ -1,4 +1,5 @@
-"""How the map is shown: the Map panel (camera views, go-to, live update rate, exaggeration, labels, legend).
+"""How the map is shown: the Map panel (camera views, go-to, live update rate, terrain detail, exaggeration,
+labels, basemap, legend).
 
 The camera looks at the scenario's features from the south-south-west, far enough to see them all
 (the whole map when there are none); "Reset View" in the browser returns there. The panel's buttons
@@ -10,6 +11,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from urllib.parse import urlsplit
 
 import numpy as np
 import viser
@@ -17,8 +19,10 @@ import viser
 from colmas_app.errors import ColmasError
 from colmas_app.scenario.model import Scenario
 from colmas_app.terrain import Terrain
-from colmas_app.viewer.messages import Notices
+from colmas_app.viewer.basemap import OSM_ATTRIBUTION, OSM_TEMPLATE
+from colmas_app.viewer.messages import Notices, escape_md
 from colmas_app.viewer.scene import LAYERS, MapScene
+from colmas_app.viewer.terrain_mesh import DEFAULT_DETAIL, DETAIL_LEVELS
 from colmas_app.world.world import terrain_bounds_lonlat
 
 __all__ = ["LEGEND", "MapPanel", "UPDATE_RATES", "extent_markdown", "frame_camera", "parse_lonlat", "set_view"]
@@ -35,6 +39,9 @@ LEGEND = """\
 - **black ring "not u-N"** under a target: a no-flight target for that UAV
 - **red ring**: a feature with a problem (see Problems); **white wire sphere**: the selection
 - **black bar**: scale; **red N arrow**: north"""
+
+
+BASEMAP_OFF = "Off: the terrain shows its elevation tint and hillshade. Nothing is fetched until you tick it."
 
 
 def extent_markdown(terrain: Terrain, exaggeration: float) -> str:
@@ -74,6 +81,9 @@ class MapPanel:
                                      hint="Lower it when the page stutters while a run streams (software rendering)")
         self.exaggeration = gui.add_slider("Vertical exaggeration", min=1.0, max=10.0, step=0.5,
                                            initial_value=scene.frame.exaggeration)
+        self.detail = gui.add_dropdown("Terrain detail", tuple(DETAIL_LEVELS), initial_value=DEFAULT_DETAIL,
+                                       hint="Vertices drawn per side of the terrain (low 97, medium 161, high 257): "
+                                            "lower it when the page stutters; picking always uses the full DEM")
         self.labels = gui.add_checkbox("Labels", scene.labels)
         self.extent = gui.add_markdown(extent_markdown(scene.terrain, scene.frame.exaggeration))
         with gui.add_folder("Layers", expand_by_default=False):
@@ -81,10 +91,22 @@ class MapPanel:
                            for name in LAYERS}
         for name, box in self.layers.items():
             box.on_update(notices.guard(lambda _, n=name, b=box: scene.set_layer(n, bool(b.value))))
+        with gui.add_folder("Basemap", expand_by_default=False):
+            self.basemap_on = gui.add_checkbox("Basemap tiles", False,
+                                               hint="Drape web map tiles on the terrain instead of the hillshade; "
+                                                    "your browser fetches them from the tile server (the editor never does)")
+            self.tile_url = gui.add_text("Tile URL", OSM_TEMPLATE, hint="Any XYZ raster tile template: http(s), "
+                                         "with {z}, {x} and {y}")
+            self.tile_attribution = gui.add_text("Tile attribution", OSM_ATTRIBUTION,
+                                                 hint="Shown on the map and here, as the tile provider requires")
+            self.basemap_status = gui.add_markdown(BASEMAP_OFF)
+        for handle in (self.basemap_on, self.tile_url, self.tile_attribution):
+            handle.on_update(notices.guard(lambda _: self._basemap()))
         with gui.add_folder("Legend", expand_by_default=False):
             self.legend = gui.add_markdown(LEGEND)
         self.exaggeration.on_update(notices.guard(lambda _: self._exaggerate()))
         self.labels.on_update(notices.guard(lambda _: self._labels()))
+        self.detail.on_update(notices.guard(lambda _: scene.set_detail(DETAIL_LEVELS[str(self.detail.value)])))
         self.fit_scenario.on_click(notices.guard(lambda _: frame_camera(server, scene, scenario(), move_tabs=True)))
         self.fit_terrain.on_click(notices.guard(lambda _: frame_camera(server, scene, Scenario(), move_tabs=True)))
         self.top_down.on_click(notices.guard(lambda _: self.look_down()))
@@ -115,6 +137,32 @@ class MapPanel:
         self.look_down((sx, sy), span_m=max(self.scene.terrain.width_m, self.scene.terrain.height_m) / 6.0)
         self.notices.show(f"Centred on {lon:.5f}, {lat:.5f}.")
 
+    def _basemap(self) -> None:
+        if not self.basemap_on.value:
+            if self.scene.basemap is not None:
+                self.scene.show_basemap(None)
+            self.basemap_status.content = BASEMAP_OFF
+            return
+        wanted = (str(self.tile_url.value).strip(), " ".join(str(self.tile_attribution.value).split()))
+        if self.scene.basemap == wanted:
+            return
+        try:
+            self.scene.show_basemap(*wanted)
+        except ColmasError:
+            self.basemap_on.value = False  # type: ignore[misc]  # viser's setter
+            raise
+        self._basemap_status()
+
+    def _basemap_status(self) -> None:
+        shown, chosen = self.scene.basemap_sent, self.scene.basemap
+        if shown is None or chosen is None:
+            self.basemap_status.content = BASEMAP_OFF
+            return
+        host = urlsplit(chosen[0]).netloc
+        self.basemap_status.content = (f"Zoom {shown.zoom}: {len(shown.tiles)} tiles from **{escape_md(host)}**, fetched "
+                                       f"by your browser. Tiles drawn plain grey were refused by that server (it must "
+                                       f"allow cross-origin requests) or could not be reached.  \n_{escape_md(chosen[1])}_")
+
     def _exaggerate(self) -> None:
         if float(self.exaggeration.value) == self.scene.frame.exaggeration:
             return
@@ -127,8 +175,9 @@ class MapPanel:
         self.on_redraw()
 
     def refresh(self) -> None:
-        """Show the current terrain's extent."""
+        """Show the current terrain's extent (and the basemap's tiles over it)."""
         self.extent.content = extent_markdown(self.scene.terrain, self.scene.frame.exaggeration)
+        self._basemap_status()
 
 
 def parse_lonlat(text: str) -> tuple[float, float]:

@@ -18,13 +18,14 @@ from numpy.typing import NDArray
 from colmas_app.scenario.model import Constraint, Scenario, Zone
 from colmas_app.terrain import Terrain
 from colmas_app.viewer.authoring import anchor_xy
+from colmas_app.viewer.basemap import BasemapGlb, basemap_glb, check_attribution, check_template
 from colmas_app.viewer.frame import SceneFrame
 from colmas_app.viewer.picking import Shapes
 from colmas_app.viewer.shapes import extruded_polygon, hex_rgb, ring, sphere
-from colmas_app.viewer.terrain_mesh import terrain_glb
+from colmas_app.viewer.terrain_mesh import DEFAULT_DETAIL, DETAIL_LEVELS, terrain_glb
 from colmas_app.world.world import CLEARANCE_M
 
-__all__ = ["LABEL_LIMIT", "LAYERS", "MapScene", "TARGET_RGB"]
+__all__ = ["LABEL_LIMIT", "LAYERS", "MapScene", "TARGET_RGB", "marker_subdivisions"]
 
 TARGET_RGB = (30, 100, 230)
 """Target marker colour while no run streams idleness."""
@@ -34,6 +35,14 @@ LAYERS = ("targets", "uavs", "zones", "constraints", "patterns", "trails")
 """Scene layers the user can hide (Map panel); each is a frame node whose children are its shapes."""
 LABEL_LIMIT = 60
 """Targets are labelled only up to this many (labels cost as much as separate scene nodes)."""
+TARGET_TRIANGLES = 20_000
+"""Most triangles of all target markers together. Software WebGL slows with them: at 50 UAVs / 500 targets
+a run drew 3.5 frames/s with 320-face spheres (160 000 triangles), 5 with 80-face ones, 20 with 20-face ones."""
+
+
+def marker_subdivisions(count: int) -> int:
+    """Icosphere subdivisions of the target markers: the finest (at most 2) within ``TARGET_TRIANGLES``."""
+    return next((s for s in (2, 1) if 20 * 4**s * count <= TARGET_TRIANGLES), 0)
 
 
 def flight_altitude_m(scenario: Scenario, terrain: Terrain, uav: str | None = None) -> float:
@@ -55,7 +64,8 @@ def nice_length_m(span_m: float) -> float:
 class MapScene:
     """Scene nodes of the terrain and the authored scenario."""
 
-    def __init__(self, server: viser.ViserServer, terrain: Terrain, *, exaggeration: float = 2.0) -> None:
+    def __init__(self, server: viser.ViserServer, terrain: Terrain, *, exaggeration: float = 2.0,
+                 detail: int = DETAIL_LEVELS[DEFAULT_DETAIL]) -> None:
         self.server = server
         self.scene = server.scene
         self.frame = SceneFrame(terrain, exaggeration=exaggeration)
@@ -76,6 +86,13 @@ class MapScene:
         self._sphere = sphere()
         self._ring = ring()
         self._terrain_node: viser.GlbHandle | None = None
+        self.basemap: tuple[str, str] | None = None
+        """(URL template, attribution) of the tiles draped instead of the hillshade; None: the hillshade."""
+        self._basemap_nodes: list[Any] = []
+        self.basemap_sent: BasemapGlb | None = None
+        """The basemap as last sent (zoom, tiles, URLs), None while the hillshade shows."""
+        self.detail = detail
+        """Most vertices per side of the drawn terrain."""
         self.uav_markers: tuple[tuple[str, ...], NDArray[np.float64], float] = ((), np.zeros((0, 3)), 0.0)
         """(ids, scene centres, radius) of the UAV glyphs as the live layer last drew them."""
         self.on_node_click: Any = None
@@ -95,10 +112,51 @@ class MapScene:
     def terrain(self) -> Terrain:
         return self.frame.terrain
 
+    def set_detail(self, vertices_per_side: int) -> None:
+        """Draw the terrain with at most this many vertices per side (display only; picking keeps the full grid)."""
+        if vertices_per_side != self.detail:
+            self.detail = vertices_per_side
+            self._send_terrain_mesh()
+
+    def _send_terrain_mesh(self) -> None:
+        f = self.frame
+        self._terrain_node = self.scene.add_glb("/terrain", terrain_glb(f.terrain, f, self.detail),
+                                                scale=(1.0, 1.0, f.exaggeration), cast_shadow=False,
+                                                receive_shadow=False, visible=self.basemap is None)
+        self._send_basemap()
+
+    # ------------------------------------------------------------------ basemap
+    def show_basemap(self, template: str | None, attribution: str = "") -> BasemapGlb | None:
+        """Drape XYZ tiles from ``template`` on the terrain in place of the hillshade (None: the hillshade again).
+
+        The browser fetches the tiles (see :mod:`colmas_app.viewer.basemap`); ``attribution`` is shown on the map.
+        """
+        self.basemap = (check_template(template), check_attribution(attribution)) if template is not None else None
+        if self._terrain_node is not None:
+            self._terrain_node.visible = self.basemap is None
+        return self._send_basemap()
+
+    def _send_basemap(self) -> BasemapGlb | None:
+        for h in self._basemap_nodes:
+            h.remove()
+        self._basemap_nodes = []
+        self.basemap_sent = None
+        if self.basemap is None:
+            return None
+        f = self.frame
+        template, attribution = self.basemap
+        out = basemap_glb(f.terrain, f, template, vertex_budget=self.detail ** 2)
+        self._basemap_nodes.append(self.scene.add_glb("/basemap", out.glb, scale=(1.0, 1.0, f.exaggeration),
+                                                      cast_shadow=False, receive_shadow=False))
+        self._basemap_nodes.append(self.scene.add_label(
+            "/basemap_attribution", attribution, anchor="top-right", font_screen_scale=0.9,
+            position=(f.terrain.width_m / 2, -f.terrain.height_m / 2 - 2.0 * f.marker_m, 0.0)))
+        self.basemap_sent = out
+        return out
+
     def _build_terrain(self) -> None:
         f = self.frame
-        self._terrain_node = self.scene.add_glb("/terrain", terrain_glb(f.terrain, f), scale=(1.0, 1.0, f.exaggeration),
-                                                cast_shadow=False, receive_shadow=False)
+        self._send_terrain_mesh()
         bar_m = nice_length_m(f.terrain.width_m)
         x0 = -f.centre_x_m + 0.05 * f.terrain.width_m
         y0 = -f.centre_y_m - 0.04 * f.terrain.height_m
@@ -128,6 +186,8 @@ class MapScene:
         self.frame = SceneFrame(self.frame.terrain, exaggeration=exaggeration)
         if self._terrain_node is not None:
             self._terrain_node.scale = (1.0, 1.0, exaggeration)
+        if self._basemap_nodes:
+            self._basemap_nodes[0].scale = (1.0, 1.0, exaggeration)
         self.redraw()
 
     def set_labels(self, on: bool) -> None:
@@ -188,7 +248,7 @@ class MapScene:
                 self._targets.remove()
                 self._targets = None
             if ids:
-                v, f = self._sphere
+                v, f = sphere(marker_subdivisions(len(ids)))
                 self._targets = self._clickable(self.scene.add_batched_meshes_simple(
                     "/layers/targets/markers", v * self.frame.marker_m, f, batched_wxyzs=np.tile([1.0, 0, 0, 0], (len(ids), 1)),
                     batched_positions=pts, batched_colors=np.tile(TARGET_RGB, (len(ids), 1)).astype(np.uint8),
