@@ -78,7 +78,9 @@ def test_measure_and_inspect_clicks_read_the_terrain(app, open_page) -> None:
     t = app.session.terrain
     x, y = t.to_xy(float(m.group(1)), float(m.group(2)))
     assert float(m.group(3).replace(",", "")) == pytest.approx(t.elevation_at(x, y), abs=0.2)
-    assert abs(x - (t.width_m / 2 + 500.0)) < 60 and abs(y - (t.height_m / 2 + 1500.0)) < 60
+    # where the click lands: at this grazing view one pixel spans ~30 m of ground along the view, and
+    # under a loaded CPU the camera report the click is projected with can trail the page by a pixel or two
+    assert abs(x - (t.width_m / 2 + 500.0)) < 60 and abs(y - (t.height_m / 2 + 1500.0)) < 200
     assert "The flight altitude at" in text and "above this ground" in text
     assert app.session.selected is None  # an inspect click selects nothing
 
@@ -117,13 +119,18 @@ def test_plot_hover_shows_time_and_idleness_and_the_profile_shows_clearance(app,
     plot = page.page.locator(".uplot", has_text="Average idleness").first
     box = plot.locator(".u-over").bounding_box()
     page.page.mouse.move(box["x"] + 0.6 * box["width"], box["y"] + 0.5 * box["height"])
-    legend = plot.locator(".u-legend")
-    m = wait_for(lambda: re.search(r"time \(h\)\s*([\d.]+).*average idleness \(s\)\s*([\d.,]+)",
-                                   legend.inner_text(), re.S), what="numbers in the hover readout")
-    idx, xs, ys = page.page.evaluate("""() => {
-        const c = Object.values(window.__viserTestpoints.uplots).map(p => p.chart)
-            .find(u => u.root.textContent.includes("Average idleness"));
-        return [c.cursor.idx, c.data[0][c.cursor.idx], c.data[1][c.cursor.idx]]; }""")
+
+    def hovered() -> tuple[re.Match[str] | None, int | None, float, float]:
+        # the legend and the chart's data at the cursor read in one step (a late plot update between two
+        # reads would pair one point's legend with the next point's data)
+        text, idx, xs, ys = page.page.evaluate("""() => {
+            const c = Object.values(window.__viserTestpoints.uplots).map(p => p.chart)
+                .find(u => u.root.textContent.includes("Average idleness"));
+            const i = c.cursor.idx;
+            return [c.root.querySelector(".u-legend").innerText, i, c.data[0][i], c.data[1][i]]; }""")
+        return re.search(r"time \(h\)\s*([\d.]+).*average idleness \(s\)\s*([\d.,]+)", text, re.S), idx, xs, ys
+
+    m, idx, xs, ys = wait_for(lambda: (r := hovered())[0] and r, what="numbers in the hover readout")
     assert idx is not None and float(m.group(1)) == pytest.approx(xs, abs=0.001)
     assert float(m.group(2).replace(",", "")) == pytest.approx(ys, abs=0.001)
     # The altitude profile of u-1's current pattern (its folder opened), minimum clearance printed.
