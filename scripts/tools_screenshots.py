@@ -11,61 +11,39 @@ is hovered with the mouse. Debian's headless Chromium, 1600 x 1000, software Web
 
 from __future__ import annotations
 
-import argparse
 import time
-from pathlib import Path
 
-from colmas_app.viewer.app import ViewerApp, open_scenario_for_viewer
-
-CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--no-first-run", "--disable-background-networking",
-                 "--disable-component-update", "--disable-sync", "--disable-quic"]
+from editor_page import editor_page, out_dir
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", default="docs/screenshots")
-    args = ap.parse_args()
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    scenario, terrain = open_scenario_for_viewer(None)
-    app = ViewerApp(scenario, terrain, port=0)
-    from playwright.sync_api import sync_playwright
-
-    try:
-        with sync_playwright() as p:
-            browser = p.chromium.launch(executable_path="/usr/bin/chromium", args=CHROMIUM_ARGS)
-            page = browser.new_page(viewport={"width": 1600, "height": 1000})
-            page.goto(f"http://127.0.0.1:{app.port}/")
-            page.wait_for_selector("canvas", timeout=30_000)
-            time.sleep(3.0)
-            targets = [t.id for t in app.session.scenario.targets]
-            app.session.select(targets[0])
-            app.session.toggle(targets[1])
-            app.editor.mode.value = "measure"
-            for fid in targets[2:5]:
-                xy = terrain.to_xy(*app.session.scenario.target(fid).position)
-                app.editor.measure.add((float(xy[0]), float(xy[1])))
-            page.get_by_text("Feature table", exact=True).click()
-            time.sleep(3.0)
-            page.screenshot(path=str(out / "measure.png"))
-            page.get_by_role("tab", name="Run").click()
-            page.get_by_role("checkbox", name="Keep running").check()
-            page.get_by_role("button", name="Start").click()
-            time.sleep(10.0)
-            app.runner.pause()
-            page.get_by_text("Altitude profile", exact=True).click()
-            time.sleep(2.0)
-            box = page.locator(".uplot", has_text="Average idleness").first.locator(".u-over").bounding_box()
-            assert box is not None
-            page.mouse.move(box["x"] + 0.6 * box["width"], box["y"] + 0.5 * box["height"])
-            time.sleep(1.0)
-            page.screenshot(path=str(out / "hover.png"))
-            page.locator(".uplot", has_text="Terrain clearance").first.scroll_into_view_if_needed()
-            time.sleep(1.0)
-            page.screenshot(path=str(out / "profile.png"))
-            browser.close()
-    finally:
-        app.stop()
+    out = out_dir(__doc__.splitlines()[0])
+    with editor_page(3.0) as (app, page):
+        targets = [t.id for t in app.session.scenario.targets]
+        app.session.select(targets[0])
+        app.session.toggle(targets[1])
+        app.editor.mode.value = "measure"
+        for fid in targets[2:5]:
+            xy = app.session.terrain.to_xy(*app.session.scenario.target(fid).position)
+            app.editor.measure.add((float(xy[0]), float(xy[1])))
+        page.get_by_text("Feature table", exact=True).click()
+        time.sleep(3.0)
+        page.screenshot(path=str(out / "measure.png"))
+        page.get_by_role("tab", name="Run").click()
+        page.get_by_role("checkbox", name="Keep running").check()
+        page.get_by_role("button", name="Start").click()
+        time.sleep(10.0)
+        app.runner.pause()
+        page.get_by_text("Altitude profile", exact=True).click()
+        time.sleep(2.0)
+        box = page.locator(".uplot", has_text="Average idleness").first.locator(".u-over").bounding_box()
+        assert box is not None
+        page.mouse.move(box["x"] + 0.6 * box["width"], box["y"] + 0.5 * box["height"])
+        time.sleep(1.0)
+        page.screenshot(path=str(out / "hover.png"))
+        page.locator(".uplot", has_text="Terrain clearance").first.scroll_into_view_if_needed()
+        time.sleep(1.0)
+        page.screenshot(path=str(out / "profile.png"))
     print(f"wrote {out}/measure.png, hover.png, profile.png")
 
 
