@@ -19,13 +19,15 @@ loop runs. Compiled code is cached on disk (``cache=True``): the first call on a
 from __future__ import annotations
 
 import gc
+import math
 from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
 import numpy as np
 
 from colmas_app.engine.engine import MIN_LEG_S, Leg, Visit
-from colmas_app.engine.fast_kernel import CHUNK, FLOAT_STATE, INT_STATE, NUMBA, run_kernel
+from colmas_app.engine.fast_kernel import CHUNK, FLOAT_STATE, INT_STATE, NUMBA, run_hpcc, run_kernel
 from colmas_app.engine.rewards import ColmasReward, TeamReward
+from colmas_app.policies.baselines import HpccArrays
 from colmas_app.policies.exploration import Explorer
 
 if TYPE_CHECKING:
@@ -37,12 +39,12 @@ __all__ = ["FastForward", "FastPolicy", "available"]
 
 @runtime_checkable
 class FastPolicy(Protocol):
-    """A policy whose steps the compiled loop runs (today :class:`~colmas_app.policies.qlearning.QLearningPolicy`),
-    with its state as arrays."""
+    """A policy whose steps the compiled loop runs (:class:`~colmas_app.policies.qlearning.QLearningPolicy` and
+    :class:`~colmas_app.policies.baselines.HpccPolicy`), with its state as arrays."""
 
-    def to_arrays(self, ctx: Any) -> LearnerArrays | None: ...
+    def to_arrays(self, ctx: Any) -> LearnerArrays | HpccArrays | None: ...
 
-    def from_arrays(self, arrays: LearnerArrays) -> None: ...
+    def from_arrays(self, arrays: Any) -> None: ...
 
 
 _NATIVE_REWARD = (ColmasReward, TeamReward)
@@ -79,6 +81,29 @@ class _Pairs:
         for uav, leg in engine.legs.items():
             space.plan(uav, space.target_position(leg.target), leg.target, from_target=leg.target)
         self.finite = bool(np.isfinite(self.time).all())
+
+
+class _LazyPairs:
+    """:class:`_Pairs` for a policy that may fly from any target to any other (hpcc): (U, M, M), each pair
+    planned when a UAV first chooses it (:func:`~colmas_app.engine.fast_kernel.run_hpcc` asks)."""
+
+    def __init__(self, engine: Engine) -> None:
+        self.space = engine.space
+        n, m = len(self.space.uavs), len(self.space.target_ids)
+        self.time = np.zeros((n, m, m))
+        self.length = np.zeros((n, m, m))
+        self.danger = np.zeros((n, m, m), dtype=np.int64)
+        self.planned = np.zeros((n, m, m), dtype=np.bool_)
+
+    def plan(self, uavs: list[str], u: int, i: int, j: int) -> None:
+        """Plan UAV u's leg from target i to j (the leg it flies next: it leaves the space's per-UAV traces
+        as the plain loop's plan of that leg does)."""
+        space, ids, uav = self.space, self.space.target_ids, uavs[u]
+        path = space.plan(uav, space.target_position(ids[i]), ids[j], from_target=ids[i])
+        self.time[u, i, j] = path.length_m / space.uavs[uav].speed_mps
+        self.length[u, i, j] = path.length_m
+        self.danger[u, i, j] = space.danger_crossings(path)
+        self.planned[u, i, j] = True
 
 
 class _Draws:
@@ -124,6 +149,7 @@ class FastForward:
     def __init__(self, engine: Engine) -> None:
         self.engine = engine
         self._pairs: tuple[tuple[Any, ...], _Pairs] | None = None
+        self._lazy: tuple[tuple[Any, ...], _LazyPairs] | None = None
         self._buffers: dict[int, tuple[list[float], np.ndarray]] = {}
         self.batches = 0
         """Compiled calls made (for tests and benchmarks)."""
@@ -146,7 +172,7 @@ class FastForward:
             if done < CHUNK:
                 return total
 
-    def _arrays(self) -> LearnerArrays | None:
+    def _arrays(self) -> LearnerArrays | HpccArrays | None:
         e = self.engine
         space, ctx = e.space, e.ctx
         if (not NUMBA or not isinstance(e.policy, FastPolicy) or e.on_visit is not None or e.check_choices or space.moving()
@@ -162,6 +188,8 @@ class FastForward:
         if set(e.ledger.target_ids) != set(ctx.target_ids) or len(e.ledger.target_ids) != len(ctx.target_ids):
             return None
         arrays = e.policy.to_arrays(ctx)
+        if isinstance(arrays, HpccArrays):  # the reward's value is not needed, only its book (pure rewards)
+            return arrays if type(e.reward) in _NATIVE_REWARD else None
         if arrays is None or type(e.reward) is not _NATIVE_REWARD[arrays.design]:
             return None
         return arrays if self._pairs_for(arrays).finite else None
@@ -173,10 +201,9 @@ class FastForward:
         return self._pairs[1]
 
     # ------------------------------------------------------------------ one compiled chunk
-    def _chunk(self, arrays: LearnerArrays, t_end: float) -> int:
+    def _chunk(self, arrays: LearnerArrays | HpccArrays, t_end: float) -> int:
         e = self.engine
         space, ctx, ledger, tracker = e.space, e.ctx, e.ledger, e.tracker
-        pairs = self._pairs_for(arrays)
         uavs = list(space.uavs)
         index = ctx.index
         legs = [e.legs[u] for u in uavs]
@@ -187,33 +214,54 @@ class FastForward:
         danger = np.array([e.danger_crossings[u] for u in uavs], dtype=np.int64)
         led_last = np.array([ledger.last_visit(t) for t in ctx.target_ids], dtype=float)
         istate = np.zeros(INT_STATE, dtype=np.int64)
-        istate[0] = e._seq
+        istate[0], istate[1] = e._seq, -1
         fstate = np.zeros(FLOAT_STATE)
         fstate[:4] = (*ledger.running(), float(len(ledger.target_ids)))
         ctx_last = np.array(ctx.last_visit_s, dtype=float)
 
         tracks = tracker.to_arrays(uavs, ctx.target_ids)
-        draws = _Draws(arrays.explorers, self._buffers)
         out_t = np.empty(CHUNK)
         out_f = np.empty((CHUNK, 2))
         out_i = np.empty((CHUNK, 2), dtype=np.int64)
         done = 0
-        while True:
-            done, status, who = run_kernel(
-                t_end, CHUNK, done, cur_tgt, cur_f, cur_i, dist, danger, istate, fstate, MIN_LEG_S,
-                pairs.time, pairs.length, pairs.danger, led_last, ctx_last,
-                arrays.design, arrays.rule, arrays.params, arrays.ncand, arrays.cand, arrays.travel, arrays.legs_s,
-                arrays.q, arrays.has_q, arrays.new_q, arrays.counts, arrays.mine, arrays.last, arrays.prev,
-                arrays.prev_f, arrays.explore, draws.buf, draws.pos, draws.length,
-                tracks.hist, tracks.counts, tracks.cycle, tracks.support, tracks.rank, tracks.params, tracks.threshold,
-                out_t, out_f, out_i)
-            if status != 2:
-                break
-            draws.grow(who)
+        if isinstance(arrays, HpccArrays):
+            book = e.reward_state
+            seen = np.array(book.seen, dtype=float)
+            mine = np.array([book.mine.get(u, [-math.inf] * len(seen)) for u in uavs], dtype=float).reshape(len(uavs), -1)
+            came_from = np.array([book.came_from.get(u, -1) for u in uavs], dtype=np.int64)
+            pairs = self._hpcc_pairs()
+            claimed = np.zeros(len(ctx.target_ids), dtype=np.uint8)
+            while True:
+                done, status, who = run_hpcc(
+                    t_end, CHUNK, done, cur_tgt, cur_f, cur_i, dist, danger, istate, fstate, MIN_LEG_S,
+                    pairs.time, pairs.length, pairs.danger, pairs.planned, led_last, ctx_last, seen, mine, came_from,
+                    arrays.goal, arrays.budget_m, arrays.cost_m, arrays.costs, arrays.allowed, arrays.eligible,
+                    arrays.denominator, arrays.slack, claimed,
+                    tracks.hist, tracks.counts, tracks.cycle, tracks.support, tracks.rank, tracks.params,
+                    tracks.threshold, out_t, out_f, out_i)
+                if status != 3:
+                    break
+                pairs.plan(uavs, who, int(istate[2]), int(istate[3]))
+        else:
+            learner_pairs = self._pairs_for(arrays)
+            draws = _Draws(arrays.explorers, self._buffers)
+            while True:
+                done, status, who = run_kernel(
+                    t_end, CHUNK, done, cur_tgt, cur_f, cur_i, dist, danger, istate, fstate, MIN_LEG_S,
+                    learner_pairs.time, learner_pairs.length, learner_pairs.danger, led_last, ctx_last,
+                    arrays.design, arrays.rule, arrays.params, arrays.ncand, arrays.cand, arrays.travel,
+                    arrays.legs_s, arrays.q, arrays.has_q, arrays.new_q, arrays.counts, arrays.mine, arrays.last,
+                    arrays.prev, arrays.prev_f, arrays.explore, draws.buf, draws.pos, draws.length,
+                    tracks.hist, tracks.counts, tracks.cycle, tracks.support, tracks.rank, tracks.params,
+                    tracks.threshold, out_t, out_f, out_i)
+                if status != 2:
+                    break
+                draws.grow(who)
+            draws.store()
+            seen, mine, came_from = arrays.last, arrays.mine, arrays.prev[:, 0]
         self.batches += 1
         if done == 0:
             return 0
-        draws.store()
         assert isinstance(e.policy, FastPolicy)
         e.policy.from_arrays(arrays)
         self._store_ledger(out_t[:done], out_f[:done], out_i[:done], uavs, fstate)
@@ -221,18 +269,25 @@ class FastForward:
         tracker.from_arrays(tracks, uavs, out_i[np.sort(firsts), 0].tolist())  # new tracks in order of first record
         self._store_engine(done, out_t[:done], out_i[:done], uavs, cur_tgt, cur_f, cur_i, dist, danger,
                            istate, fstate, ctx_last)
-        self._store_rewards(arrays, uavs, [leg.seq for leg in legs])
+        self._store_rewards(seen, mine, came_from, uavs, [leg.seq for leg in legs])
         return done
 
-    def _store_rewards(self, arrays: LearnerArrays, uavs: list[str], seq_before: list[int]) -> None:
-        """The engine's reward book-keeping as the decisions of the stretch left it (the compiled loop
-        computed the same rewards from the learner's copy of it)."""
+    def _hpcc_pairs(self) -> _LazyPairs:
+        key = (self.engine.space.version, id(self.engine.space))
+        if self._lazy is None or self._lazy[0] != key:
+            self._lazy = (key, _LazyPairs(self.engine))
+        return self._lazy[1]
+
+    def _store_rewards(self, seen: np.ndarray, mine: np.ndarray, came_from: np.ndarray, uavs: list[str],
+                       seq_before: list[int]) -> None:
+        """The engine's reward book-keeping as the decisions of the stretch left it (the compiled loop kept the
+        same book: the learner's copy of it, or hpcc's)."""
         e = self.engine
         state = e.reward_state
-        state.seen = arrays.last.tolist()
+        state.seen = seen.tolist()
         for u, uav in enumerate(uavs):
-            state.mine[uav] = arrays.mine[u].tolist()
-            at = int(arrays.prev[u, 0])
+            state.mine[uav] = mine[u].tolist()
+            at = int(came_from[u])
             if at >= 0:
                 state.came_from[uav] = at
             else:

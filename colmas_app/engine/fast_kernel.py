@@ -38,12 +38,17 @@ except ImportError:  # the engine keeps working without it (slow path only)
     numba = None
     NUMBA = False
 
-__all__ = ["CHUNK", "FLOAT_STATE", "INT_STATE", "NUMBA", "run_kernel"]
+hpcc_step: Any = None
+if NUMBA:  # already compiled (numba), called from run_hpcc as HpccPolicy.choose calls it
+    from colmas_app.policies.hpcc_kernel import step as hpcc_step
+
+__all__ = ["CHUNK", "FLOAT_STATE", "INT_STATE", "NUMBA", "run_hpcc", "run_kernel"]
 
 CHUNK = 1 << 16
 """Decisions per compiled call at most (bounds the output buffers; the caller loops)."""
-INT_STATE = 1
-"""Integer scalars: [0] the engine's leg sequence counter."""
+INT_STATE = 4
+"""Integer scalars: [0] the engine's leg sequence counter; [1:4] a leg chosen but not flown yet (UAV, -1: none;
+target; choice), see :func:`run_hpcc`."""
 FLOAT_STATE = 5
 """Float scalars: ledger time, value, area, number of targets; idleness integral at the last decision."""
 
@@ -115,6 +120,110 @@ def _choose(u: int, i: int, t: float, integral: float, heads: np.ndarray, design
 
 
 @_jit
+def _scratch(window: int, symbols: int) -> tuple[np.ndarray, ...]:
+    """Work rows of the pattern search (:func:`~colmas_app.evaluation.patterns.periodic_cycle`)."""
+    return (np.empty(window, dtype=np.int64), np.full(symbols, -1, dtype=np.int64), np.empty(window, dtype=np.int64),
+            np.empty(window, dtype=np.int64), np.zeros(window * window + 1, dtype=np.int64),
+            np.empty(window, dtype=np.int64), np.empty(window, dtype=np.int64), np.empty(window, dtype=np.int64),
+            np.empty(window, dtype=np.int64))
+
+
+@_inline
+def _next_uav(cur_f: np.ndarray, cur_i: np.ndarray) -> int:
+    """The UAV whose leg ends first (ties: the earlier leg), as the engine's heap orders arrivals."""
+    u = 0
+    for v in range(1, cur_f.shape[0]):
+        if cur_f[v, 0] < cur_f[u, 0] or (cur_f[v, 0] == cur_f[u, 0] and cur_i[v, 0] < cur_i[u, 0]):
+            u = v
+    return u
+
+
+@_jit
+def _check(u: int, hist: np.ndarray, tint: np.ndarray, cyc: np.ndarray, sup: np.ndarray, rank: np.ndarray,
+           min_repeats: int, threshold: float, scratch: tuple[np.ndarray, ...]) -> None:
+    """``PatternTracker``'s periodic check of UAV u's history (every ``check_every`` records); ``scratch``: the
+    work rows of :func:`_scratch`."""
+    window = hist.shape[1]
+    recent, code_of, syms, codes, cnt, best, modes, walk, found = scratch
+    length, head = tint[u, 0], tint[u, 5]
+    for x in range(length):
+        recent[x] = hist[u, (head + x) % window]
+    flen, fsup = periodic_cycle(recent, length, min_repeats, threshold, rank, code_of, syms, codes, cnt,
+                                best, modes, walk, found)
+    clen = tint[u, 4]
+    same = clen == flen
+    if same:
+        for x in range(flen):
+            if cyc[u, x] != found[x]:
+                same = False
+                break
+    tint[u, 3] = settled_since(clen > 0, flen > 0, same, tint[u, 1], tint[u, 3])
+    for x in range(flen):
+        cyc[u, x] = found[x]
+    tint[u, 4] = flen
+    sup[u] = fsup
+    tint[u, 2] = tint[u, 1]
+
+
+@_inline
+def _arrive(u: int, i: int, t: float, done: int, cur_f: np.ndarray, cur_i: np.ndarray, dist: np.ndarray,
+            danger: np.ndarray, fstate: np.ndarray, led_last: np.ndarray, ctx_last: np.ndarray, hist: np.ndarray,
+            tint: np.ndarray, cyc: np.ndarray, sup: np.ndarray, rank: np.ndarray, tparams: np.ndarray,
+            threshold: float, out_t: np.ndarray, out_f: np.ndarray, out_i: np.ndarray,
+            scratch: tuple[np.ndarray, ...]) -> float:
+    """UAV u reaches target i at t (visit number ``done``): ``Engine._close_leg``, ``IdlenessLedger.visit``,
+    ``PatternTracker.record`` and its periodic check (``tparams``: check every, -, minimum repeats); returns the
+    idleness integral at t (the context's). At most 30 arguments: more are passed as a tuple, which numba does
+    not inline."""
+    window = hist.shape[1]
+    # Engine._close_leg (t is the leg's arrival time, so the whole path counts for the zones)
+    dist[u] += flown_along(cur_f[u, 1], cur_f[u, 3], cur_f[u, 2], t)
+    danger[u] += cur_i[u, 1]
+    # IdlenessLedger.visit
+    value, area = advance_running(fstate[0], fstate[1], fstate[2], fstate[3], t)
+    fstate[0] = t
+    fstate[1] = visit_value(value, t, led_last[i])
+    fstate[2] = area
+    led_last[i] = t
+    ctx_last[i] = t
+    out_t[done] = t
+    out_f[done, 0] = fstate[1]
+    out_f[done, 1] = fstate[2]
+    out_i[done, 0] = u
+    out_i[done, 1] = i
+    # PatternTracker.record (a ring of the last ``window`` targets) and its periodic check
+    length, head = tint[u, 0], tint[u, 5]
+    if length < window:
+        hist[u, (head + length) % window] = i
+        tint[u, 0] = length + 1
+    else:
+        hist[u, head] = i
+        tint[u, 5] = (head + 1) % window
+    tint[u, 1] += 1
+    if tint[u, 1] % tparams[0] == 0:
+        _check(u, hist, tint, cyc, sup, rank, tparams[2], threshold, scratch)
+    # Engine._decide: the context's integral synced to t
+    integral = running_integral(fstate[0], fstate[1], fstate[2], fstate[3], t)
+    fstate[4] = integral
+    return integral
+
+
+@_inline
+def _fly(u: int, i: int, j: int, p: int, t: float, cur_tgt: np.ndarray, cur_f: np.ndarray, cur_i: np.ndarray,
+         istate: np.ndarray, ptime: np.ndarray, plen: np.ndarray, pdanger: np.ndarray, min_leg_s: float) -> None:
+    """``Engine._fly``: UAV u leaves target i at t for target j, column p of the cached per-pair legs."""
+    istate[0] += 1
+    depart = t + 0.0
+    cur_tgt[u] = j
+    cur_f[u, 0] = arrival_s(depart, ptime[u, i, p], min_leg_s if j == i else 0.0)
+    cur_f[u, 1] = depart
+    cur_f[u, 2] = plen[u, i, p]
+    cur_i[u, 0] = istate[0]
+    cur_i[u, 1] = pdanger[u, i, p]
+    cur_i[u, 2] = i
+
+
+@_jit
 def run_kernel(t_end: float, n_max: int, done: int, cur_tgt: np.ndarray, cur_f: np.ndarray, cur_i: np.ndarray,
                dist: np.ndarray, danger: np.ndarray, istate: np.ndarray, fstate: np.ndarray, min_leg_s: float,
                ptime: np.ndarray, plen: np.ndarray, pdanger: np.ndarray, led_last: np.ndarray,
@@ -135,29 +244,16 @@ def run_kernel(t_end: float, n_max: int, done: int, cur_tgt: np.ndarray, cur_f: 
     """
     n_uav = cur_tgt.shape[0]
     k_max = cand.shape[2]
-    window = hist.shape[1]
-    check_every, min_repeats = tparams[0], tparams[2]
     w = np.empty(k_max)
     busy = np.zeros(k_max, dtype=np.bool_)
     prior = np.empty(k_max)
     total = np.empty(k_max)
-    recent = np.empty(window, dtype=np.int64)
-    code_of = np.full(rank.shape[0], -1, dtype=np.int64)
-    syms = np.empty(window, dtype=np.int64)
-    codes = np.empty(window, dtype=np.int64)
-    cnt = np.zeros(window * window + 1, dtype=np.int64)
-    best = np.empty(window, dtype=np.int64)
-    modes = np.empty(window, dtype=np.int64)
-    walk = np.empty(window, dtype=np.int64)
-    found = np.empty(window, dtype=np.int64)
+    scratch = _scratch(hist.shape[1], rank.shape[0])
     heads = np.zeros(last.shape[0], dtype=np.int64)
     for v in range(n_uav):
         heads[cur_tgt[v]] += 1
     while True:
-        u = 0
-        for v in range(1, n_uav):
-            if cur_f[v, 0] < cur_f[u, 0] or (cur_f[v, 0] == cur_f[u, 0] and cur_i[v, 0] < cur_i[u, 0]):
-                u = v
+        u = _next_uav(cur_f, cur_i)
         t = cur_f[u, 0]
         if not t <= t_end:
             return done, 0, -1
@@ -166,65 +262,57 @@ def run_kernel(t_end: float, n_max: int, done: int, cur_tgt: np.ndarray, cur_f: 
         i = cur_tgt[u]
         if rule != GREEDY and ncand[u, i] > 1 and upos[u] + 2 > ulen[u]:
             return done, 2, u
-        # Engine._close_leg (t is the leg's arrival time, so the whole path counts for the zones)
-        dist[u] += flown_along(cur_f[u, 1], cur_f[u, 3], cur_f[u, 2], t)
-        danger[u] += cur_i[u, 1]
-        # IdlenessLedger.visit
-        value, area = advance_running(fstate[0], fstate[1], fstate[2], fstate[3], t)
-        fstate[0] = t
-        fstate[1] = visit_value(value, t, led_last[i])
-        fstate[2] = area
-        led_last[i] = t
-        ctx_last[i] = t
-        out_t[done] = t
-        out_f[done, 0] = fstate[1]
-        out_f[done, 1] = fstate[2]
-        out_i[done, 0] = u
-        out_i[done, 1] = i
-        # PatternTracker.record (a ring of the last ``window`` targets) and its periodic check
-        length, head = tint[u, 0], tint[u, 5]
-        if length < window:
-            hist[u, (head + length) % window] = i
-            tint[u, 0] = length + 1
-        else:
-            hist[u, head] = i
-            tint[u, 5] = (head + 1) % window
-        tint[u, 1] += 1
-        if tint[u, 1] % check_every == 0:
-            length, head = tint[u, 0], tint[u, 5]
-            for x in range(length):
-                recent[x] = hist[u, (head + x) % window]
-            flen, fsup = periodic_cycle(recent, length, min_repeats, threshold, rank, code_of, syms, codes, cnt,
-                                        best, modes, walk, found)
-            clen = tint[u, 4]
-            same = clen == flen
-            if same:
-                for x in range(flen):
-                    if cyc[u, x] != found[x]:
-                        same = False
-                        break
-            tint[u, 3] = settled_since(clen > 0, flen > 0, same, tint[u, 1], tint[u, 3])
-            for x in range(flen):
-                cyc[u, x] = found[x]
-            tint[u, 4] = flen
-            sup[u] = fsup
-            tint[u, 2] = tint[u, 1]
-        # Engine._decide → policy.choose, with the context's integral synced to t
-        integral = running_integral(fstate[0], fstate[1], fstate[2], fstate[3], t)
-        fstate[4] = integral
+        integral = _arrive(u, i, t, done, cur_f, cur_i, dist, danger, fstate, led_last, ctx_last, hist, tint, cyc,
+                           sup, rank, tparams, threshold, out_t, out_f, out_i, scratch)
+        # Engine._decide → policy.choose
         a = _choose(u, i, t, integral, heads, design, rule, params, ncand, cand, travel, legs_s, q, has_q,
                     new_q, counts, mine, last, prev, prev_f, explore, ubuf, upos, w, busy, prior, total)
         # Engine._fly from target i
         j = cand[u, i, a]
-        istate[0] += 1
-        depart = t + 0.0
-        cur_tgt[u] = j
         heads[i] -= 1
         heads[j] += 1
-        cur_f[u, 0] = arrival_s(depart, ptime[u, i, a], min_leg_s if j == i else 0.0)
-        cur_f[u, 1] = depart
-        cur_f[u, 2] = plen[u, i, a]
-        cur_i[u, 0] = istate[0]
-        cur_i[u, 1] = pdanger[u, i, a]
-        cur_i[u, 2] = i
+        _fly(u, i, j, a, t, cur_tgt, cur_f, cur_i, istate, ptime, plen, pdanger, min_leg_s)
         done += 1
+
+
+@_jit
+def run_hpcc(t_end: float, n_max: int, done: int, cur_tgt: np.ndarray, cur_f: np.ndarray, cur_i: np.ndarray,
+             dist: np.ndarray, danger: np.ndarray, istate: np.ndarray, fstate: np.ndarray, min_leg_s: float,
+             ptime: np.ndarray, plen: np.ndarray, pdanger: np.ndarray, planned: np.ndarray, led_last: np.ndarray,
+             ctx_last: np.ndarray, seen: np.ndarray, mine: np.ndarray, came_from: np.ndarray, goal: np.ndarray,
+             budget_m: np.ndarray, cost_m: np.ndarray, costs: np.ndarray, allowed: np.ndarray,
+             eligible: np.ndarray, denominator: np.ndarray, slack: float, claimed: np.ndarray, hist: np.ndarray,
+             tint: np.ndarray, cyc: np.ndarray, sup: np.ndarray, rank: np.ndarray, tparams: np.ndarray,
+             threshold: float, out_t: np.ndarray, out_f: np.ndarray, out_i: np.ndarray) -> tuple[int, int, int]:
+    """:func:`run_kernel` with the ``hpcc`` baseline deciding (:func:`~colmas_app.policies.hpcc_kernel.step` over
+    the policy's arrays, :class:`~colmas_app.policies.baselines.HpccArrays`). Any target may be next, so the
+    per-pair legs (U, M, M) are planned on demand: when a UAV chooses a pair not ``planned`` yet, the call
+    returns status 3 with the UAV, target and choice in ``istate[1:4]``; the caller plans it and calls again,
+    which first flies that leg. The reward book (``seen``, ``mine``, ``came_from``) is kept as
+    ``RewardBook.decide`` keeps it; the reward's value is not needed (hpcc does not learn, the rewards are
+    pure functions)."""
+    scratch = _scratch(hist.shape[1], rank.shape[0])
+    if istate[1] >= 0:  # the leg chosen before the last return
+        u, i, j = istate[1], istate[2], istate[3]
+        _fly(u, i, j, j, cur_f[u, 0], cur_tgt, cur_f, cur_i, istate, ptime, plen, pdanger, min_leg_s)
+        istate[1] = -1
+    while True:
+        u = _next_uav(cur_f, cur_i)
+        t = cur_f[u, 0]
+        if not t <= t_end:
+            return done, 0, -1
+        if done >= n_max:
+            return done, 1, -1
+        i = cur_tgt[u]
+        _arrive(u, i, t, done, cur_f, cur_i, dist, danger, fstate, led_last, ctx_last, hist, tint, cyc, sup, rank,
+                tparams, threshold, out_t, out_f, out_i, scratch)
+        # RewardBook.decide, then Engine._decide → HpccPolicy.choose
+        arrival(seen, mine[u], i, t)
+        came_from[u] = i
+        j = hpcc_step(u, i, t, goal, cur_tgt, budget_m, cost_m, costs[u, i], ctx_last, allowed[u, i],
+                      eligible[u, i], denominator[u, i], claimed, slack)
+        done += 1
+        if not planned[u, i, j]:
+            istate[1], istate[2], istate[3] = u, i, j
+            return done, 3, u
+        _fly(u, i, j, j, t, cur_tgt, cur_f, cur_i, istate, ptime, plen, pdanger, min_leg_s)

@@ -35,6 +35,8 @@ passed to ``reset``.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from colmas_app.policies.base import PatrolContext
@@ -43,6 +45,7 @@ from colmas_app.policies.tour_baselines import CyclicPolicy, PartitionPolicy
 
 __all__ = [
     "CyclicPolicy",
+    "HpccArrays",
     "HpccPolicy",
     "NearestPolicy",
     "PartitionPolicy",
@@ -152,14 +155,35 @@ class ReactivePolicy:
         return ctx.target_ids[_best(cand, last, costs)]
 
 
+@dataclass
+class HpccArrays:
+    """An :class:`HpccPolicy`'s state as arrays, for the engine's compiled stretch of decisions
+    (:func:`colmas_app.engine.fast_kernel.run_hpcc`, which calls :func:`~colmas_app.policies.hpcc_kernel.step`
+    as :meth:`HpccPolicy.choose` does). Indices: UAV ``u`` in ``ctx.uav_ids`` order, target ``i``, ``j``."""
+
+    goal: np.ndarray
+    """(U,) each UAV's goal (-1: none), changed in place."""
+    budget_m: np.ndarray
+    """(U,) how much further each may fly on its way to its goal, changed in place."""
+    cost_m: np.ndarray
+    """(M, M) the cost matrix."""
+    costs: np.ndarray
+    """(U, M, M) the policy's cached rows from each target: costs, allowed next, eligible as a goal, distance term."""
+    allowed: np.ndarray
+    eligible: np.ndarray
+    denominator: np.ndarray
+    slack: float
+
+
 class HpccPolicy:
     """Heuristic pathfinder cognitive coordinated: coordinated goals, routed through idle targets.
 
-    A decision is one compiled call (:func:`colmas_app.policies.hpcc_kernel.decide`) over arrays kept per
-    world version and cost matrix: for each (UAV, target it is at), the allowed next targets, the targets it may take as a
-    goal and the distance term ``max(d, 1e-9) ** p``; only the claimed targets (the others' goals and
+    A decision is one compiled call (:func:`colmas_app.policies.hpcc_kernel.step`) over arrays kept per
+    world version and cost matrix: for each (UAV, target it is at), the allowed next targets, the targets it may
+    take as a goal and the distance term ``max(d, 1e-9) ** p``; only the claimed targets (the others' goals and
     headings) and the idleness are read afresh. The decisions are the plain reading's
-    (``tests/policies/hpcc_reference.py``), measured ``benchmarks/bench_hpcc.py``.
+    (``tests/policies/hpcc_reference.py``), measured ``benchmarks/bench_hpcc.py``. :meth:`to_arrays` gives the
+    state to the engine's compiled loop, which calls the same step.
     """
 
     name = "hpcc"
@@ -172,28 +196,46 @@ class HpccPolicy:
         """Per UAV, how much further it may fly on its way to its goal (``(1 + slack)`` x the direct distance)."""
         self._rows: dict[tuple[str, int], tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = {}
         """Per (UAV, index of the target it is at): costs, allowed, eligible, distance term (see :meth:`_masks`)."""
+        self._stack: HpccArrays | None = None
+        """Every row stacked (made by :meth:`to_arrays`, kept with the rows)."""
         self._ctx: PatrolContext | None = None
         self._version = -1
         self._cost_m: np.ndarray | None = None
         """The context, its version and its cost matrix (a new one while targets move) the rows were made for."""
         self._cost = np.zeros((0, 0))
-        self._others: dict[str, list[str]] = {}
+        self._slot: dict[str, int] = {}
+        """Each UAV's index in ``ctx.uav_ids``."""
+        self._goal = np.zeros(0, dtype=np.int64)
+        self._budget = np.zeros(0)
+        self._heading = np.zeros(0, dtype=np.int64)
+        self._claimed = np.zeros(0, dtype=np.uint8)
+        """Per UAV goal index, budget and heading index (``goals``/``budget_m`` as of the last sync), scratch row."""
 
     def reset(self, ctx: PatrolContext, seed: np.random.SeedSequence) -> None:
-        self.goals, self.budget_m, self._rows, self._ctx = {}, {}, {}, None
-        from colmas_app.policies.hpcc_kernel import decide  # numba: loaded only when hpcc runs
+        self.goals, self.budget_m, self._rows, self._stack, self._ctx = {}, {}, {}, None, None
+        from colmas_app.policies.hpcc_kernel import step  # numba: loaded only when hpcc runs
 
-        self._decide = decide
+        self._step = step
 
     def world_changed(self, ctx: PatrolContext) -> None:
         self.goals = {u: g for u, g in self.goals.items() if g in ctx.index and u in ctx.uav_ids}
-        self._rows, self._ctx = {}, None
+        self._rows, self._stack, self._ctx = {}, None, None
+
+    def _sync(self, ctx: PatrolContext) -> None:
+        """Rows and per-UAV arrays for this context (made afresh when it, its version or its costs change)."""
+        if ctx is self._ctx and ctx.version == self._version and ctx.cost_m is self._cost_m:
+            return
+        self._rows, self._stack, self._ctx, self._version, self._cost_m = {}, None, ctx, ctx.version, ctx.cost_m
+        self._cost = np.array(ctx.cost_m, dtype=np.float64, order="C")  # writable, C order: one signature
+        index, uavs = ctx.index, ctx.uav_ids
+        self._slot = {u: k for k, u in enumerate(uavs)}
+        self._goal = np.array([index.get(self.goals.get(u, ""), -1) for u in uavs], dtype=np.int64)
+        self._budget = np.array([self.budget_m.get(u, 0.0) for u in uavs], dtype=np.float64)
+        self._heading = np.full(len(uavs), -1, dtype=np.int64)
+        self._claimed = np.zeros(len(ctx.target_ids), dtype=np.uint8)
 
     def choose(self, uav: str, at: str | None, ctx: PatrolContext) -> str:
-        if ctx is not self._ctx or ctx.version != self._version or ctx.cost_m is not self._cost_m:
-            self._rows, self._ctx, self._version, self._cost_m = {}, ctx, ctx.version, ctx.cost_m
-            self._cost = np.array(ctx.cost_m, dtype=np.float64, order="C")  # writable, C order: one signature
-            self._others = {u: [v for v in ctx.uav_ids if v != u] for u in ctx.uav_ids}
+        self._sync(ctx)
         index = ctx.index
         i = index.get(at, -1) if at is not None else -1
         rows = self._rows.get((uav, i)) if i >= 0 else None
@@ -202,24 +244,49 @@ class HpccPolicy:
             if i >= 0:
                 self._rows[(uav, i)] = rows
         costs, allowed, eligible, denominator = rows
-        claimed = bytearray(costs.size)  # the others' goals and headings (a bytearray: cheaper to fill)
-        goals, heading = self.goals, ctx.heading
-        others = self._others.get(uav)
-        for u in others if others is not None else [v for v in ctx.uav_ids if v != uav]:
-            t = goals.get(u)
-            if t is not None and (j := index.get(t)) is not None:
-                claimed[j] = 1
-            t = heading.get(u)
-            if t is not None and (j := index.get(t)) is not None:
-                claimed[j] = 1
-        goal = goals.get(uav)
-        g = index.get(goal, -1) if goal is not None else -1
-        g, step, self.budget_m[uav] = self._decide(
-            self._cost, costs, ctx.last_visit_s, float(ctx.time_s), allowed, eligible, denominator, claimed, g, i,
-            self.budget_m.get(uav, 0.0), self.slack)
+        heading, where = self._heading, ctx.heading
+        for k, v in enumerate(ctx.uav_ids):
+            t = where.get(v)
+            heading[k] = index.get(t, -1) if t is not None else -1
+        u = self._slot[uav]
+        step = self._step(u, i, float(ctx.time_s), self._goal, heading, self._budget, self._cost, costs,
+                          ctx.last_visit_s, allowed, eligible, denominator, self._claimed, self.slack)
         ids = ctx.target_ids
-        goals[uav] = ids[g]
+        self.goals[uav] = ids[int(self._goal[u])]
+        self.budget_m[uav] = float(self._budget[u])
         return ids[step]
+
+    def to_arrays(self, ctx: PatrolContext) -> HpccArrays | None:
+        """The state as arrays for the compiled loop (None when a UAV may fly nowhere from some target:
+        the plain loop then raises where it happens); :meth:`from_arrays` takes it back."""
+        self._sync(ctx)
+        if self._stack is None:
+            rows = []
+            try:
+                for uav in ctx.uav_ids:
+                    for i, at in enumerate(ctx.target_ids):
+                        row = self._rows.get((uav, i))
+                        if row is None:
+                            row = self._rows[(uav, i)] = self._masks(uav, at, i, ctx)
+                        rows.append(row)
+            except ValueError:
+                return None
+            n, m = len(ctx.uav_ids), len(ctx.target_ids)
+            costs, allowed, eligible, denominator = (np.ascontiguousarray(np.stack(x).reshape(n, m, m))
+                                                     for x in zip(*rows, strict=True))
+            self._stack = HpccArrays(self._goal, self._budget, self._cost, costs, allowed, eligible, denominator,
+                                     float(self.slack))
+        return self._stack
+
+    def from_arrays(self, arrays: HpccArrays) -> None:
+        """Take back the goals and budgets the compiled loop changed in place."""
+        assert self._ctx is not None
+        ids = self._ctx.target_ids
+        for u, uav in enumerate(self._ctx.uav_ids):
+            g = int(arrays.goal[u])
+            if g >= 0:
+                self.goals[uav] = ids[g]
+                self.budget_m[uav] = float(arrays.budget_m[u])
 
     def _masks(self, uav: str, at: str | None, i: int,
                ctx: PatrolContext) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:

@@ -16,12 +16,12 @@ import math
 import numba
 import numpy as np
 
-__all__ = ["decide"]
+__all__ = ["decide", "step"]
 
 
 @numba.njit(cache=True, nogil=True)
 def decide(cost_m: np.ndarray, costs: np.ndarray, last_visit_s: np.ndarray, time_s: float, allowed: np.ndarray,
-           eligible: np.ndarray, denominator: np.ndarray, claimed: bytearray, goal: int, at: int,
+           eligible: np.ndarray, denominator: np.ndarray, claimed: np.ndarray, goal: int, at: int,
            budget_m: float, slack: float) -> tuple[int, int, float]:
     """(goal, next stop, budget left after flying to it) for a UAV at target ``at`` (-1: elsewhere).
 
@@ -78,3 +78,26 @@ def decide(cost_m: np.ndarray, costs: np.ndarray, last_visit_s: np.ndarray, time
                 if step < 0 or via < best_i or (via == best_i and costs[j] < best_c):
                     step, best_i, best_c = j, via, costs[j]
     return goal, step, budget_m - costs[step]
+
+
+@numba.njit(cache=True, nogil=True)
+def step(u: int, at: int, time_s: float, goal: np.ndarray, heading: np.ndarray, budget_m: np.ndarray,
+         cost_m: np.ndarray, costs: np.ndarray, last_visit_s: np.ndarray, allowed: np.ndarray, eligible: np.ndarray,
+         denominator: np.ndarray, claimed: np.ndarray, slack: float) -> int:
+    """UAV ``u``'s decision at target ``at`` (-1: elsewhere): the next stop's index. ``goal`` and ``budget_m`` (per
+    UAV, -1: no goal) are updated in place; ``heading`` (per UAV, -1: none) is where each UAV flies, and the
+    others' goals and headings are what :func:`decide` reads as claimed (``claimed``: a scratch row). The one
+    decision step both :meth:`~colmas_app.policies.baselines.HpccPolicy.choose` and the engine's compiled loop
+    (:func:`colmas_app.engine.fast_kernel.run_hpcc`) call."""
+    claimed[:] = 0
+    for v in range(goal.shape[0]):
+        if v != u:
+            if goal[v] >= 0:
+                claimed[goal[v]] = 1
+            if heading[v] >= 0:
+                claimed[heading[v]] = 1
+    g, nxt, left = decide(cost_m, costs, last_visit_s, time_s, allowed, eligible, denominator, claimed, goal[u], at,
+                          budget_m[u], slack)
+    goal[u] = g
+    budget_m[u] = left
+    return nxt
