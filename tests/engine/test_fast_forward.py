@@ -18,6 +18,7 @@ from colmas_app.evaluation.idleness import idleness_series
 from colmas_app.graphs import build_graph
 from colmas_app.graphs.space import graph_settings, graph_space
 from colmas_app.policies import exploration
+from colmas_app.policies.baselines import HpccPolicy
 from colmas_app.policies.qlearning import QLearningPolicy
 from colmas_app.policies.registry import make_policy
 from colmas_app.world.load import open_scenario
@@ -49,9 +50,10 @@ def learner_state(pol: QLearningPolicy, e: Engine) -> Any:
 
 def state_of(e: Engine) -> dict[str, Any]:
     """Everything a run leaves behind, read through public API only: visits, the ledger's figures (summary
-    with per-target and per-UAV statistics, I(t) and ∫I dt at the visits), tracker, learner, engine."""
+    with per-target and per-UAV statistics, I(t) and ∫I dt at the visits), tracker, learner (hpcc: its goals
+    and budgets), engine."""
     led, tracker, pol = e.ledger, e.tracker, e.policy
-    assert isinstance(pol, QLearningPolicy)
+    assert isinstance(pol, QLearningPolicy | HpccPolicy)
     tracks = {u: (list(t.history), t.decisions, t.checked_at, t.current, t.since, t.fallback_at, t.fallback)
               for u, t in tracker.tracks.items()}
     legs = {u: (leg.target, leg.depart_s, leg.arrive_s, leg.seq, leg.min_s, leg.path.length_m, tuple(leg.goal_xy))
@@ -63,7 +65,7 @@ def state_of(e: Engine) -> dict[str, Any]:
                    idleness_series(led, np.array([v.time_s for v in e.visits], dtype=float)).tolist(),
                    [led.integral(v.time_s) for v in list(e.visits)[::7]]),
         "tracker": (list(tracker.tracks), tracks),
-        "learner": learner_state(pol, e),
+        "learner": learner_state(pol, e) if isinstance(pol, QLearningPolicy) else (pol.goals, pol.budget_m),
         "engine": (e.time_s, e.decisions, e.distance_m, e.danger_crossings, e.last_target, sorted(e.heap), legs),
         "context": (e.ctx.time_s, e.ctx.idleness_integral, e.ctx.last_visit_s.tolist(), e.ctx.heading),
         "rewards": (e.reward_state.seen, e.reward_state.mine, e.reward_state.came_from, e.reward_state.integral_at),

@@ -1,10 +1,14 @@
 """The compiled ``hpcc`` makes exactly the plain reading's decisions (``hpcc_reference.py``): whole runs are
 replayed with both on point sets, constraints, the other distance power, and shipped scenarios with
-obstacles, clusters, moving targets and a zone that appears mid-run (a world change)."""
+obstacles, clusters, moving targets and a zone that appears mid-run (a world change). And the engine's
+compiled loop driving hpcc (``fast_kernel.run_hpcc``) leaves exactly the plain loop's visits and state, on
+generated layouts with danger zones and constraints, through a timed event and a live edit."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -12,9 +16,12 @@ import numpy as np
 import pytest
 
 from colmas_app.engine.engine import Engine, Visit
-from colmas_app.engine.space import Space
+from colmas_app.engine.space import EngineSettings, Space
 from colmas_app.policies.baselines import HpccPolicy
-from colmas_app.world.load import open_scenario
+from colmas_app.preferences.layouts import random_layout
+from colmas_app.scenario.model import Constraint, Scenario
+from colmas_app.world.load import build_world, open_scenario
+from tests.engine.test_fast_forward import state_of
 from tests.policies.hpcc_reference import ReferenceHpccPolicy
 from tests.policies.test_baselines import HEX, HEX_CONSTRAINTS, euclidean_space
 
@@ -77,3 +84,74 @@ def test_nothing_allowed_is_a_clear_error() -> None:
     policy.world_changed(ctx)
     with pytest.raises(ValueError, match="u-1 may not fly to any target from t0"):
         policy.choose("u-1", "t0", ctx)
+
+
+def constrained(seed: int) -> Scenario:
+    """A generated layout with danger zones, a forbidden target, forbidden links and desired paths."""
+    base = random_layout(seed, targets=24, uavs=4, danger_zones=3)
+    t = [x.id for x in base.targets]
+    u = [x.id for x in base.uavs]
+    return dataclasses.replace(base, constraints=(
+        Constraint("c-1", "no_flight_target", u[0], target=t[3]),
+        Constraint("c-2", "no_flight_path", u[1], from_target=t[0], to_target=t[1]),
+        Constraint("c-3", "no_flight_path", u[1], from_target=t[2], to_target=t[5]),
+        Constraint("c-4", "desired_path", u[2], from_target=t[1], to_target=t[4]),
+        Constraint("c-5", "desired_path", u[2], from_target=t[1], to_target=t[7]),
+    ))
+
+
+def compiled_and_plain(scenario: Callable[[], tuple[Scenario, Space]], horizon_s: float, *, steps: int = 2,
+                       fast: bool | str = True, edit: Callable[[Engine], None] | None = None) -> tuple[Engine, Engine]:
+    """The plain loop's and the compiled path's engine (hpcc) after ``steps`` runs to ``horizon_s`` (``edit``
+    applied after the first)."""
+    pair = []
+    for flag in (False, fast):
+        scn, world = scenario()
+        e = Engine(world, HpccPolicy(), settings=EngineSettings.from_scenario(scn))
+        e.fast_forward = flag  # type: ignore[assignment]
+        for k in range(1, steps + 1):
+            e.run(horizon_s * k / steps)
+            if k == 1 and edit is not None:
+                edit(e)
+        pair.append(e)
+    return pair[0], pair[1]
+
+
+def generated(seed: int, constraints: bool = False) -> Callable[[], tuple[Scenario, Space]]:
+    def make() -> tuple[Scenario, Space]:
+        scn = constrained(seed) if constraints else random_layout(seed, targets=30, uavs=5, danger_zones=2)
+        return scn, build_world(scn)
+    return make
+
+
+def shipped(name: str) -> Callable[[], tuple[Scenario, Space]]:
+    return lambda: open_scenario(SCENARIOS / f"{name}.geojson")  # type: ignore[return-value]
+
+
+@pytest.mark.parametrize(("make", "horizon_s"), [
+    (generated(5), 60_000.0),
+    (generated(11), 40_000.0),
+    (generated(7, constraints=True), 60_000.0),
+    (shipped("exp4_3uavs_10targets_obstacles"), 60_000.0),
+    (shipped("paper_25targets_5uavs"), 60_000.0),
+    (shipped("exp3_zone_appears"), 1.6e5),  # a timed event (a zone appears at 1e5 s): new costs mid-run
+], ids=["layout-5", "layout-11", "constraints-7", "obstacles", "paper_25x5", "timed-event"])
+def test_the_compiled_loop_drives_hpcc_with_the_plain_loops_visits_and_state(
+        make: Callable[[], tuple[Scenario, Space]], horizon_s: float) -> None:
+    plain, fast = compiled_and_plain(make, horizon_s)
+    assert plain.compiled_decisions == 0 and fast.compiled_decisions > 0.9 * fast.decisions
+    assert fast.visit_count > 300
+    assert state_of(plain) == state_of(fast)
+    if fast.settings.events:
+        assert not fast.events and fast.compiled_calls >= 2
+
+
+def test_compiled_hpcc_through_a_live_edit_and_the_auto_hand_over() -> None:
+    def drop(e: Engine) -> None:
+        assert e.space.scenario is not None
+        e.apply_scenario(e.space.scenario.without(e.space.target_ids[3]))
+
+    plain, fast = compiled_and_plain(generated(7, constraints=True), 40_000.0, edit=drop)
+    assert fast.compiled_calls >= 2 and state_of(plain) == state_of(fast)
+    plain, auto = compiled_and_plain(generated(3), 5e5, steps=1, fast="auto")  # > AUTO_FAST_AFTER decisions
+    assert 0 < auto.compiled_decisions < auto.decisions and state_of(plain) == state_of(auto)
