@@ -1,11 +1,14 @@
-"""The ``hpcc`` baseline's speed on 8 UAVs × 60 targets in 4 far clusters (``layouts.py``), before and after.
+"""The ``hpcc`` baseline's speed on 8 UAVs × 60 targets in 4 far clusters (``layouts.py``): whole runs, old and new.
 
-"Before" is the plain reading kept in ``tests/policies/hpcc_reference.py`` (masks rebuilt and filtered
-per decision, as ``HpccPolicy`` was); "after" is :class:`colmas_app.policies.baselines.HpccPolicy` (one
-compiled call per decision over rows cached per world version). Both run in this process on the same
-freshly built world, one after the other; the compiled code is warmed up first. Prints per seed the
-whole run's wall and CPU time, the policy's own CPU time (inside ``choose``, per decision), the ratios, and
-whether both runs made the same visits at the same times.
+Three runs per seed, in this process on the same freshly built world, one after the other (compiled code warmed
+up first): ``reference`` is the plain reading kept in ``tests/policies/hpcc_reference.py`` (masks rebuilt and
+filtered per decision, as ``HpccPolicy`` was) on the engine's plain loop; ``plain`` is
+:class:`colmas_app.policies.baselines.HpccPolicy` (one compiled call per decision) on the plain loop
+(``fast_forward=False``); ``compiled`` is the same policy as a user runs it (the engine's default
+``fast_forward="auto"``: the compiled loop ``fast_kernel.run_hpcc`` calls the policy's decision step). Prints
+per seed each run's wall and CPU time (engine construction and run), decisions (and how many the compiled
+loop made), the policy's own time per decision on the plain runs (inside ``choose``), the whole-run ratios
+against the reference, and whether all three made the same visits at the same times.
 
     python benchmarks/bench_hpcc.py [--seeds 1] [--horizon 200000]
 """
@@ -51,11 +54,12 @@ class Timed:
         return str(out)
 
 
-def run(policy: Any, seed: int, horizon_s: float) -> tuple[float, float, Timed, Engine]:
+def run(policy: Any, seed: int, horizon_s: float, fast: bool | str) -> tuple[float, float, Timed | None, Engine]:
     world = build_world(layout("clusters", seed, horizon_s=horizon_s), default_terrain(), check=False)
-    timed = Timed(policy)
+    timed = Timed(policy) if fast is False else None  # the wrapper hides the compiled path's array form
     wall, cpu = time.perf_counter(), time.process_time()
-    engine = Engine(world, timed, settings=EngineSettings.for_space(world), seed=seed)
+    engine = Engine(world, timed or policy, settings=EngineSettings.for_space(world), seed=seed)
+    engine.fast_forward = fast  # type: ignore[assignment]
     engine.run(horizon_s)
     return time.perf_counter() - wall, time.process_time() - cpu, timed, engine
 
@@ -65,18 +69,22 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, default=1, help="layouts 1..N (clusters, 8 UAVs, 60 targets)")
     parser.add_argument("--horizon", type=float, default=200_000.0, help="simulated seconds (default horizon)")
     args = parser.parse_args()
-    run(HpccPolicy(), 1, 2_000.0)  # compile (or load the cached machine code) before timing
-    print(f"{'seed':>4} {'version':<10} {'wall s':>7} {'cpu s':>7} {'decisions':>9} {'choose µs':>9}  same visits")
+    run(HpccPolicy(), 1, 2_000.0, True)  # compile (or load the cached machine code) before timing
+    print(f"{'seed':>4} {'version':<10} {'wall s':>7} {'cpu s':>7} {'decisions':>9} {'compiled':>9} {'choose µs':>9}"
+          "  same visits")
     for seed in range(1, args.seeds + 1):
-        results = {name: run(policy, seed, args.horizon)
-                   for name, policy in (("before", ReferenceHpccPolicy()), ("after", HpccPolicy()))}
-        same = results["before"][3].visits == results["after"][3].visits
+        results = {name: run(policy, seed, args.horizon, fast) for name, policy, fast in (
+            ("reference", ReferenceHpccPolicy(), False), ("plain", HpccPolicy(), False),
+            ("compiled", HpccPolicy(), "auto"))}
+        same = results["reference"][3].visits == results["plain"][3].visits == results["compiled"][3].visits
         for name, (wall, cpu, timed, engine) in results.items():
-            per = 1e6 * timed.choose_s / max(engine.decisions, 1)
-            print(f"{seed:>4} {name:<10} {wall:>7.2f} {cpu:>7.2f} {engine.decisions:>9} {per:>9.1f}  {same}")
-        (bw, bc, bt, _), (aw, ac, at, _) = results["before"], results["after"]
-        print(f"{seed:>4} {'ratio':<10} {bw / aw:>7.2f} {bc / ac:>7.2f} {'':>9} {bt.choose_s / at.choose_s:>9.2f}"
-              "  (before ÷ after)")
+            per = f"{1e6 * timed.choose_s / max(engine.decisions, 1):9.1f}" if timed is not None else f"{'':>9}"
+            print(f"{seed:>4} {name:<10} {wall:>7.2f} {cpu:>7.2f} {engine.decisions:>9} {engine.compiled_decisions:>9}"
+                  f" {per}  {same}")
+        bw, bc = results["reference"][:2]
+        for name in ("plain", "compiled"):
+            w, c = results[name][:2]
+            print(f"{seed:>4} {'ratio':<10} {bw / w:>7.2f} {bc / c:>7.2f}  (reference ÷ {name}, whole run)")
 
 
 if __name__ == "__main__":

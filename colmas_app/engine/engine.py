@@ -88,7 +88,8 @@ class Engine:
         """Verify every choice against the constraints (tests; costs a numpy pass per decision)."""
         self.fast_forward: bool | Literal["auto"] = "auto"
         """Let :meth:`run` do static stretches in compiled batches when numba and the policy allow (same visits):
-        True always, False never, ``"auto"`` once :data:`AUTO_FAST_AFTER` decisions are made."""
+        True always, False never, ``"auto"`` once :data:`AUTO_FAST_AFTER` decisions are made (at once for a policy
+        whose decisions are compiled already, ``policy.compiled``: hpcc)."""
         self.seed = space.seed if seed is None else int(seed)
         self.reset(advance=False)
 
@@ -327,10 +328,12 @@ class Engine:
     def _run_events(self, t_end: float) -> Loop:
         switch_at = None
         if self._batch:  # the loop below finishes what the compiled path leaves
-            if self.fast_forward is True or self.decisions >= AUTO_FAST_AFTER:
+            # a policy whose own decisions are compiled has loaded numba already: no reason to wait
+            after = 0 if getattr(self.policy, "compiled", False) else AUTO_FAST_AFTER
+            if self.fast_forward is True or self.decisions >= after:
                 self._fast_advance(t_end)
             else:
-                switch_at = AUTO_FAST_AFTER
+                switch_at = after
         while self.heap and self.heap[0][0] <= min(t_end, self._until_s):
             if self.passes and self.passes[0][0] <= self.heap[0][0]:
                 self._pass()

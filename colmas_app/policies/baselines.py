@@ -187,6 +187,10 @@ class HpccPolicy:
     """
 
     name = "hpcc"
+    compiled = True
+    """Its decisions are compiled (numba is loaded at :meth:`reset`), so the engine's ``fast_forward="auto"``
+    need not wait :data:`~colmas_app.engine.engine.AUTO_FAST_AFTER` decisions (the numba import it saves short
+    runs is paid already)."""
 
     def __init__(self, *, distance_power: float = 1.0, slack: float = 0.5) -> None:
         self.distance_power = distance_power

@@ -146,12 +146,12 @@ def test_the_compiled_loop_drives_hpcc_with_the_plain_loops_visits_and_state(
         assert not fast.events and fast.compiled_calls >= 2
 
 
-def test_compiled_hpcc_through_a_live_edit_and_the_auto_hand_over() -> None:
+def test_compiled_hpcc_through_a_live_edit_and_from_the_start_in_auto_mode() -> None:
     def drop(e: Engine) -> None:
         assert e.space.scenario is not None
         e.apply_scenario(e.space.scenario.without(e.space.target_ids[3]))
 
     plain, fast = compiled_and_plain(generated(7, constraints=True), 40_000.0, edit=drop)
     assert fast.compiled_calls >= 2 and state_of(plain) == state_of(fast)
-    plain, auto = compiled_and_plain(generated(3), 5e5, steps=1, fast="auto")  # > AUTO_FAST_AFTER decisions
-    assert 0 < auto.compiled_decisions < auto.decisions and state_of(plain) == state_of(auto)
+    plain, auto = compiled_and_plain(generated(3), 6e4, steps=1, fast="auto")  # hpcc: compiled from the start
+    assert auto.compiled_decisions > 0.9 * auto.decisions and state_of(plain) == state_of(auto)
