@@ -5,8 +5,10 @@ While nothing moves, no timed event falls inside the stretch and the policy give
 (arrival → ledger visit → pattern record → learner decision → next leg) runs compiled
 (:mod:`colmas_app.engine.fast_kernel`, a driver over the same step functions the plain loop calls) on
 arrays: per-UAV target-to-target leg times, lengths and danger-zone crossings of the cached paths, the
-learner's arrays, last-visit times and each UAV's current leg. Afterwards the Python objects get the
-results through their public state: the ledger's :meth:`~colmas_app.evaluation.idleness.IdlenessLedger.extend_visits`,
+learner's arrays, last-visit times and each UAV's current leg. The ``hpcc`` baseline runs the same way
+(:meth:`colmas_app.policies.baselines.HpccPolicy.to_arrays`; ``fast_kernel.run_hpcc`` calls the policy's own
+compiled step, and plans each UAV's leg between two targets when it first chooses it). Afterwards the Python
+objects get the results through their public state: the ledger's :meth:`~colmas_app.evaluation.idleness.IdlenessLedger.extend_visits`,
 the tracker's and the learner's ``from_arrays``, the explorers' positions in their blocks, distances,
 crossings, ``engine.visits``, legs and the heap. The steps being the same functions, both paths give the
 same visits bit for bit (tests/engine/test_fast_forward.py).

@@ -45,6 +45,7 @@ from colmas_app.policies.tour_baselines import CyclicPolicy, PartitionPolicy
 
 __all__ = [
     "CyclicPolicy",
+    "HPCC_MAX_PAIRS",
     "HpccArrays",
     "HpccPolicy",
     "NearestPolicy",
@@ -153,6 +154,11 @@ class ReactivePolicy:
             cand, _ = _allowed(ctx, uav, at)
         last = np.array([own.get(t, self.appeared_s.get(t, 0.0)) for t in ctx.target_ids])
         return ctx.target_ids[_best(cand, last, costs)]
+
+
+HPCC_MAX_PAIRS = 1 << 21
+"""The compiled loop keeps (UAV, target, target) arrays for hpcc (rows and legs, ~60 bytes an entry): beyond this
+many entries (e.g. 10 UAVs x 500 targets) the plain loop runs instead."""
 
 
 @dataclass
@@ -264,6 +270,9 @@ class HpccPolicy:
         """The state as arrays for the compiled loop (None when a UAV may fly nowhere from some target:
         the plain loop then raises where it happens); :meth:`from_arrays` takes it back."""
         self._sync(ctx)
+        n, m = len(ctx.uav_ids), len(ctx.target_ids)
+        if n * m * m > HPCC_MAX_PAIRS:
+            return None
         if self._stack is None:
             rows = []
             try:
@@ -275,7 +284,6 @@ class HpccPolicy:
                         rows.append(row)
             except ValueError:
                 return None
-            n, m = len(ctx.uav_ids), len(ctx.target_ids)
             costs, allowed, eligible, denominator = (np.ascontiguousarray(np.stack(x).reshape(n, m, m))
                                                      for x in zip(*rows, strict=True))
             self._stack = HpccArrays(self._goal, self._budget, self._cost, costs, allowed, eligible, denominator,

@@ -17,6 +17,7 @@ import pytest
 
 from colmas_app.engine.engine import Engine, Visit
 from colmas_app.engine.space import EngineSettings, Space
+from colmas_app.policies import baselines
 from colmas_app.policies.baselines import HpccPolicy
 from colmas_app.preferences.layouts import random_layout
 from colmas_app.scenario.model import Constraint, Scenario
@@ -155,3 +156,10 @@ def test_compiled_hpcc_through_a_live_edit_and_from_the_start_in_auto_mode() -> 
     assert fast.compiled_calls >= 2 and state_of(plain) == state_of(fast)
     plain, auto = compiled_and_plain(generated(3), 6e4, steps=1, fast="auto")  # hpcc: compiled from the start
     assert auto.compiled_decisions > 0.9 * auto.decisions and state_of(plain) == state_of(auto)
+
+
+def test_too_many_pairs_for_the_compiled_loop_stay_on_the_plain_loop(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(baselines, "HPCC_MAX_PAIRS", 5 * 30 * 30 - 1)  # this layout's U·M·M is one more
+    plain, fast = compiled_and_plain(generated(5), 20_000.0, steps=1)
+    assert fast.compiled_decisions == 0 and fast.visit_count > 300
+    assert state_of(plain) == state_of(fast)
