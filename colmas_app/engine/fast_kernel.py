@@ -120,12 +120,13 @@ def _choose(u: int, i: int, t: float, integral: float, heads: np.ndarray, design
 
 
 @_jit
-def _scratch(window: int, symbols: int) -> tuple[np.ndarray, ...]:
-    """Work rows of the pattern search (:func:`~colmas_app.evaluation.patterns.periodic_cycle`)."""
-    return (np.empty(window, dtype=np.int64), np.full(symbols, -1, dtype=np.int64), np.empty(window, dtype=np.int64),
-            np.empty(window, dtype=np.int64), np.zeros(window * window + 1, dtype=np.int64),
-            np.empty(window, dtype=np.int64), np.empty(window, dtype=np.int64), np.empty(window, dtype=np.int64),
-            np.empty(window, dtype=np.int64))
+def _scratch(window: int, symbols: int) -> np.ndarray:
+    """Work rows of the pattern search (:func:`~colmas_app.evaluation.patterns.periodic_cycle`) as one array (one
+    argument: a tuple of arrays handed through the loop costs reference counting at every arrival), made once
+    per call; the search leaves them as it found them."""
+    work = np.zeros((9, max(window * window + 1, symbols, window)), dtype=np.int64)
+    work[1, :symbols] = -1
+    return work
 
 
 @_inline
@@ -140,11 +141,14 @@ def _next_uav(cur_f: np.ndarray, cur_i: np.ndarray) -> int:
 
 @_jit
 def _check(u: int, hist: np.ndarray, tint: np.ndarray, cyc: np.ndarray, sup: np.ndarray, rank: np.ndarray,
-           min_repeats: int, threshold: float, scratch: tuple[np.ndarray, ...]) -> None:
-    """``PatternTracker``'s periodic check of UAV u's history (every ``check_every`` records); ``scratch``: the
-    work rows of :func:`_scratch`."""
+           min_repeats: int, threshold: float, work: np.ndarray) -> None:
+    """``PatternTracker``'s periodic check of UAV u's history (every ``check_every`` records); ``work``: the rows
+    :func:`_scratch` made."""
     window = hist.shape[1]
-    recent, code_of, syms, codes, cnt, best, modes, walk, found = scratch
+    recent, code_of, syms, codes, best, modes, walk, found = (work[0, :window], work[1, :rank.shape[0]],
+                                                              work[2, :window], work[3, :window], work[5, :window],
+                                                              work[6, :window], work[7, :window], work[8, :window])
+    cnt = work[4, :window * window + 1]
     length, head = tint[u, 0], tint[u, 5]
     for x in range(length):
         recent[x] = hist[u, (head + x) % window]
@@ -168,13 +172,13 @@ def _check(u: int, hist: np.ndarray, tint: np.ndarray, cyc: np.ndarray, sup: np.
 @_inline
 def _arrive(u: int, i: int, t: float, done: int, cur_f: np.ndarray, cur_i: np.ndarray, dist: np.ndarray,
             danger: np.ndarray, fstate: np.ndarray, led_last: np.ndarray, ctx_last: np.ndarray, hist: np.ndarray,
-            tint: np.ndarray, cyc: np.ndarray, sup: np.ndarray, rank: np.ndarray, tparams: np.ndarray,
-            threshold: float, out_t: np.ndarray, out_f: np.ndarray, out_i: np.ndarray,
-            scratch: tuple[np.ndarray, ...]) -> float:
+            tint: np.ndarray, cyc: np.ndarray, sup: np.ndarray, rank: np.ndarray, check_every: int,
+            min_repeats: int, threshold: float, out_t: np.ndarray, out_f: np.ndarray, out_i: np.ndarray,
+            work: np.ndarray) -> float:
     """UAV u reaches target i at t (visit number ``done``): ``Engine._close_leg``, ``IdlenessLedger.visit``,
-    ``PatternTracker.record`` and its periodic check (``tparams``: check every, -, minimum repeats); returns the
-    idleness integral at t (the context's). At most 30 arguments: more are passed as a tuple, which numba does
-    not inline."""
+    ``PatternTracker.record`` and its periodic check ; returns the
+    idleness integral at t (the context's). At most 30 arguments: Python passes more as a tuple, which numba
+    does not inline."""
     window = hist.shape[1]
     # Engine._close_leg (t is the leg's arrival time, so the whole path counts for the zones)
     dist[u] += flown_along(cur_f[u, 1], cur_f[u, 3], cur_f[u, 2], t)
@@ -200,8 +204,8 @@ def _arrive(u: int, i: int, t: float, done: int, cur_f: np.ndarray, cur_i: np.nd
         hist[u, head] = i
         tint[u, 5] = (head + 1) % window
     tint[u, 1] += 1
-    if tint[u, 1] % tparams[0] == 0:
-        _check(u, hist, tint, cyc, sup, rank, tparams[2], threshold, scratch)
+    if tint[u, 1] % check_every == 0:
+        _check(u, hist, tint, cyc, sup, rank, min_repeats, threshold, work)
     # Engine._decide: the context's integral synced to t
     integral = running_integral(fstate[0], fstate[1], fstate[2], fstate[3], t)
     fstate[4] = integral
@@ -248,7 +252,8 @@ def run_kernel(t_end: float, n_max: int, done: int, cur_tgt: np.ndarray, cur_f: 
     busy = np.zeros(k_max, dtype=np.bool_)
     prior = np.empty(k_max)
     total = np.empty(k_max)
-    scratch = _scratch(hist.shape[1], rank.shape[0])
+    check_every, min_repeats = tparams[0], tparams[2]
+    work = _scratch(hist.shape[1], rank.shape[0])
     heads = np.zeros(last.shape[0], dtype=np.int64)
     for v in range(n_uav):
         heads[cur_tgt[v]] += 1
@@ -263,7 +268,7 @@ def run_kernel(t_end: float, n_max: int, done: int, cur_tgt: np.ndarray, cur_f: 
         if rule != GREEDY and ncand[u, i] > 1 and upos[u] + 2 > ulen[u]:
             return done, 2, u
         integral = _arrive(u, i, t, done, cur_f, cur_i, dist, danger, fstate, led_last, ctx_last, hist, tint, cyc,
-                           sup, rank, tparams, threshold, out_t, out_f, out_i, scratch)
+                           sup, rank, check_every, min_repeats, threshold, out_t, out_f, out_i, work)
         # Engine._decide → policy.choose
         a = _choose(u, i, t, integral, heads, design, rule, params, ncand, cand, travel, legs_s, q, has_q,
                     new_q, counts, mine, last, prev, prev_f, explore, ubuf, upos, w, busy, prior, total)
@@ -291,7 +296,8 @@ def run_hpcc(t_end: float, n_max: int, done: int, cur_tgt: np.ndarray, cur_f: np
     which first flies that leg. The reward book (``seen``, ``mine``, ``came_from``) is kept as
     ``RewardBook.decide`` keeps it; the reward's value is not needed (hpcc does not learn, the rewards are
     pure functions)."""
-    scratch = _scratch(hist.shape[1], rank.shape[0])
+    check_every, min_repeats = tparams[0], tparams[2]
+    work = _scratch(hist.shape[1], rank.shape[0])
     if istate[1] >= 0:  # the leg chosen before the last return
         u, i, j = istate[1], istate[2], istate[3]
         _fly(u, i, j, j, cur_f[u, 0], cur_tgt, cur_f, cur_i, istate, ptime, plen, pdanger, min_leg_s)
@@ -305,7 +311,7 @@ def run_hpcc(t_end: float, n_max: int, done: int, cur_tgt: np.ndarray, cur_f: np
             return done, 1, -1
         i = cur_tgt[u]
         _arrive(u, i, t, done, cur_f, cur_i, dist, danger, fstate, led_last, ctx_last, hist, tint, cyc, sup, rank,
-                tparams, threshold, out_t, out_f, out_i, scratch)
+                check_every, min_repeats, threshold, out_t, out_f, out_i, work)
         # RewardBook.decide, then Engine._decide → HpccPolicy.choose
         arrival(seen, mine[u], i, t)
         came_from[u] = i
