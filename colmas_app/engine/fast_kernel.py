@@ -10,8 +10,10 @@ ledger's :func:`~colmas_app.evaluation.idleness.advance_running`, ``visit_value`
 :func:`~colmas_app.policies.exploration.select_action` and ``decayed``; the legs'
 :func:`~colmas_app.engine.legs.flown_along` and ``arrival_s``. What is left here is the driver: the
 order of arrivals, the arrays the steps read and write, and the next leg from the cached per-pair leg
-times (``Engine._fly`` on arrays). This module is imported only when the compiled path switches on,
-so numba is too.
+times (``Engine._fly`` on arrays), written once (:func:`_arrive`, :func:`_fly`) for the two drivers:
+:func:`run_kernel` (the Q-learner decides) and :func:`run_hpcc` (the ``hpcc`` baseline decides with its own
+compiled step, :func:`colmas_app.policies.hpcc_kernel.step`, the one ``HpccPolicy.choose`` calls). This module
+is imported only when the compiled path switches on, so numba is too.
 
 State lives in arrays the caller keeps between calls, so a call may stop early (chunk full, or a UAV
 needs more exploration draws: status 2) and be resumed. Without numba the functions stay plain Python
