@@ -45,6 +45,8 @@ import numpy as np
 
 from colmas_app.policies.base import PatrolContext
 from colmas_app.policies.exploration import Explorer
+from colmas_app.policies.qlearning import BUSY_PENALTY, COLMAS_TEMPERATURE_UNIT, shared_tour
+from colmas_app.policies.scales import TERRITORY_WEIGHT, TRAVEL_WEIGHT, reward_scales
 from colmas_app.policies.team_plans import TeamPlan
 from colmas_app.policies.team_policy import Priority, TeamPolicy
 from colmas_app.scenario.model import LearningSettings
@@ -67,6 +69,10 @@ class _Agent:
     explorer: Explorer
     q: dict[tuple[str, str], float] = field(default_factory=dict)
     prev: tuple[str, str] | None = None
+    prev_h: float = 0.0
+    """The idleness prior h of the last decision's action (the TD error is taken on h + Q̃)."""
+    mine: dict[str, float] = field(default_factory=dict)
+    """When this UAV last visited each target [s] (its territory, for h)."""
 
 
 class PlanLearner(TeamPolicy):
@@ -74,13 +80,18 @@ class PlanLearner(TeamPolicy):
 
     def __init__(self, settings: LearningSettings | None = None, priority: Priority | None = None, *,
                  plan_source: PlanSource | None = None, prior_weight: float = PRIOR_WEIGHT,
-                 learn: bool = True, reheat: float = 0.3) -> None:
+                 learn: bool = True, update: bool = True, reheat: float = 0.3) -> None:
         self.settings = settings if settings is not None else LearningSettings()
         super().__init__(self.settings.objective, priority)
         self.name = "qlearning-planned"
         self.plan_source = plan_source
         self.prior_weight = float(prior_weight)
         self.learn = learn
+        self.update = update
+        """False: Q̃ stays 0 (the ablation's "h, Q̃ frozen" arm: what the learning itself adds)."""
+        self._scale_version = -1
+        self._inv_scale = 1.0
+        self._kappa = 0.0
         self.reheat = reheat
         """On a world change each explorer goes back to at least this fraction of its start level."""
         self.agents: dict[str, _Agent] = {}
@@ -112,8 +123,6 @@ class PlanLearner(TeamPolicy):
 
     def _plan(self, ctx: PatrolContext, *, keep: bool) -> None:
         if not self.planned:
-            from colmas_app.policies.qlearning import shared_tour
-
             tour = shared_tour(np.asarray(ctx.cost_m, dtype=float))
             self._tour_next = {a: b for a, b in zip(tour, tour[1:] + tour[:1], strict=True)}
             self.plan = TeamPlan(())
@@ -139,35 +148,62 @@ class PlanLearner(TeamPolicy):
             if i is None or at is None:
                 agent.prev = None
                 return plan_id
-            cands, bonus = self._plan_actions(uav, at, plan_id, ctx)
+            cands, bonus, open_set = self._plan_actions(uav, at, plan_id, ctx)
         else:
             if i is None or at is None:
                 agent.prev = None
                 return ctx.target_ids[self._most_idle_near(uav, None, ctx)]
-            plan_id, bonus = "", 0.0
+            plan_id, bonus, open_set = "", 0.0, True
             cands = self._free_actions(uav, at, i, ctx)
         q = agent.q
         learned = [q.get((at, c), 0.0) for c in cands]
-        values = [v + bonus if c == plan_id else v for c, v in zip(cands, learned, strict=True)]
+        h = self._idleness_prior(uav, agent, cands, at, ctx) if open_set else [0.0] * len(cands)
+        agent.mine[at] = ctx.time_s
+        totals = [hv + v for hv, v in zip(h, learned, strict=True)]
+        heads = {t for u, t in ctx.heading.items() if u != uav and t is not None} if open_set else set()
+        values = [v + bonus if c == plan_id else v - BUSY_PENALTY if c in heads else v
+                  for c, v in zip(cands, totals, strict=True)]
+        if open_set:  # the idleness prior's values count in tenths of a typical reward, as colmas' do
+            values = [v / COLMAS_TEMPERATURE_UNIT for v in values]
         a = agent.explorer.select(values) if self.learn else 0
         choice = cands[a]
         r = ctx.rewards.get(uav)
-        if self.learn and agent.prev is not None and r is not None:
+        if self.learn and self.update and agent.prev is not None and r is not None:
             old = q.get(agent.prev, 0.0)
-            q[agent.prev] = old + self.settings.alpha * (r + self.settings.gamma * learned[a] - old)
+            q[agent.prev] = old + self.settings.alpha * (r + self.settings.gamma * totals[a] - agent.prev_h - old)
         agent.prev = (at, choice)
+        agent.prev_h = h[a]
         if self.planned and choice != plan_id:
             self.skips_s.append(ctx.time_s)
             ctx.hold_s.pop(uav, None)  # a skip leaves at once; the slot is taken again at the next stop
             self.followers[uav].expected = ctx.index[choice]  # the tour goes on from the stop reached
         return choice
 
-    def _plan_actions(self, uav: str, at: str, plan_id: str, ctx: PatrolContext) -> tuple[list[str], float]:
+    def _idleness_prior(self, uav: str, agent: _Agent, cands: list[str], at: str, ctx: PatrolContext) -> list[float]:
+        """The ``colmas`` learner's prior h = [(1 + b·own)·idle − κ·leg] / S of each candidate: what the
+        ``colmas`` reward pays for it if nobody else gets there first (b = ``TERRITORY_WEIGHT``, κ =
+        ``TRAVEL_WEIGHT``·M/n, own: this UAV made the target's last visit)."""
+        if self._scale_version != ctx.version:
+            self._scale_version = ctx.version
+            self._inv_scale = 1.0 / reward_scales(ctx)[0]
+            self._kappa = TRAVEL_WEIGHT * len(ctx.target_ids) / max(1, len(ctx.uav_ids))
+        costs = ctx.costs_from(uav, at)
+        speed = max(ctx.speed_mps.get(uav, 1.0), 1e-9)
+        out = []
+        for c in cands:
+            j = ctx.index[c]
+            seen = float(ctx.last_visit_s[j])
+            idle = ctx.time_s - seen
+            gain = (1.0 + TERRITORY_WEIGHT) * idle if agent.mine.get(c) == seen else idle
+            out.append((gain - self._kappa * float(costs[j]) / speed) * self._inv_scale)
+        return out
+
+    def _plan_actions(self, uav: str, at: str, plan_id: str, ctx: PatrolContext) -> tuple[list[str], float, bool]:
         """The plan's next stop and, where offered, the stop after it; the prior's bonus for the first."""
         g = self.group_of.get(uav)
         follower = self.followers.get(uav)
         if g is None or follower is None:
-            return [plan_id], 0.0
+            return [plan_id], 0.0, False
         group = self.plan.groups[g]
         period = group.period_s
         j = ctx.index[plan_id]
@@ -180,13 +216,18 @@ class PlanLearner(TeamPolicy):
         order = follower.tour.order
         place = follower.tour.position.get(j)
         unpaced = len(group.uavs) > 1 and (not group.paced or ctx.cost_m is not self._planned_cost)
-        if place is None or len(order) < 3 or unpaced:
-            return [plan_id], self.prior_weight * v
+        if unpaced:  # the plan's model (even spacing) fails: the open set, the k nearest beside the plan
+            free = [c for c in self._free_actions(uav, at, ctx.index[at], ctx) if c != plan_id]
+            if any(t == plan_id for u, t in ctx.heading.items() if u != uav):
+                v = 0.0  # a member heads there first: it will be found (nearly) fresh
+            return [plan_id, *free], self.prior_weight * v, True
+        if place is None or len(order) < 3:
+            return [plan_id], self.prior_weight * v, False
         skip = order[(place + 1) % len(order)]
-        free = not _constrained(ctx, uav)
-        ok = skip != ctx.index[at] and (math.isfinite(float(costs[skip])) if free
+        unconstrained = not _constrained(ctx, uav)
+        ok = skip != ctx.index[at] and (math.isfinite(float(costs[skip])) if unconstrained
                                         else bool(ctx.allowed_next(uav, at)[skip]))
-        return ([plan_id, ctx.target_ids[skip]] if ok else [plan_id]), self.prior_weight * v
+        return ([plan_id, ctx.target_ids[skip]] if ok else [plan_id]), self.prior_weight * v, False
 
     def _free_actions(self, uav: str, at: str, i: int, ctx: PatrolContext) -> list[str]:
         """Learning only: the k nearest allowed targets and the shared tour's next stop."""
