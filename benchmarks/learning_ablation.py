@@ -4,18 +4,21 @@ Arms, all :class:`colmas_app.policies.plan_learner.PlanLearner` flown through th
 ``colmas`` learner, the design the project had before, for reference):
 
 * ``prior only``     ``learn=False``: the team plan flown as ``teams`` flies it;
-* ``learning only``  ``prior_weight=0``: no plan, Q̃ over the k nearest targets and a shared tour's next stop;
-* ``both``           the default: the plan as prior, Q̃ deciding where the plan's model does not hold;
+* ``learning only``  ``prior_weight=0``: no plan, h + Q̃ over the k nearest targets and a shared tour's next stop
+  (h: the ``colmas`` idleness prior);
+* ``both``           the default: the plan as prior, Q̃ (and, for unpaced teams, h + Q̃ over the open set)
+  deciding where the plan's model does not hold;
+* ``Q̃ frozen``       ``update=False``: as ``both`` with Q̃ kept at 0, so what ``both`` gains beyond it is learned;
 * ``colmas``         the previous default learner (its own prior heuristic and Q̃, no plan).
 
 Cases: generated layouts (:mod:`layouts`, ``--seeds`` each), the shipped ``moving_targets`` scenario
-(targets move: the plan's tours go stale), classic graph maps where flying over a node is a visit
-(``--maps``, skipped when absent), and a UAV lost at ``--at`` (1 of 5 on 25 / 5): the windowed average
+(targets move: the plan's tours go stale), the classic graph maps shipped in the package where flying
+over a node is a visit (``--no-graphs`` to leave them out), and a UAV lost at ``--at`` (1 of 5 on 25 / 5): the windowed average
 idleness after it and the recovery time as :mod:`bench_dynamics` measures it. Prints each arm's
 steady-state average and worst idleness ÷ the ``prior only`` arm's, and how many times the learned part
 overrode the plan in the steady half (``skips``); then the wall time to convergence on 25 / 5 and 200 / 20.
 
-    python benchmarks/learning_ablation.py [--seeds 2] [--maps ../shared/benchmarks] [--no-graphs]
+    python benchmarks/learning_ablation.py [--seeds 2] [--no-graphs] [--cases moving_targets,mixed]
     python benchmarks/bench_learning.py --ablation      (the same)
 """
 
@@ -47,10 +50,11 @@ ARMS: dict[str, Callable[[LearningSettings], Policy]] = {
     "prior only": lambda s: PlanLearner(replace(s, learner="planned"), learn=False),
     "learning only": lambda s: PlanLearner(replace(s, learner="planned"), prior_weight=0.0),
     "both": lambda s: PlanLearner(replace(s, learner="planned")),
+    "Q̃ frozen": lambda s: PlanLearner(replace(s, learner="planned"), update=False),
     "colmas": lambda s: QLearningPolicy(replace(s, learner="colmas")),
 }
 LAYOUT_CASES = ("uniform_25x5", "clusters", "mixed", "wall")
-GRAPH_CASES = (("patrolling_sim/DIAG_floor1.graph", 2), ("simpatrol/map_a.xml", 4), ("patrolling_sim/grid.graph", 2))
+GRAPH_CASES = (("DIAG_floor1", 4), ("DIAG_floor1", 2), ("map_a", 4))
 
 
 def fly(space: Space, settings: EngineSettings, arm: str, seed: int, horizon_s: float) -> tuple[float, float, int]:
@@ -72,7 +76,8 @@ def row(name: str, runs: dict[str, list[tuple[float, float, int]]]) -> str:
     return f"| {name} | {base_avg:,.1f} | " + " | ".join(cells) + " |"
 
 
-def static_cases(seeds: int, maps: Path | None) -> list[tuple[str, list[Callable[[], tuple[Space, EngineSettings]]], float]]:
+def static_cases(seeds: int, graphs: bool) -> list[tuple[str, list[Callable[[], tuple[Space, EngineSettings]]], float]]:
+    """(name, one space maker per seed, horizon [s]) of every static case."""
     terrain = default_terrain()
     out = []
     for kind in LAYOUT_CASES:
@@ -80,19 +85,17 @@ def static_cases(seeds: int, maps: Path | None) -> list[tuple[str, list[Callable
                   for s in range(seeds)]
         out.append((kind, makers, 1e5))
     moving = ROOT / "scenarios" / "moving_targets.geojson"
-    if moving.exists():
-        sc, _ = open_scenario(moving)
-        out.append(("moving_targets", [lambda: _scenario_space(open_scenario(moving)[1])], sc.settings.simulation.horizon_s))
-    if maps is not None and maps.is_dir():
-        from colmas_app.graphs import load_graph
+    sc, _ = open_scenario(moving)
+    out.append(("moving_targets", [lambda: _scenario_space(open_scenario(moving)[1])] * seeds,
+                sc.settings.simulation.horizon_s))
+    if graphs:
+        from colmas_app.graphs.maps import load_map
         from colmas_app.graphs.space import graph_settings, graph_space
 
-        for rel, n in GRAPH_CASES:
-            if not (maps / rel).exists():
-                continue
-            graph = load_graph(maps / rel)
+        for ref, n in GRAPH_CASES:
+            graph = load_map(ref)
             gs = graph_settings(graph)
-            out.append((f"{Path(rel).stem} ×{n}", [lambda g=graph, n=n, gs=gs: (graph_space(g, n, seed=0), gs)],
+            out.append((f"{ref} ×{n}", [lambda g=graph, n=n, gs=gs: (graph_space(g, n, seed=0), gs)] * seeds,
                         gs.horizon_s))
     return out
 
@@ -160,23 +163,28 @@ def convergence(horizon_s: float) -> None:
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=2)
-    ap.add_argument("--maps", default=str(ROOT.parent / "shared" / "benchmarks"))
     ap.add_argument("--no-graphs", action="store_true")
+    ap.add_argument("--cases", default="", help="comma-separated case names to run (default: all)")
+    ap.add_argument("--no-dynamics", action="store_true", help="leave out the lost UAV and the convergence times")
     ap.add_argument("--at", type=float, default=40_000.0)
     ap.add_argument("--horizon", type=float, default=120_000.0)
     ap.add_argument("--window", type=float, default=4_000.0)
     args = ap.parse_args(argv)
     print("Each cell: steady average ÷ prior only / steady worst ÷ prior only (skips of the plan in the steady half)")
     print("| case | prior only avg [s] | " + " | ".join(ARMS) + " |\n|---|---:|" + "---:|" * len(ARMS))
-    for name, makers, horizon in static_cases(args.seeds, None if args.no_graphs else Path(args.maps)):
+    chosen = set(filter(None, args.cases.split(",")))
+    for name, makers, horizon in static_cases(args.seeds, not args.no_graphs):
+        if chosen and name not in chosen:
+            continue
         runs: dict[str, list[tuple[float, float, int]]] = {arm: [] for arm in ARMS}
         for seed, make in enumerate(makers):
             for arm in ARMS:
                 space, settings = make()
                 runs[arm].append(fly(space, settings, arm, seed, horizon))
         print(row(name, runs), flush=True)
-    lost_uav(args.seeds, args.at, args.horizon, args.window)
-    convergence(1e5)
+    if not args.no_dynamics:
+        lost_uav(args.seeds, args.at, args.horizon, args.window)
+        convergence(1e5)
 
 
 if __name__ == "__main__":

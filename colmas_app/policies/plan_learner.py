@@ -61,6 +61,11 @@ PRIOR_WEIGHT = 10.0
 :func:`colmas_app.policies.scales.reward_scales`): at 1 the start temperature's exploration and the
 rewards' spread pulled UAVs off valid plans (25 targets / 5 UAVs: 1.33 × the plan with B = 3)."""
 
+OPEN_WEIGHT = 3.0
+"""B over the open set, in the same units; h and Q̃ there are the ``colmas`` learner's values (rewards
+÷ S), so at B = 10 the plan's stop was still taken where the stale tour had made it a poor choice
+(moving_targets: 0.89 × the plan at B = 10, 0.81 at B = 3, 0.80 at B = 1 with a worse worst idleness)."""
+
 
 @dataclass(slots=True)
 class _Agent:
@@ -80,12 +85,15 @@ class PlanLearner(TeamPolicy):
 
     def __init__(self, settings: LearningSettings | None = None, priority: Priority | None = None, *,
                  plan_source: PlanSource | None = None, prior_weight: float = PRIOR_WEIGHT,
+                 open_weight: float = OPEN_WEIGHT,
                  learn: bool = True, update: bool = True, reheat: float = 0.3) -> None:
         self.settings = settings if settings is not None else LearningSettings()
         super().__init__(self.settings.objective, priority)
         self.name = "qlearning-planned"
         self.plan_source = plan_source
         self.prior_weight = float(prior_weight)
+        self.open_weight = float(open_weight) if prior_weight > 0 else 0.0
+        """B for the open set (an unpaced team's choice among the plan's next stop and the k nearest)."""
         self.learn = learn
         self.update = update
         """False: Q̃ stays 0 (the ablation's "h, Q̃ frozen" arm: what the learning itself adds)."""
@@ -220,7 +228,7 @@ class PlanLearner(TeamPolicy):
             free = [c for c in self._free_actions(uav, at, ctx.index[at], ctx) if c != plan_id]
             if any(t == plan_id for u, t in ctx.heading.items() if u != uav):
                 v = 0.0  # a member heads there first: it will be found (nearly) fresh
-            return [plan_id, *free], self.prior_weight * v, True
+            return [plan_id, *free], self.open_weight * v, True
         if place is None or len(order) < 3:
             return [plan_id], self.prior_weight * v, False
         skip = order[(place + 1) % len(order)]

@@ -128,3 +128,32 @@ def test_same_seed_same_flight() -> None:
         return out
 
     assert visits(3) == visits(3)
+
+
+def test_on_moving_targets_the_learned_part_beats_the_plan_it_starts_from() -> None:
+    # moving_targets: 2 UAVs share one tour of 6 targets, 2 of which move; the tour goes stale, the team flies
+    # unpaced and bunches up (a member heads to the stop the other is flying to). There the plan's bonus lapses
+    # and the open set (the plan's stop and the k nearest) is ranked by h + Q̃. Measured at seed 0: the plan
+    # 336.9 s, Q̃ frozen at 0 (h alone) 280.0 s, both 260.9 s: the learned Q̃ adds beyond h.
+    from pathlib import Path
+
+    from colmas_app.engine.space import EngineSettings
+    from colmas_app.world.load import open_scenario
+
+    path = Path(__file__).resolve().parents[2] / "scenarios" / "moving_targets.geojson"
+
+    def steady(**options: bool) -> tuple[float, int]:
+        scenario, space = open_scenario(path)
+        settings = EngineSettings.for_space(space)
+        learner = PlanLearner(replace(settings.learning, learner="planned"), **options)
+        engine = Engine(space, learner, settings=settings, seed=0)
+        engine.run(scenario.settings.simulation.horizon_s)
+        s = engine.ledger.summary(engine.time_s, steady_from_s=0.5 * engine.time_s).steady
+        assert s is not None
+        return s.average_idleness_s, len(learner.skips_s)
+
+    plan, plan_skips = steady(learn=False)
+    frozen, _ = steady(update=False)
+    both, skips = steady()
+    assert plan_skips == 0 and skips > 0
+    assert both < 0.85 * plan and both < 0.97 * frozen
