@@ -2,7 +2,8 @@
 
 ``uniform``  M targets and n UAVs uniform in a square;  ``clusters``  four far clusters;
 ``wall``     a row of no-flight zones with one gap between two halves;  ``mixed``  UAV speeds 15/25/40 m/s;
-``priority`` uniform targets, every fifth one of priority 5.
+``priority`` uniform targets, every fifth one of priority 5;  ``moving``  12 targets / 3 UAVs, every third
+target driving random waypoints (8 m/s, 1.5 km circle).
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ import numpy as np
 
 from colmas_app.scenario.model import (
     LearningSettings,
+    Motion,
     Scenario,
     Settings,
     SimulationSettings,
@@ -66,10 +68,15 @@ def layout(kind: str, seed: int, *, objective: str = "average", horizon_s: float
     elif kind == "priority":
         pts = rng.uniform(-half, half, (30, 2))
         speeds = [25.0] * 4
+    elif kind == "moving":
+        pts = rng.uniform(-half, half, (12, 2))
+        speeds = [25.0] * 3
     else:
         raise ValueError(f"unknown layout {kind!r}: choose one of {', '.join(LAYOUTS)}")
     starts = rng.uniform(-half, half, (len(speeds), 2))
-    targets = tuple(Target(f"t-{i + 1}", lonlat(p), priority=5.0 if kind == "priority" and i % 5 == 0 else 1.0)
+    drive = Motion("random_waypoint", speed_mps=8.0, area_radius_m=1500.0)
+    targets = tuple(Target(f"t-{i + 1}", lonlat(p), priority=5.0 if kind == "priority" and i % 5 == 0 else 1.0,
+                           motion=drive if kind == "moving" and i % 3 == 0 else Motion())
                     for i, p in enumerate(pts))
     uavs = tuple(Uav(f"u-{k + 1}", lonlat(p), speed_mps=v) for k, (p, v) in enumerate(zip(starts, speeds, strict=True)))
     settings = Settings(name=f"{kind} seed {seed}", simulation=SimulationSettings(seed=seed, horizon_s=horizon_s),
@@ -77,4 +84,4 @@ def layout(kind: str, seed: int, *, objective: str = "average", horizon_s: float
     return Scenario(settings=settings, targets=targets, uavs=uavs, zones=tuple(zones))
 
 
-LAYOUTS = ("uniform_100x10", "uniform_200x20", "clusters", "wall", "mixed", "priority", "uniform_25x5")
+LAYOUTS = ("uniform_100x10", "uniform_200x20", "clusters", "wall", "mixed", "priority", "uniform_25x5", "moving")

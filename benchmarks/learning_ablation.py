@@ -11,12 +11,13 @@ Arms, all :class:`colmas_app.policies.plan_learner.PlanLearner` flown through th
 * ``Q̃ frozen``       ``update=False``: as ``both`` with Q̃ kept at 0, so what ``both`` gains beyond it is learned;
 * ``colmas``         the previous default learner (its own prior heuristic and Q̃, no plan).
 
-Cases: generated layouts (:mod:`layouts`, ``--seeds`` each), the shipped ``moving_targets`` scenario
+Cases: generated layouts (:mod:`layouts`, ``--seeds`` each; ``moving``: targets drive random waypoints), the shipped ``moving_targets`` scenario
 (targets move: the plan's tours go stale), the classic graph maps shipped in the package where flying
-over a node is a visit (``--no-graphs`` to leave them out), and a UAV lost at ``--at`` (1 of 5 on 25 / 5): the windowed average
-idleness after it and the recovery time as :mod:`bench_dynamics` measures it. Prints each arm's
+over a node is a visit (``--no-graphs`` to leave them out), and the changes of :mod:`bench_dynamics` at ``--at`` (a UAV lost, 5 targets added, a zone appears, on
+25 / 5): the windowed average idleness at the end and the recovery time as it measures them. Prints each arm's
 steady-state average and worst idleness ÷ the ``prior only`` arm's, and how many times the learned part
-overrode the plan in the steady half (``skips``); then the wall time to convergence on 25 / 5 and 200 / 20.
+overrode the plan in the steady half (``skips``); then the changes; then the wall time to convergence on 25 / 5
+and 200 / 20.
 
     python benchmarks/learning_ablation.py [--seeds 2] [--no-graphs] [--cases moving_targets,mixed]
     python benchmarks/bench_learning.py --ablation      (the same)
@@ -53,7 +54,7 @@ ARMS: dict[str, Callable[[LearningSettings], Policy]] = {
     "Q̃ frozen": lambda s: PlanLearner(replace(s, learner="planned"), update=False),
     "colmas": lambda s: QLearningPolicy(replace(s, learner="colmas")),
 }
-LAYOUT_CASES = ("uniform_25x5", "clusters", "mixed", "wall")
+LAYOUT_CASES = ("uniform_25x5", "clusters", "mixed", "wall", "moving")
 GRAPH_CASES = (("DIAG_floor1", 4), ("DIAG_floor1", 2), ("map_a", 4))
 
 
@@ -81,9 +82,11 @@ def static_cases(seeds: int, graphs: bool) -> list[tuple[str, list[Callable[[], 
     terrain = default_terrain()
     out = []
     for kind in LAYOUT_CASES:
-        makers = [lambda k=kind, s=s: _scenario_space(build_world(layout(k, s, horizon_s=1e5), terrain, check=False))
+        horizon_s = 6e4 if kind == "moving" else 1e5  # moving targets are stepped every dt_s
+        makers = [lambda k=kind, s=s, h=horizon_s: _scenario_space(build_world(layout(k, s, horizon_s=h), terrain,
+                                                                             check=False))
                   for s in range(seeds)]
-        out.append((kind, makers, 1e5))
+        out.append((kind, makers, horizon_s))
     moving = ROOT / "scenarios" / "moving_targets.geojson"
     sc, _ = open_scenario(moving)
     out.append(("moving_targets", [lambda: _scenario_space(open_scenario(moving)[1])] * seeds,
@@ -104,34 +107,37 @@ def _scenario_space(space: Space) -> tuple[Space, EngineSettings]:
     return space, EngineSettings.for_space(space)
 
 
-def lost_uav(seeds: int, at_s: float, horizon_s: float, window_s: float) -> None:
+def changes(seeds: int, at_s: float, horizon_s: float, window_s: float) -> None:
+    """The three changes of :mod:`bench_dynamics` (a UAV lost, 5 targets added, a zone appears; 25 / 5)."""
     from bench_dynamics import TOLERANCE, situation, windowed
 
     terrain = default_terrain()
-    print(f"\nA UAV lost (1 of 5, 25 targets) at {at_s:,.0f} s: windowed average idleness after it, and recovery [s]")
-    print("| seed | " + " | ".join(ARMS) + " |\n|---:|" + "---:|" * len(ARMS))
-    for seed in range(seeds):
-        sc = situation("lose a UAV", seed, at_s, horizon_s)
-        series = {}
-        for arm in ARMS:
-            space = build_world(sc, terrain, check=False)
-            settings = EngineSettings.for_space(space)
-            engine = Engine(space, ARMS[arm](settings.learning), settings=settings, seed=seed)
-            samples = []
-            t = 0.0
-            while t < horizon_s:
-                t = min(horizon_s, t + window_s / 8)
-                engine.run(t)
-                samples.append((t, engine.ledger.integral(t), len(engine.space.target_ids)))
-            series[arm] = windowed(samples, window_s)
-        best = min(float(v[-1, 1]) for v in series.values())
-        cells = []
-        for v in series.values():
-            t, y = v[:, 0], v[:, 1]
-            bad = np.flatnonzero((t > at_s) & (y > TOLERANCE * best))
-            rec = "never" if bad.size and bad[-1] == len(t) - 1 else f"{(t[bad[-1]] - at_s) if bad.size else 0:,.0f}"
-            cells.append(f"{float(y[-1]):,.1f} ({rec})")
-        print(f"| {seed} | " + " | ".join(cells) + " |", flush=True)
+    print(f"\nA change at {at_s:,.0f} s (25 targets, 5 UAVs): windowed average idleness at the end [s], "
+          "and recovery [s] (until within 5 % of the best arm's end figure)")
+    print("| change | seed | " + " | ".join(ARMS) + " |\n|---|---:|" + "---:|" * len(ARMS))
+    for name in ("lose a UAV", "add 5 targets", "zone appears"):
+        for seed in range(seeds):
+            sc = situation(name, seed, at_s, horizon_s)
+            series = {}
+            for arm in ARMS:
+                space = build_world(sc, terrain, check=False)
+                settings = EngineSettings.for_space(space)
+                engine = Engine(space, ARMS[arm](settings.learning), settings=settings, seed=seed)
+                samples = []
+                t = 0.0
+                while t < horizon_s:
+                    t = min(horizon_s, t + window_s / 8)
+                    engine.run(t)
+                    samples.append((t, engine.ledger.integral(t), len(engine.space.target_ids)))
+                series[arm] = windowed(samples, window_s)
+            best = min(float(v[-1, 1]) for v in series.values())
+            cells = []
+            for v in series.values():
+                t, y = v[:, 0], v[:, 1]
+                bad = np.flatnonzero((t > at_s) & (y > TOLERANCE * best))
+                rec = "never" if bad.size and bad[-1] == len(t) - 1 else f"{(t[bad[-1]] - at_s) if bad.size else 0:,.0f}"
+                cells.append(f"{float(y[-1]):,.1f} ({rec})")
+            print(f"| {name} | {seed} | " + " | ".join(cells) + " |", flush=True)
 
 
 def convergence(horizon_s: float) -> None:
@@ -165,7 +171,7 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--seeds", type=int, default=2)
     ap.add_argument("--no-graphs", action="store_true")
     ap.add_argument("--cases", default="", help="comma-separated case names to run (default: all)")
-    ap.add_argument("--no-dynamics", action="store_true", help="leave out the lost UAV and the convergence times")
+    ap.add_argument("--no-dynamics", action="store_true", help="leave out the changes and the convergence times")
     ap.add_argument("--at", type=float, default=40_000.0)
     ap.add_argument("--horizon", type=float, default=120_000.0)
     ap.add_argument("--window", type=float, default=4_000.0)
@@ -183,7 +189,7 @@ def main(argv: list[str] | None = None) -> None:
                 runs[arm].append(fly(space, settings, arm, seed, horizon))
         print(row(name, runs), flush=True)
     if not args.no_dynamics:
-        lost_uav(args.seeds, args.at, args.horizon, args.window)
+        changes(args.seeds, args.at, args.horizon, args.window)
         convergence(1e5)
 
 

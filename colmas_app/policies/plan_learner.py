@@ -18,18 +18,28 @@ prior is "a biased policy exploiting prior heuristics knowledge" (§6) and is ne
 the plan holds, the plan rules; where it does not, what was learned decides. Q̃ is tabular per UAV,
 keyed by target ids (so it survives world changes), learned by SARSA on the environment's reward
 (``ctx.rewards``, the engine's reward object): Q̃(s,a) ← Q̃(s,a) + α (r + γ Q̃(s',a') − Q̃(s,a)).
-Exploration is the scenario's rule (softmax over Q, decaying). Skipping is not offered to a team flying
-unpaced (mixed speeds, moving targets): there a stop is found fresh because a member caught up, and a
-skip would make it catch up further.
+Exploration is the scenario's rule (softmax over Q, decaying).
+
+A team flying *unpaced* (moving targets refresh the costs, so the slot schedule is stale; or the
+fastest alone beats the paced team) is where the plan's model (even spacing on one tour) fails: members
+bunch up. Skipping ``p`` would make a member catch up further, so such a team gets the *open set*
+instead: ``p`` and the k nearest targets (``learning.actions``), valued as the ``colmas`` learner values
+its candidates,
+
+    Q(s, a) = B' · v · [a = p] + h(s, a) + Q̃(s, a),   h = [(1 + b·own)·idle − κ·leg] / S,
+
+B' = ``open_weight``, v = 0 when another member heads to ``p`` already (it will be found fresh), other
+targets some UAV heads to are avoided, and the TD error is taken on h + Q̃ (the ``colmas`` reward is
+what h predicts, as it turned out). Here the learned part decides which next target pays.
 
 After a change (a UAV lost or added, targets added or removed, a zone appearing) the plan source
 re-plans from the plan being flown, Q̃ keeps every value whose targets still exist, and exploration is
 reheated to ``reheat`` of its start level: re-converging from what it knew, not from scratch.
 
 Ablations (``benchmarks/learning_ablation.py``): ``learn=False`` is the prior only (the plan flown as
-``teams`` flies it); ``prior_weight=0`` is learning only: no plan at all, the actions are the k nearest
-targets (``learning.actions``) and the next stop on one shared TSP tour, Q̃ alone. What each part adds,
-measured: ``docs/learning.md``.
+``teams`` flies it); ``prior_weight=0`` is learning only: no plan at all, h + Q̃ over the k nearest
+targets (``learning.actions``) and the next stop on one shared TSP tour; ``update=False`` keeps Q̃ at 0
+(what the learning adds beyond h). What each part adds, measured: ``docs/learning.md``.
 
 The plan source is pluggable: any callable ``(ctx) -> TeamPlan`` (e.g. a planner weighted by learned
 preferences); None re-plans with the team planner for the scenario's objective.
@@ -51,7 +61,7 @@ from colmas_app.policies.team_plans import TeamPlan
 from colmas_app.policies.team_policy import Priority, TeamPolicy
 from colmas_app.scenario.model import LearningSettings
 
-__all__ = ["PRIOR_WEIGHT", "PlanLearner", "PlanSource"]
+__all__ = ["OPEN_WEIGHT", "PRIOR_WEIGHT", "PlanLearner", "PlanSource"]
 
 PlanSource = Callable[[PatrolContext], TeamPlan]
 """Returns the team plan to fly in a context (called at the start and after every world change)."""
