@@ -194,7 +194,12 @@ class PlanLearner(TeamPolicy):
         if self.planned and choice != plan_id:
             self.skips_s.append(ctx.time_s)
             ctx.hold_s.pop(uav, None)  # a skip leaves at once; the slot is taken again at the next stop
-            self.followers[uav].expected = ctx.index[choice]  # the tour goes on from the stop reached
+            follower = self.followers[uav]
+            j = ctx.index[choice]
+            if j in follower.tour.position:
+                follower.expected = j  # the tour goes on from the stop reached
+            else:  # off the group's tour (the open set's nearest may be another group's): board again
+                follower.place = follower.expected = None
         return choice
 
     def _idleness_prior(self, uav: str, agent: _Agent, cands: list[str], at: str, ctx: PatrolContext) -> list[float]:

@@ -157,3 +157,27 @@ def test_on_moving_targets_the_learned_part_beats_the_plan_it_starts_from() -> N
     both, skips = steady()
     assert plan_skips == 0 and skips > 0
     assert both < 0.85 * plan and both < 0.97 * frozen
+
+
+def test_an_unpaced_member_leaving_for_another_groups_target_boards_its_tour_again() -> None:
+    # group 0: a 1 km square t0..t3 flown by u-1 (10 m/s) and u-2 (30 m/s): 2·10 < 30, so it flies unpaced and
+    # its members get the open set, whose nearest include group 1's t4..t6 (u-3's, 200 m east of the square)
+    points = square(0, 0, 1000) + [(1200.0, 0.0), (1200.0, 500.0), (1200.0, 1000.0)]
+
+    def source(ctx: PatrolContext) -> TeamPlan:
+        a, b = (0, 1, 2, 3), (4, 5, 6)
+
+        def length(order: tuple[int, ...]) -> float:
+            return float(sum(ctx.cost_m[x, y] for x, y in zip(order, order[1:] + order[:1], strict=True)))
+
+        return TeamPlan((Group(a, ("u-1", "u-2"), length(a), 10.0, 30.0), Group(b, ("u-3",), length(b), 10.0)))
+
+    learner = PlanLearner(PLANNED, plan_source=source)
+    left: list[str] = []
+    engine = Engine(space_of(points, [0, 2, 5], [10.0, 30.0, 10.0]), learner, check_choices=True,
+                    on_visit=lambda v: left.append(v.target) if v.uav != "u-3" and v.target in {"t4", "t5", "t6"}
+                    else None)
+    engine.run(20_000)
+    assert left, "the open set never took another group's target"
+    s = engine.ledger.summary(engine.time_s, steady_from_s=10_000).steady
+    assert s is not None and all(st.visits > 0 for st in s.per_target.values())
