@@ -18,18 +18,28 @@ prior is "a biased policy exploiting prior heuristics knowledge" (§6) and is ne
 the plan holds, the plan rules; where it does not, what was learned decides. Q̃ is tabular per UAV,
 keyed by target ids (so it survives world changes), learned by SARSA on the environment's reward
 (``ctx.rewards``, the engine's reward object): Q̃(s,a) ← Q̃(s,a) + α (r + γ Q̃(s',a') − Q̃(s,a)).
-Exploration is the scenario's rule (softmax over Q, decaying). Skipping is not offered to a team flying
-unpaced (mixed speeds, moving targets): there a stop is found fresh because a member caught up, and a
-skip would make it catch up further.
+Exploration is the scenario's rule (softmax over Q, decaying).
+
+A team flying *unpaced* (moving targets refresh the costs, so the slot schedule is stale; or the
+fastest alone beats the paced team) is where the plan's model (even spacing on one tour) fails: members
+bunch up. Skipping ``p`` would make a member catch up further, so such a team gets the *open set*
+instead: ``p`` and the k nearest targets (``learning.actions``), valued as the ``colmas`` learner values
+its candidates,
+
+    Q(s, a) = B' · v · [a = p] + h(s, a) + Q̃(s, a),   h = [(1 + b·own)·idle − κ·leg] / S,
+
+B' = ``open_weight``, v = 0 when another member heads to ``p`` already (it will be found fresh), other
+targets some UAV heads to are avoided, and the TD error is taken on h + Q̃ (the ``colmas`` reward is
+what h predicts, as it turned out). Here the learned part decides which next target pays.
 
 After a change (a UAV lost or added, targets added or removed, a zone appearing) the plan source
 re-plans from the plan being flown, Q̃ keeps every value whose targets still exist, and exploration is
 reheated to ``reheat`` of its start level: re-converging from what it knew, not from scratch.
 
 Ablations (``benchmarks/learning_ablation.py``): ``learn=False`` is the prior only (the plan flown as
-``teams`` flies it); ``prior_weight=0`` is learning only: no plan at all, the actions are the k nearest
-targets (``learning.actions``) and the next stop on one shared TSP tour, Q̃ alone. What each part adds,
-measured: ``docs/learning.md``.
+``teams`` flies it); ``prior_weight=0`` is learning only: no plan at all, h + Q̃ over the k nearest
+targets (``learning.actions``) and the next stop on one shared TSP tour; ``update=False`` keeps Q̃ at 0
+(what the learning adds beyond h). What each part adds, measured: ``docs/learning.md``.
 
 The plan source is pluggable: any callable ``(ctx) -> TeamPlan`` (e.g. a planner weighted by learned
 preferences); None re-plans with the team planner for the scenario's objective.
@@ -45,11 +55,13 @@ import numpy as np
 
 from colmas_app.policies.base import PatrolContext
 from colmas_app.policies.exploration import Explorer
+from colmas_app.policies.qlearning import BUSY_PENALTY, COLMAS_TEMPERATURE_UNIT, shared_tour
+from colmas_app.policies.scales import TERRITORY_WEIGHT, TRAVEL_WEIGHT, reward_scales
 from colmas_app.policies.team_plans import TeamPlan
 from colmas_app.policies.team_policy import Priority, TeamPolicy
 from colmas_app.scenario.model import LearningSettings
 
-__all__ = ["PRIOR_WEIGHT", "PlanLearner", "PlanSource"]
+__all__ = ["OPEN_WEIGHT", "PRIOR_WEIGHT", "PlanLearner", "PlanSource"]
 
 PlanSource = Callable[[PatrolContext], TeamPlan]
 """Returns the team plan to fly in a context (called at the start and after every world change)."""
@@ -59,6 +71,11 @@ PRIOR_WEIGHT = 10.0
 :func:`colmas_app.policies.scales.reward_scales`): at 1 the start temperature's exploration and the
 rewards' spread pulled UAVs off valid plans (25 targets / 5 UAVs: 1.33 × the plan with B = 3)."""
 
+OPEN_WEIGHT = 3.0
+"""B over the open set, in the same units; h and Q̃ there are the ``colmas`` learner's values (rewards
+÷ S), so at B = 10 the plan's stop was still taken where the stale tour had made it a poor choice
+(moving_targets: 0.89 × the plan at B = 10, 0.81 at B = 3, 0.80 at B = 1 with a worse worst idleness)."""
+
 
 @dataclass(slots=True)
 class _Agent:
@@ -67,6 +84,10 @@ class _Agent:
     explorer: Explorer
     q: dict[tuple[str, str], float] = field(default_factory=dict)
     prev: tuple[str, str] | None = None
+    prev_h: float = 0.0
+    """The idleness prior h of the last decision's action (the TD error is taken on h + Q̃)."""
+    mine: dict[str, float] = field(default_factory=dict)
+    """When this UAV last visited each target [s] (its territory, for h)."""
 
 
 class PlanLearner(TeamPolicy):
@@ -74,13 +95,21 @@ class PlanLearner(TeamPolicy):
 
     def __init__(self, settings: LearningSettings | None = None, priority: Priority | None = None, *,
                  plan_source: PlanSource | None = None, prior_weight: float = PRIOR_WEIGHT,
-                 learn: bool = True, reheat: float = 0.3) -> None:
+                 open_weight: float = OPEN_WEIGHT,
+                 learn: bool = True, update: bool = True, reheat: float = 0.3) -> None:
         self.settings = settings if settings is not None else LearningSettings()
         super().__init__(self.settings.objective, priority)
         self.name = "qlearning-planned"
         self.plan_source = plan_source
         self.prior_weight = float(prior_weight)
+        self.open_weight = float(open_weight) if prior_weight > 0 else 0.0
+        """B for the open set (an unpaced team's choice among the plan's next stop and the k nearest)."""
         self.learn = learn
+        self.update = update
+        """False: Q̃ stays 0 (the ablation's "h, Q̃ frozen" arm: what the learning itself adds)."""
+        self._scale_version = -1
+        self._inv_scale = 1.0
+        self._kappa = 0.0
         self.reheat = reheat
         """On a world change each explorer goes back to at least this fraction of its start level."""
         self.agents: dict[str, _Agent] = {}
@@ -112,8 +141,6 @@ class PlanLearner(TeamPolicy):
 
     def _plan(self, ctx: PatrolContext, *, keep: bool) -> None:
         if not self.planned:
-            from colmas_app.policies.qlearning import shared_tour
-
             tour = shared_tour(np.asarray(ctx.cost_m, dtype=float))
             self._tour_next = {a: b for a, b in zip(tour, tour[1:] + tour[:1], strict=True)}
             self.plan = TeamPlan(())
@@ -139,35 +166,67 @@ class PlanLearner(TeamPolicy):
             if i is None or at is None:
                 agent.prev = None
                 return plan_id
-            cands, bonus = self._plan_actions(uav, at, plan_id, ctx)
+            cands, bonus, open_set = self._plan_actions(uav, at, plan_id, ctx)
         else:
             if i is None or at is None:
                 agent.prev = None
                 return ctx.target_ids[self._most_idle_near(uav, None, ctx)]
-            plan_id, bonus = "", 0.0
+            plan_id, bonus, open_set = "", 0.0, True
             cands = self._free_actions(uav, at, i, ctx)
         q = agent.q
         learned = [q.get((at, c), 0.0) for c in cands]
-        values = [v + bonus if c == plan_id else v for c, v in zip(cands, learned, strict=True)]
+        h = self._idleness_prior(uav, agent, cands, at, ctx) if open_set else [0.0] * len(cands)
+        agent.mine[at] = ctx.time_s
+        totals = [hv + v for hv, v in zip(h, learned, strict=True)]
+        heads = {t for u, t in ctx.heading.items() if u != uav and t is not None} if open_set else set()
+        values = [v + bonus if c == plan_id else v - BUSY_PENALTY if c in heads else v
+                  for c, v in zip(cands, totals, strict=True)]
+        if open_set:  # the idleness prior's values count in tenths of a typical reward, as colmas' do
+            values = [v / COLMAS_TEMPERATURE_UNIT for v in values]
         a = agent.explorer.select(values) if self.learn else 0
         choice = cands[a]
         r = ctx.rewards.get(uav)
-        if self.learn and agent.prev is not None and r is not None:
+        if self.learn and self.update and agent.prev is not None and r is not None:
             old = q.get(agent.prev, 0.0)
-            q[agent.prev] = old + self.settings.alpha * (r + self.settings.gamma * learned[a] - old)
+            q[agent.prev] = old + self.settings.alpha * (r + self.settings.gamma * totals[a] - agent.prev_h - old)
         agent.prev = (at, choice)
+        agent.prev_h = h[a]
         if self.planned and choice != plan_id:
             self.skips_s.append(ctx.time_s)
             ctx.hold_s.pop(uav, None)  # a skip leaves at once; the slot is taken again at the next stop
-            self.followers[uav].expected = ctx.index[choice]  # the tour goes on from the stop reached
+            follower = self.followers[uav]
+            j = ctx.index[choice]
+            if j in follower.tour.position:
+                follower.expected = j  # the tour goes on from the stop reached
+            else:  # off the group's tour (the open set's nearest may be another group's): board again
+                follower.place = follower.expected = None
         return choice
 
-    def _plan_actions(self, uav: str, at: str, plan_id: str, ctx: PatrolContext) -> tuple[list[str], float]:
+    def _idleness_prior(self, uav: str, agent: _Agent, cands: list[str], at: str, ctx: PatrolContext) -> list[float]:
+        """The ``colmas`` learner's prior h = [(1 + b·own)·idle − κ·leg] / S of each candidate: what the
+        ``colmas`` reward pays for it if nobody else gets there first (b = ``TERRITORY_WEIGHT``, κ =
+        ``TRAVEL_WEIGHT``·M/n, own: this UAV made the target's last visit)."""
+        if self._scale_version != ctx.version:
+            self._scale_version = ctx.version
+            self._inv_scale = 1.0 / reward_scales(ctx)[0]
+            self._kappa = TRAVEL_WEIGHT * len(ctx.target_ids) / max(1, len(ctx.uav_ids))
+        costs = ctx.costs_from(uav, at)
+        speed = max(ctx.speed_mps.get(uav, 1.0), 1e-9)
+        out = []
+        for c in cands:
+            j = ctx.index[c]
+            seen = float(ctx.last_visit_s[j])
+            idle = ctx.time_s - seen
+            gain = (1.0 + TERRITORY_WEIGHT) * idle if agent.mine.get(c) == seen else idle
+            out.append((gain - self._kappa * float(costs[j]) / speed) * self._inv_scale)
+        return out
+
+    def _plan_actions(self, uav: str, at: str, plan_id: str, ctx: PatrolContext) -> tuple[list[str], float, bool]:
         """The plan's next stop and, where offered, the stop after it; the prior's bonus for the first."""
         g = self.group_of.get(uav)
         follower = self.followers.get(uav)
         if g is None or follower is None:
-            return [plan_id], 0.0
+            return [plan_id], 0.0, False
         group = self.plan.groups[g]
         period = group.period_s
         j = ctx.index[plan_id]
@@ -180,13 +239,18 @@ class PlanLearner(TeamPolicy):
         order = follower.tour.order
         place = follower.tour.position.get(j)
         unpaced = len(group.uavs) > 1 and (not group.paced or ctx.cost_m is not self._planned_cost)
-        if place is None or len(order) < 3 or unpaced:
-            return [plan_id], self.prior_weight * v
+        if unpaced:  # the plan's model (even spacing) fails: the open set, the k nearest beside the plan
+            free = [c for c in self._free_actions(uav, at, ctx.index[at], ctx) if c != plan_id]
+            if any(t == plan_id for u, t in ctx.heading.items() if u != uav):
+                v = 0.0  # a member heads there first: it will be found (nearly) fresh
+            return [plan_id, *free], self.open_weight * v, True
+        if place is None or len(order) < 3:
+            return [plan_id], self.prior_weight * v, False
         skip = order[(place + 1) % len(order)]
-        free = not _constrained(ctx, uav)
-        ok = skip != ctx.index[at] and (math.isfinite(float(costs[skip])) if free
+        unconstrained = not _constrained(ctx, uav)
+        ok = skip != ctx.index[at] and (math.isfinite(float(costs[skip])) if unconstrained
                                         else bool(ctx.allowed_next(uav, at)[skip]))
-        return ([plan_id, ctx.target_ids[skip]] if ok else [plan_id]), self.prior_weight * v
+        return ([plan_id, ctx.target_ids[skip]] if ok else [plan_id]), self.prior_weight * v, False
 
     def _free_actions(self, uav: str, at: str, i: int, ctx: PatrolContext) -> list[str]:
         """Learning only: the k nearest allowed targets and the shared tour's next stop."""

@@ -128,3 +128,56 @@ def test_same_seed_same_flight() -> None:
         return out
 
     assert visits(3) == visits(3)
+
+
+def test_on_moving_targets_the_learned_part_beats_the_plan_it_starts_from() -> None:
+    # moving_targets: 2 UAVs share one tour of 6 targets, 2 of which move; the tour goes stale, the team flies
+    # unpaced and bunches up (a member heads to the stop the other is flying to). There the plan's bonus lapses
+    # and the open set (the plan's stop and the k nearest) is ranked by h + Q̃. Measured at seed 0: the plan
+    # 336.9 s, Q̃ frozen at 0 (h alone) 280.0 s, both 260.9 s: the learned Q̃ adds beyond h.
+    from pathlib import Path
+
+    from colmas_app.engine.space import EngineSettings
+    from colmas_app.world.load import open_scenario
+
+    path = Path(__file__).resolve().parents[2] / "scenarios" / "moving_targets.geojson"
+
+    def steady(**options: bool) -> tuple[float, int]:
+        scenario, space = open_scenario(path)
+        settings = EngineSettings.for_space(space)
+        learner = PlanLearner(replace(settings.learning, learner="planned"), **options)
+        engine = Engine(space, learner, settings=settings, seed=0)
+        engine.run(scenario.settings.simulation.horizon_s)
+        s = engine.ledger.summary(engine.time_s, steady_from_s=0.5 * engine.time_s).steady
+        assert s is not None
+        return s.average_idleness_s, len(learner.skips_s)
+
+    plan, plan_skips = steady(learn=False)
+    frozen, _ = steady(update=False)
+    both, skips = steady()
+    assert plan_skips == 0 and skips > 0
+    assert both < 0.85 * plan and both < 0.97 * frozen
+
+
+def test_an_unpaced_member_leaving_for_another_groups_target_boards_its_tour_again() -> None:
+    # group 0: a 1 km square t0..t3 flown by u-1 (10 m/s) and u-2 (30 m/s): 2·10 < 30, so it flies unpaced and
+    # its members get the open set, whose nearest include group 1's t4..t6 (u-3's, 200 m east of the square)
+    points = square(0, 0, 1000) + [(1200.0, 0.0), (1200.0, 500.0), (1200.0, 1000.0)]
+
+    def source(ctx: PatrolContext) -> TeamPlan:
+        a, b = (0, 1, 2, 3), (4, 5, 6)
+
+        def length(order: tuple[int, ...]) -> float:
+            return float(sum(ctx.cost_m[x, y] for x, y in zip(order, order[1:] + order[:1], strict=True)))
+
+        return TeamPlan((Group(a, ("u-1", "u-2"), length(a), 10.0, 30.0), Group(b, ("u-3",), length(b), 10.0)))
+
+    learner = PlanLearner(PLANNED, plan_source=source)
+    left: list[str] = []
+    engine = Engine(space_of(points, [0, 2, 5], [10.0, 30.0, 10.0]), learner, check_choices=True,
+                    on_visit=lambda v: left.append(v.target) if v.uav != "u-3" and v.target in {"t4", "t5", "t6"}
+                    else None)
+    engine.run(20_000)
+    assert left, "the open set never took another group's target"
+    s = engine.ledger.summary(engine.time_s, steady_from_s=10_000).steady
+    assert s is not None and all(st.visits > 0 for st in s.per_target.values())
