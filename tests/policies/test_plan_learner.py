@@ -14,17 +14,9 @@ from colmas_app.policies.plan_learner import PlanLearner
 from colmas_app.policies.registry import make_policy
 from colmas_app.policies.team_plans import Group, TeamPlan
 from colmas_app.scenario.model import (
-    Event,
     LearningSettings,
-    Scenario,
-    Settings,
-    SimulationSettings,
-    Target,
-    Uav,
 )
-from colmas_app.terrain import default_terrain
-from colmas_app.world.load import build_world
-from tests.policies.test_team_plans import CLUSTERS, space_of, square, steady_gaps
+from tests.policies.test_team_plans import CLUSTERS, space_of, square, steady_gaps, two_squares_losing_u2
 
 PLANNED = LearningSettings(learner="planned")
 
@@ -61,20 +53,8 @@ def test_two_far_clusters_keep_each_uav_home() -> None:
 
 
 def test_after_a_uav_is_lost_the_other_re_covers_its_targets() -> None:
-    terrain = default_terrain()
-    cx, cy = terrain.width_m / 2, terrain.height_m / 2
-
-    def lonlat(x: float, y: float) -> tuple[float, float]:
-        lon, lat = terrain.to_lonlat(cx + x, cy + y)
-        return float(lon), float(lat)
-
-    pts = square(-3000, 0, 400) + square(3000, 0, 400)
-    scenario = Scenario(settings=Settings(simulation=SimulationSettings(horizon_s=1e5),
-                                          learning=PLANNED, events=(Event(at_s=5000.0, remove="u-2"),)),
-                        targets=tuple(Target(f"t{i}", lonlat(*p)) for i, p in enumerate(pts)),
-                        uavs=(Uav("u-1", lonlat(-3000, 0)), Uav("u-2", lonlat(3000, 0))))
-    learner = make_policy("qlearning", scenario.settings.learning)
-    engine = Engine(build_world(scenario, terrain), learner, check_choices=True)
+    learner = make_policy("qlearning", PLANNED)
+    engine = Engine(two_squares_losing_u2(PLANNED), learner, check_choices=True)
     engine.run(4000)
     assert isinstance(learner, PlanLearner) and len(learner.plan.groups) == 2
     learned_before = dict(learner.table("u-1"))

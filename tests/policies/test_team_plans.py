@@ -24,7 +24,7 @@ from colmas_app.scenario.model import (
 )
 from colmas_app.terrain import default_terrain
 from colmas_app.world.load import build_world
-from colmas_app.world.world import UavSpec
+from colmas_app.world.world import UavSpec, World
 
 
 def square(x: float, y: float, side: float) -> list[tuple[float, float]]:
@@ -120,8 +120,9 @@ def test_a_much_faster_member_flies_unpaced() -> None:
     assert max(steady_gaps(engine)) <= 4000 / 30 + 1e-6
 
 
-def test_losing_a_uav_mid_run_replans_and_keeps_every_target() -> None:
-    """A geographic world: u-2 leaves at 5000 s (a timed event); u-1 alone then covers both clusters."""
+def two_squares_losing_u2(learning: LearningSettings | None = None) -> World:
+    """A geographic world: two 400 m squares of targets 6 km apart, u-1 and u-2 one at each; u-2 leaves
+    at 5000 s (a timed event)."""
     terrain = default_terrain()
     cx, cy = terrain.width_m / 2, terrain.height_m / 2
 
@@ -131,10 +132,16 @@ def test_losing_a_uav_mid_run_replans_and_keeps_every_target() -> None:
 
     pts = square(-3000, 0, 400) + square(3000, 0, 400)
     scenario = Scenario(settings=Settings(simulation=SimulationSettings(horizon_s=1e5),
+                                          learning=learning or LearningSettings(),
                                           events=(Event(at_s=5000.0, remove="u-2"),)),
                         targets=tuple(Target(f"t{i}", lonlat(*p)) for i, p in enumerate(pts)),
                         uavs=(Uav("u-1", lonlat(-3000, 0)), Uav("u-2", lonlat(3000, 0))))
-    engine = Engine(build_world(scenario, terrain), make_policy("teams"), check_choices=True)
+    return build_world(scenario, terrain)
+
+
+def test_losing_a_uav_mid_run_replans_and_keeps_every_target() -> None:
+    """u-2 leaves at 5000 s; u-1 alone then covers both clusters."""
+    engine = Engine(two_squares_losing_u2(), make_policy("teams"), check_choices=True)
     engine.run(4000)
     assert len({len(g.uavs) for g in engine.policy.plan.groups}) == 1 and len(engine.policy.plan.groups) == 2
     engine.run(60_000)
