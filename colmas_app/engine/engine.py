@@ -449,12 +449,31 @@ class Engine:
                 for u in self.space.uavs}
 
     def converged(self) -> bool:
-        """Every UAV's pattern is stable, no timed event is pending, and every UAV has made
-        ``stable_decisions`` decisions since the world last changed (a pattern must prove itself anew)."""
+        """Every UAV's pattern is stable, no timed event is pending, every UAV has made ``stable_decisions``
+        decisions since the world last changed (a pattern must prove itself anew), and those decisions visited
+        every target some UAV may visit (stable patterns that abandon a target are not a solution)."""
         if self.events or not self.tracker.converged():
             return False
         need = self.settings.learning.stable_decisions
-        return all(self.tracker.decisions(u) - self._decisions_at_change.get(u, 0) >= need for u in self.space.uavs)
+        if not all(self.tracker.decisions(u) - self._decisions_at_change.get(u, 0) >= need for u in self.space.uavs):
+            return False
+        return self._recent_visits_cover(need)
+
+    def _recent_visits_cover(self, per_uav: int) -> bool:
+        """Whether each UAV's latest ``per_uav`` visits (pass-through visits included) together reach every
+        target that some UAV may visit (read from the end of the visit log: O(UAVs × per_uav))."""
+        ctx = self.ctx
+        visitable = {t for t in ctx.target_ids if any(t not in ctx.constraints[u].no_targets for u in ctx.uav_ids)}
+        left = dict.fromkeys(self.space.uavs, per_uav)
+        seen: set[str] = set()
+        for v in reversed(self.visits):
+            n = left.get(v.uav, 0)
+            if n > 0:
+                seen.add(v.target)
+                left[v.uav] = n - 1
+                if n == 1 and not any(left.values()):
+                    break
+        return visitable <= seen
 
 
 def drive(engine: Engine, policy: Policy, until_s: float, *, stop: Callable[[], bool] | None = None) -> None:

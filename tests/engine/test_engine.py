@@ -14,6 +14,7 @@ from colmas_app.engine.engine import Engine, drive
 from colmas_app.engine.space import run_seeds
 from colmas_app.policies.base import PatrolContext
 from colmas_app.scenario import Event, Zone, scenario_from_dict
+from colmas_app.scenario.model import LearningSettings
 from colmas_app.terrain import default_terrain
 from colmas_app.world.geometry import Circle, inside_any
 from colmas_app.world.load import build_world
@@ -237,3 +238,21 @@ def test_every_generator_comes_from_one_root_seed(small_doc):
 
 def test_the_drive_example_runs():
     assert doctest.testmod(engine_module, optionflags=doctest.ELLIPSIS).failed == 0
+
+
+def test_stable_patterns_that_abandon_a_target_have_not_converged() -> None:
+    """A ring a-b-c-d with a spur e off a: a UAV circling the ring forever has a stable pattern but never
+    visits e, so the run has not converged; one whose cycle reaches e (through a) has."""
+    from colmas_app.experiments.plans import FixedCyclePolicy
+    from colmas_app.graphs import build_graph
+    from colmas_app.graphs.space import graph_settings, graph_space
+
+    pos = {"a": (0, 0), "b": (10, 0), "c": (10, 10), "d": (0, 10), "e": (-10, 0)}
+    edges = [("a", "b", 10.0), ("b", "c", 10.0), ("c", "d", 10.0), ("d", "a", 10.0), ("a", "e", 10.0)]
+    graph = build_graph("ring+spur", list(pos), edges, positions=pos)
+    for cycle, converged in ((["a", "b", "c", "d"], False), (["a", "b", "c", "d", "e"], True)):
+        learning = LearningSettings(stable_decisions=20)
+        engine = Engine(graph_space(graph, 1), settings=graph_settings(graph, horizon_s=5000.0, learning=learning))
+        drive(engine, FixedCyclePolicy({"u-1": cycle}), 5000.0)
+        assert engine.tracker.converged()  # the pattern is stable either way
+        assert engine.converged() is converged, cycle
