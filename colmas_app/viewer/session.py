@@ -188,10 +188,12 @@ class EditSession:
     def _set(self, scenario: Scenario, label: str) -> None:
         previous = self._scenario
         problems = tuple(self._validator(scenario, self._terrain))  # before anyone sees the new scenario
-        self._scenario, self._problems = scenario, problems
         kept = tuple(i for i in self.selection if scenario.get(i) is not None)
-        if kept != self.selection:
+        dropped = kept != self.selection
+        if dropped:  # before the new scenario is seen: a reader never sees it with a deleted feature selected
             self._also, self._selected = kept[:-1], (kept[-1] if kept else None)
+        self._scenario, self._problems = scenario, problems
+        if dropped:
             self._tell_selection()
         change = Change(scenario, previous, label, self._problems)
         for cb in list(self._on_change):
