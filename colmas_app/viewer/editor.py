@@ -171,6 +171,7 @@ class Editor:
         self._set_corners([])
         self.measure.clear()
         self.readout.content = ""
+        self._last_ray = (None, 0.0)  # a click after Esc is a new click, even at the same pixel within 1 s
         self.session.select(None)
         self.hint.content = _HINTS[self.mode.value]
 
