@@ -132,13 +132,20 @@ def _scratch(window: int, symbols: int) -> np.ndarray:
 
 
 @_inline
-def _next_uav(cur_f: np.ndarray, cur_i: np.ndarray) -> int:
-    """The UAV whose leg ends first (ties: the earlier leg), as the engine's heap orders arrivals."""
+def _next_uav(cur_f: np.ndarray, cur_i: np.ndarray, t_end: float, done: int,
+              n_max: int) -> tuple[int, float, int]:
+    """(u, t, stop): the UAV whose leg ends first (ties: the earlier leg), as the engine's heap orders arrivals,
+    and when; ``stop`` is -1 to go on, 0 when that is past ``t_end``, 1 when ``n_max`` decisions are done."""
     u = 0
     for v in range(1, cur_f.shape[0]):
         if cur_f[v, 0] < cur_f[u, 0] or (cur_f[v, 0] == cur_f[u, 0] and cur_i[v, 0] < cur_i[u, 0]):
             u = v
-    return u
+    t = cur_f[u, 0]
+    if not t <= t_end:
+        return u, t, 0
+    if done >= n_max:
+        return u, t, 1
+    return u, t, -1
 
 
 @_jit
@@ -260,12 +267,9 @@ def run_kernel(t_end: float, n_max: int, done: int, cur_tgt: np.ndarray, cur_f: 
     for v in range(n_uav):
         heads[cur_tgt[v]] += 1
     while True:
-        u = _next_uav(cur_f, cur_i)
-        t = cur_f[u, 0]
-        if not t <= t_end:
-            return done, 0, -1
-        if done >= n_max:
-            return done, 1, -1
+        u, t, stop = _next_uav(cur_f, cur_i, t_end, done, n_max)
+        if stop >= 0:
+            return done, stop, -1
         i = cur_tgt[u]
         if rule != GREEDY and ncand[u, i] > 1 and upos[u] + 2 > ulen[u]:
             return done, 2, u
@@ -305,12 +309,9 @@ def run_hpcc(t_end: float, n_max: int, done: int, cur_tgt: np.ndarray, cur_f: np
         _fly(u, i, j, j, cur_f[u, 0], cur_tgt, cur_f, cur_i, istate, ptime, plen, pdanger, min_leg_s)
         istate[1] = -1
     while True:
-        u = _next_uav(cur_f, cur_i)
-        t = cur_f[u, 0]
-        if not t <= t_end:
-            return done, 0, -1
-        if done >= n_max:
-            return done, 1, -1
+        u, t, stop = _next_uav(cur_f, cur_i, t_end, done, n_max)
+        if stop >= 0:
+            return done, stop, -1
         i = cur_tgt[u]
         _arrive(u, i, t, done, cur_f, cur_i, dist, danger, fstate, led_last, ctx_last, hist, tint, cyc, sup, rank,
                 check_every, min_repeats, threshold, out_t, out_f, out_i, work)
