@@ -6,13 +6,15 @@ horizon 10⁵ s × ``--horizon-scale``, ``learning.objective`` from ``--objectiv
 and the maps of ``../shared/benchmarks`` (SimPatrol ``simpatrol/*.xml``, ROS ``patrolling_sim/*.graph``;
 relative to the repository root's parent, skipped when absent) for each strategy and seed, writes a
 Markdown table of each strategy's steady-state idleness divided by the best strategy's (per-target
-time-averaged idleness, P/2, and the worst idleness) and prints the headline: before (``qlearning``) and
-after (``teams``, the default) divided by the best *baseline* (every other strategy), on average and
-worst idleness.
+time-averaged idleness, P/2, and the worst idleness) and prints the headline: the learner before
+(``qlearning:colmas``, the plan-free ``colmas`` learner, last round's default) and after (``qlearning``
+with the default ``planned`` learner) divided by the best *baseline*: every other strategy, the team
+planner ``teams`` (the planned learner's own prior) and ``teams_learned`` included, on average and worst
+idleness. A strategy written ``qlearning:DESIGN`` is the learner with ``learning.learner = DESIGN``.
 
     python benchmarks/bench_report.py [OUT.md] [--seeds 1] [--strategies teams,qlearning,cyclic,...]
         [--uavs 1,2,4,8] [--horizon-scale 1.0] [--only map_a] [--objective average|worst|weighted]
-        [--no-layouts] [--no-files] [--learner planned|colmas|paper]
+        [--no-layouts] [--no-files] [--learner planned|colmas|paper] [--seed-base 0]
 
 Scenario files run to their own ``horizon_s``; benchmark graphs to the graph space's default horizon
 (:data:`colmas_app.graphs.space.LAPS_PER_HORIZON` lower-bound tours); ``--horizon-scale`` multiplies
@@ -42,8 +44,8 @@ from colmas_app.policies.registry import STRATEGIES, check_strategy  # noqa: E40
 __all__ = ["Case", "main"]
 
 BENCHMARKS = ROOT.parent / "shared" / "benchmarks"
-LEARNER = "teams"
-BEFORE = "qlearning"
+LEARNER = "qlearning"
+BEFORE = "qlearning:colmas"
 FIGURE = "steady_average_idleness_s"
 WORST = "steady_worst_idleness_s"
 
@@ -138,14 +140,15 @@ def run_case(case: Case, strategies: list[str], seeds: list[int], learner: str |
     """Every strategy on the case, one compare() each so that a failure costs only its own column;
     ``learner`` overrides ``learning.learner`` (the design ``qlearning`` runs) of every case."""
     merged: CompareResult | None = None
-    settings = None
-    if learner is not None:
-        base = EngineSettings.for_space((case.probe or case.factory)())
-        settings = replace(base, learning=replace(base.learning, learner=learner))
+    base = EngineSettings.for_space((case.probe or case.factory)())
     for name in strategies:
+        strategy, _, design = name.partition(":")
+        design = design or learner or base.learning.learner
+        settings = replace(base, learning=replace(base.learning, learner=design))
         t0 = time.perf_counter()
         try:
-            r = compare(case.factory, [name], seeds=seeds, horizon_s=case.horizon_s, settings=settings)
+            r = compare(case.factory, [strategy], seeds=seeds, horizon_s=case.horizon_s, settings=settings)
+            r.strategies = {name: r.strategies[strategy]}
         except Exception as exc:  # a benchmark goes on; the table says what failed
             case.errors[name] = f"{type(exc).__name__}: {exc}".splitlines()[0]
             print(f"  {case.name}: {name} failed: {case.errors[name]}", file=sys.stderr)
@@ -157,6 +160,15 @@ def run_case(case: Case, strategies: list[str], seeds: list[int], learner: str |
         else:
             merged.strategies.update(r.strategies)
     case.result = merged
+
+
+def _check(name: str) -> str:
+    """A strategy name, or ``qlearning:DESIGN`` for the learner with that design."""
+    strategy, colon, design = name.partition(":")
+    check_strategy(strategy)
+    if colon and (strategy != "qlearning" or design not in ("planned", "colmas", "paper")):
+        raise ColmasError(f"{name!r}: only qlearning takes a design (qlearning:planned, :colmas or :paper)")
+    return name
 
 
 def ratios(case: Case, figure: str) -> dict[str, float]:
@@ -201,11 +213,12 @@ def markdown(cases: list[Case], strategies: list[str], seeds: list[int], scale: 
 
 
 def versus_best(case: Case, name: str, figure: str) -> tuple[float, str]:
-    """``name``'s mean ``figure`` ÷ the best *baseline*'s (neither ``teams`` nor ``qlearning``), and that baseline."""
+    """``name``'s mean ``figure`` ÷ the best *baseline*'s (any strategy but the learner, ``qlearning[:DESIGN]``),
+    and that baseline."""
     if case.result is None or name not in case.result.strategies:
         return math.nan, "-"
     means = {n: e.mean(figure) for n, e in case.result.strategies.items()
-             if n not in (LEARNER, BEFORE) and math.isfinite(e.mean(figure))}
+             if n.partition(":")[0] != "qlearning" and math.isfinite(e.mean(figure))}
     if not means:
         return math.nan, "-"
     best = min(means, key=lambda n: means[n])
@@ -213,17 +226,21 @@ def versus_best(case: Case, name: str, figure: str) -> tuple[float, str]:
 
 
 def headline(cases: list[Case]) -> list[str]:
-    """Per case: before (``qlearning``) and after (``teams``) ÷ the best baseline, average and worst idleness."""
+    """Per case: before (``qlearning:colmas``) and after (``qlearning``) ÷ the best baseline, average and worst
+    idleness, and the share of the learner's runs that converged."""
     rows = ["| case | best baseline (avg) | before avg | after avg | best baseline (worst) | before worst "
-            "| after worst |", "|---|---|---:|---:|---|---:|---:|"]
+            "| after worst | converged before / after |", "|---|---|---:|---:|---|---:|---:|---:|"]
     for case in cases:
         if case.result is None:
-            rows.append(f"| {case.name} | no run succeeded | | | | | |")
+            rows.append(f"| {case.name} | no run succeeded | | | | | | |")
             continue
         cells = [case.name]
         for figure in (FIGURE, WORST):
             _, best = versus_best(case, LEARNER, figure)
-            cells += [best] + [f"{versus_best(case, n, figure)[0]:.2f}" for n in (BEFORE, LEARNER)]
+            cells += [best] + [f"{versus_best(case, n, figure)[0]:.3f}" for n in (BEFORE, LEARNER)]
+        done = [case.result.strategies[n].values("converged") if n in case.result.strategies else None
+                for n in (BEFORE, LEARNER)]
+        cells.append(" / ".join("-" if d is None else f"{int(d.sum())}/{d.size}" for d in done))
         rows.append("| " + " | ".join(cells) + " |")
     return rows
 
@@ -232,26 +249,27 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("out", nargs="?", default=str(ROOT / "out" / "benchmark_report.md"))
     p.add_argument("--seeds", type=int, default=1, help="seeds per strategy (default 1)")
-    p.add_argument("--strategies", help=f"comma-separated (default: all of {', '.join(STRATEGIES)})")
+    p.add_argument("--strategies", help=f"comma-separated (default: {BEFORE} and all of {', '.join(STRATEGIES)})")
     p.add_argument("--uavs", default="1,2,4,8", help="team sizes on the benchmark graphs (default 1,2,4,8)")
     p.add_argument("--horizon-scale", type=float, default=1.0, help="multiply every horizon (default 1)")
     p.add_argument("--only", help="run only the cases whose name contains this")
     p.add_argument("--objective", default="average", help="learning.objective of the generated layouts")
     p.add_argument("--learner", choices=("planned", "colmas", "paper"),
-                   help="learning.learner of every case (default: each case's own; shipped files name colmas)")
+                   help="learning.learner of qlearning in every case (default: each case's own)")
+    p.add_argument("--seed-base", type=int, default=0, help="seeds are seed-base .. seed-base + seeds - 1")
     p.add_argument("--no-layouts", action="store_true", help="skip the generated layouts")
     p.add_argument("--no-files", action="store_true", help="skip the shipped scenarios and the classic maps")
     p.add_argument("--no-scenarios", action="store_true", help="skip the shipped scenarios")
     p.add_argument("--maps", default=str(BENCHMARKS), help=f"folder of the classic maps (default {BENCHMARKS})")
     args = p.parse_args(argv)
     try:
-        strategies = [check_strategy(s.strip()) for s in args.strategies.split(",")] if args.strategies \
-            else list(STRATEGIES)
+        names = [s.strip() for s in args.strategies.split(",")] if args.strategies else [BEFORE, *STRATEGIES]
+        strategies = [_check(n) for n in names]
         team = [int(n) for n in args.uavs.split(",") if n.strip()]
     except (ColmasError, ValueError) as exc:
         print(f"bench_report: {exc}", file=sys.stderr)
         return 2
-    seeds = list(range(args.seeds))
+    seeds = list(range(args.seed_base, args.seed_base + args.seeds))
     cases = [] if args.no_layouts else layout_cases(seeds, args.objective, args.horizon_scale, args.only)
     if not args.no_files:
         if not args.no_scenarios:
@@ -268,8 +286,8 @@ def main(argv: list[str] | None = None) -> int:
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(markdown(cases, strategies, seeds, args.horizon_scale), encoding="utf-8")
     print(f"report written to {out} ({time.perf_counter() - t0:,.0f} s)\n")
-    print("Headline — before (qlearning) and after (teams) ÷ the best baseline, steady-state average and "
-          "worst idleness:")
+    print(f"Headline — before ({BEFORE}) and after ({LEARNER}, default learner) ÷ the best baseline, steady-state "
+          "average and worst idleness; converged = the learner's runs that converged within the horizon:")
     for row in headline(cases):
         print(f"  {row}")
     return 0

@@ -38,6 +38,29 @@ def _frame() -> tuple[Callable[[np.ndarray], tuple[float, float]], float, float]
     return lonlat, float(t.width_m), float(t.height_m)
 
 
+MIN_GAP_M = 150.0
+"""Targets are drawn at least this far apart (the scenario check refuses two within the 50 m visit radius)."""
+
+
+def _spread(draw: Callable[[int], np.ndarray], n: int) -> np.ndarray:
+    """n points from ``draw(i)``, each redrawn until it lies :data:`MIN_GAP_M` from every earlier one."""
+    pts: list[np.ndarray] = []
+    for i in range(n):
+        p = draw(i)
+        while pts and np.min(np.hypot(*(np.array(pts) - p).T)) < MIN_GAP_M:
+            p = draw(i)
+        pts.append(p)
+    return np.array(pts)
+
+
+def _beside_wall(rng: np.random.Generator, half: float) -> np.ndarray:
+    """A uniform point of the square at least 0.2 · half from the wall's line (x = 0)."""
+    p = rng.uniform(-half, half, 2)
+    while abs(p[0]) < 0.2 * half:
+        p = rng.uniform(-half, half, 2)
+    return p
+
+
 def layout(kind: str, seed: int, *, objective: str = "average", horizon_s: float = 200_000.0) -> Scenario:
     """One generated scenario (centred on the terrain; positions in metres from its centre)."""
     rng = np.random.default_rng([seed, sum(map(ord, kind))])
@@ -47,15 +70,14 @@ def layout(kind: str, seed: int, *, objective: str = "average", horizon_s: float
     speeds: list[float]
     if kind.startswith("uniform"):
         m, n = (int(x) for x in kind.split("_")[1].split("x"))
-        pts = rng.uniform(-half, half, (m, 2))
+        pts = _spread(lambda i: rng.uniform(-half, half, 2), m)
         speeds = [25.0] * n
     elif kind == "clusters":
         centres = np.array([[-1, -1], [-1, 1], [1, -1], [1, 1]], dtype=float) * 0.8 * half
-        pts = np.vstack([centres[i % 4] + rng.normal(0, 0.06 * half, 2) for i in range(60)])
+        pts = _spread(lambda i: centres[i % 4] + rng.normal(0, 0.06 * half, 2), 60)
         speeds = [25.0] * 8
     elif kind == "wall":
-        pts = rng.uniform(-half, half, (40, 2))
-        pts[:, 0] = np.where(np.abs(pts[:, 0]) < 0.15 * half, np.sign(pts[:, 0] + 1e-9) * 0.2 * half, pts[:, 0])
+        pts = _spread(lambda i: _beside_wall(rng, half), 40)
         r = 0.08 * half
         for k, y in enumerate(np.arange(-half, half + 1, 1.8 * r)):
             if abs(y) < 2.5 * r:
@@ -63,17 +85,17 @@ def layout(kind: str, seed: int, *, objective: str = "average", horizon_s: float
             zones.append(Zone(f"nfz-{k}", "no_flight_zone", centre=lonlat(np.array([0.0, y])), radius_m=r))
         speeds = [25.0] * 6
     elif kind == "mixed":
-        pts = rng.uniform(-half, half, (50, 2))
+        pts = _spread(lambda i: rng.uniform(-half, half, 2), 50)
         speeds = [15.0, 25.0, 40.0, 25.0, 15.0]
     elif kind == "priority":
-        pts = rng.uniform(-half, half, (30, 2))
+        pts = _spread(lambda i: rng.uniform(-half, half, 2), 30)
         speeds = [25.0] * 4
     elif kind == "moving":
-        pts = rng.uniform(-half, half, (12, 2))
+        pts = _spread(lambda i: rng.uniform(-half, half, 2), 12)
         speeds = [25.0] * 3
     else:
         raise ValueError(f"unknown layout {kind!r}: choose one of {', '.join(LAYOUTS)}")
-    starts = rng.uniform(-half, half, (len(speeds), 2))
+    starts = np.array([_beside_wall(rng, half) if kind == "wall" else rng.uniform(-half, half, 2) for _ in speeds])
     drive = Motion("random_waypoint", speed_mps=8.0, area_radius_m=1500.0)
     targets = tuple(Target(f"t-{i + 1}", lonlat(p), priority=5.0 if kind == "priority" and i % 5 == 0 else 1.0,
                            motion=drive if kind == "moving" and i % 3 == 0 else Motion())

@@ -26,11 +26,11 @@ import numpy as np
 
 from colmas_app.engine.legs import Decision, Leg, Visit, constraints_of
 from colmas_app.engine.rewards import Reward, RewardBook, make_reward
-from colmas_app.engine.space import EngineSettings, Space, run_seeds
+from colmas_app.engine.space import EngineSettings, Space, SpaceBound, run_seeds
 from colmas_app.engine.watchdog import Watchdog
 from colmas_app.errors import ColmasError
 from colmas_app.evaluation.idleness import IdlenessLedger
-from colmas_app.evaluation.patterns import PatternTracker
+from colmas_app.evaluation.patterns import PatternTracker, pattern_window_for
 from colmas_app.policies.base import PatrolContext, Policy
 from colmas_app.scenario.model import Event, Scenario
 
@@ -101,7 +101,8 @@ class Engine:
         self.time_s = 0.0
         self.dt_s = self.settings.dt_s
         self.ledger = IdlenessLedger(space.target_ids, t0_s=0.0)
-        self.tracker = PatternTracker(window=learning.pattern_window, stable_decisions=learning.stable_decisions,
+        self.tracker = PatternTracker(window=pattern_window_for(learning.pattern_window, len(space.target_ids)),
+                                      stable_decisions=learning.stable_decisions,
                                       check_every=PATTERN_CHECK_EVERY)
         self.legs: dict[str, Leg] = {}
         self.last_target: dict[str, str | None] = {u: None for u in space.uavs}
@@ -128,6 +129,8 @@ class Engine:
         for (u, _), c in zip(starts, space.costs_from_many(starts), strict=True):
             self.ctx.start_cost_m[u] = c
         if self.policy is not None:
+            if isinstance(self.policy, SpaceBound):
+                self.policy.bind(space, self.settings)
             self.policy.reset(self.ctx, policy_seed)
         self._fast: FastForward | None = None
         self._until_s = self.settings.horizon_s
@@ -183,6 +186,8 @@ class Engine:
         context with the run's policy seed, as the constructor's policy is by :meth:`reset`."""
         self.policy = policy
         self._fast = None  # the compiled path is built for one policy
+        if isinstance(policy, SpaceBound):
+            policy.bind(self.space, self.settings)
         policy.reset(self.ctx, run_seeds(self.seed)[1])
 
     # ------------------------------------------------------------------ context

@@ -12,8 +12,8 @@ settings (:class:`EngineSettings`) are passed to it explicitly, so a space needs
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field, fields
-from typing import TYPE_CHECKING, Protocol
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -22,7 +22,7 @@ from colmas_app.scenario.model import Constraint, Event, LearningSettings, Prefe
 if TYPE_CHECKING:  # a type only: the world package imports this module, never the other way at run time
     from colmas_app.world.geometry import Path as Route
 
-__all__ = ["EngineSettings", "Space", "UavSpec", "run_seeds"]
+__all__ = ["EngineSettings", "Space", "SpaceBound", "UavSpec", "run_seeds"]
 
 
 def run_seeds(seed: int) -> tuple[np.random.SeedSequence, np.random.SeedSequence]:
@@ -83,9 +83,7 @@ class EngineSettings:
             return self.reward
         if self.learning.learner == "paper":
             return "team"
-        p = self.preferences
-        default = all(getattr(p, f.name) == 0 for f in fields(p) if f.name != "average_idleness")
-        return "colmas" if default else "weighted"
+        return "colmas" if self.preferences.is_default else "weighted"
 
     @classmethod
     def for_space(cls, space: Space) -> EngineSettings:
@@ -170,3 +168,13 @@ class Space(Protocol):
         ``seed``), sharing what never changes (terrain, planners). Runs use forks, so the space they
         were given is never changed."""
         ...
+
+
+@runtime_checkable
+class SpaceBound(Protocol):
+    """A policy that reads the space it runs on before it starts: :meth:`Engine.reset` and
+    :meth:`Engine.use_policy` call :meth:`bind` with the run's own fork of the space (so live edits and
+    timed events reach it) and the run's settings, before the policy's ``reset``."""
+
+    def bind(self, space: Space, settings: EngineSettings) -> None:
+        """Take what the policy needs from ``space`` and ``settings`` (e.g. the preferences' plan)."""

@@ -44,6 +44,7 @@ __all__ = [
     "cycle_schedule",
     "evaluate_cyclic_plans",
     "extract_cycle",
+    "pattern_window_for",
     "periodic_cycle",
     "settled_since",
 ]
@@ -264,6 +265,18 @@ class TrackerArrays:
     params: np.ndarray
     """check_every, window, min_repeats."""
     threshold: float
+
+
+WINDOW_PER_TARGET = 2.25
+"""The tracker's window holds at least this many actions per target: a cycle over every target (one UAV
+alone, or a team sharing one tour) must fit :data:`min_repeats` = 2 times, with room for a few deviations."""
+
+
+def pattern_window_for(window: int, n_targets: int) -> int:
+    """The window a run's tracker uses: ``learning.pattern_window`` (the paper's 100 by default), widened to
+    ⌈2.25 · M⌉ actions for M targets, so that a cycle through all of them can be found at all (with 200
+    targets on one shared tour the paper's 100 actions never hold one lap)."""
+    return max(int(window), math.ceil(WINDOW_PER_TARGET * n_targets))
 
 
 class PatternTracker:

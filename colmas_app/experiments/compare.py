@@ -82,6 +82,8 @@ class RunFigures:
     """Distance flown, all UAVs, whole run [m]."""
     decisions: float
     """Policy decisions, whole run."""
+    converged: float
+    """1 when every UAV's pattern was stable at the end of the run (:meth:`Engine.converged`), else 0."""
     wall_s: float
     """Wall-clock time of the run (policy reset included) [s]."""
 
@@ -153,6 +155,7 @@ def _figures(seed: int, engine: Engine, whole: IdlenessSummary, wall_s: float) -
         danger_crossings=float(sum(engine.danger_crossings.values())),
         distance_m=float(sum(engine.distance_m.values())),
         decisions=float(engine.decisions),
+        converged=float(engine.converged()),
         wall_s=wall_s,
     )
 

@@ -41,8 +41,11 @@ Ablations (``benchmarks/learning_ablation.py``): ``learn=False`` is the prior on
 targets (``learning.actions``) and the next stop on one shared TSP tour; ``update=False`` keeps Q̃ at 0
 (what the learning adds beyond h). What each part adds, measured: ``docs/learning.md``.
 
-The plan source is pluggable: any callable ``(ctx) -> TeamPlan`` (e.g. a planner weighted by learned
-preferences); None re-plans with the team planner for the scenario's objective.
+The plan source is pluggable: any callable ``(ctx) -> TeamPlan``; None re-plans with the team planner
+for the scenario's objective, unless the scenario weights more than average idleness
+(``colmas.preferences``): then the engine's :meth:`PlanLearner.bind` takes the plan from the weighted
+planner under those weights (:func:`colmas_app.preferences.plan_source.weighted_plan_source`, on the
+run's own world), as the ``weighted`` reward prices the learned part by them.
 """
 
 from __future__ import annotations
@@ -50,6 +53,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 
@@ -60,6 +64,10 @@ from colmas_app.policies.scales import TERRITORY_WEIGHT, TRAVEL_WEIGHT, reward_s
 from colmas_app.policies.team_plans import TeamPlan
 from colmas_app.policies.team_policy import Priority, TeamPolicy
 from colmas_app.scenario.model import LearningSettings
+
+if TYPE_CHECKING:  # types only: the engine imports the policies package, never the other way
+    from colmas_app.engine.space import EngineSettings, Space
+    from colmas_app.world.world import World
 
 __all__ = ["OPEN_WEIGHT", "PRIOR_WEIGHT", "PlanLearner", "PlanSource"]
 
@@ -101,6 +109,8 @@ class PlanLearner(TeamPolicy):
         super().__init__(self.settings.objective, priority)
         self.name = "qlearning-planned"
         self.plan_source = plan_source
+        """The plan source given (None: the team planner, or the preferences' plan that :meth:`bind` finds)."""
+        self._bound_source: PlanSource | None = None
         self.prior_weight = float(prior_weight)
         self.open_weight = float(open_weight) if prior_weight > 0 else 0.0
         """B for the open set (an unpaced team's choice among the plan's next stop and the k nearest)."""
@@ -127,6 +137,16 @@ class PlanLearner(TeamPolicy):
         return self.prior_weight > 0
 
     # ---------------------------------------------------------------- planning
+    def bind(self, space: Space, settings: EngineSettings) -> None:
+        """Before a run: with no plan source given and ``colmas.preferences`` weighting more than average
+        idleness on a geographic space, the prior is the weighted planner's plan on the run's world."""
+        self._bound_source = None
+        if self.plan_source is None and not settings.preferences.is_default and space.scenario is not None:
+            from colmas_app.preferences.plan_source import weighted_plan_source
+
+            # a space built from a scenario is a World (graph spaces have none)
+            self._bound_source = weighted_plan_source(cast("World", space), settings.preferences)
+
     def reset(self, ctx: PatrolContext, seed: np.random.SeedSequence) -> None:
         self._seed_seq = seed
         self._start_s = ctx.time_s
@@ -144,8 +164,8 @@ class PlanLearner(TeamPolicy):
             tour = shared_tour(np.asarray(ctx.cost_m, dtype=float))
             self._tour_next = {a: b for a, b in zip(tour, tour[1:] + tour[:1], strict=True)}
             self.plan = TeamPlan(())
-        elif self.plan_source is not None:
-            self.plan = self.plan_source(ctx)
+        elif (source := self.plan_source or self._bound_source) is not None:
+            self.plan = source(ctx)
         else:
             self.plan = self._candidates(ctx, keep=keep)[0]
         self._boarding(ctx)

@@ -8,7 +8,7 @@ stack is a list of scenarios.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, fields, replace
 from typing import Any, Literal
 
 __all__ = [
@@ -212,7 +212,7 @@ class LearningSettings:
     """Which policy runs: ``qlearning`` (the learner named by ``learner``), ``teams`` (the best team plan
     for ``objective``, the strongest planner: see the README) or a baseline name (``cyclic``, ``partition``,
     ...): one of :data:`Strategy` (checked by :mod:`colmas_app.scenario.validation`)."""
-    learner: LearnerDesign = "colmas"
+    learner: LearnerDesign = "planned"
     """``colmas`` (default): richer state, reward = idleness of the target reached, no plan; ``planned``: a
     team plan as the prior, per-UAV tabular Q-learning on top (:mod:`colmas_app.policies.plan_learner`;
     as good as the ``teams`` planner, but its learned layer adds nothing measured, docs/learning.md);
@@ -224,7 +224,9 @@ class LearningSettings:
     initial_q: float = 1.0
     exploration: ExplorationSettings = field(default_factory=ExplorationSettings)
     pattern_window: int = 100
-    """Patterns are extracted from each UAV's last this many actions (paper §4: 100)."""
+    """Patterns are extracted from each UAV's last this many actions (paper §4: 100), or from its last
+    ⌈2.25 · M⌉ actions when there are M > 44 targets (a cycle through every target must fit twice;
+    :func:`colmas_app.evaluation.patterns.pattern_window_for`)."""
     stable_decisions: int = 200
     """A run has converged when every UAV's pattern stayed the same for this many of its decisions."""
     objective: Objective = "average"
@@ -261,6 +263,11 @@ class PreferenceSettings:
     """Overlap of the UAVs' territories, as a fraction of their union."""
     clearance: float = 0.0
     """Reward for height above the DEM: the term is −weight × lowest clearance ÷ 100 m."""
+
+    @property
+    def is_default(self) -> bool:
+        """Whether only average idleness is weighted (the objective before preferences existed)."""
+        return all(getattr(self, f.name) == 0 for f in fields(self) if f.name != "average_idleness")
 
 
 @dataclass(frozen=True)

@@ -22,9 +22,9 @@ PLANNED = LearningSettings(learner="planned")
 
 
 def test_the_registry_builds_it_by_its_learner_name() -> None:
-    assert LearningSettings().learner == "colmas"
+    assert LearningSettings().learner == "planned"
     assert isinstance(make_policy("qlearning", PLANNED), PlanLearner)
-    assert not isinstance(make_policy("qlearning"), PlanLearner)
+    assert isinstance(make_policy("qlearning"), PlanLearner)
     assert not isinstance(make_policy("qlearning", LearningSettings(learner="colmas")), PlanLearner)
 
 
