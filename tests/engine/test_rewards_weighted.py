@@ -15,7 +15,15 @@ from colmas_app.experiments.headless import run_headless
 from colmas_app.policies.base import PatrolContext
 from colmas_app.policies.registry import make_policy
 from colmas_app.preferences.layouts import random_layout
-from colmas_app.scenario.model import PreferenceSettings, Scenario, SimulationSettings, Target, Uav, Zone
+from colmas_app.scenario.model import (
+    LearningSettings,
+    PreferenceSettings,
+    Scenario,
+    SimulationSettings,
+    Target,
+    Uav,
+    Zone,
+)
 from colmas_app.scenario.model import Settings as ScenarioSettings
 from colmas_app.terrain import default_terrain
 from colmas_app.world.load import build_world
@@ -121,13 +129,17 @@ def test_the_engine_uses_the_weighted_reward_when_the_preferences_are_not_the_de
     assert EngineSettings(preferences=PreferenceSettings(danger_time=1.0), reward="team").reward_name == "team"
 
 
-def test_danger_averse_weights_keep_the_learner_out_of_danger() -> None:
-    """The Q-learner under the weighted reward (a layout and seed of benchmarks/bench_weighted_reward.py)."""
+@pytest.mark.parametrize("learner", ["planned", "colmas"])
+def test_danger_averse_weights_keep_the_learner_out_of_danger(learner: str) -> None:
+    """The default learner (``planned``: the weighted planner's plan as its prior, the weighted reward for its
+    learned part) and the plan-free ``colmas`` one (the weighted reward alone), on a layout and seed of
+    benchmarks/bench_weighted_reward.py."""
     base = random_layout(17, targets=12, uavs=3, danger_zones=2)
     runs = {}
     for name, prefs in (("default", PreferenceSettings()), ("averse", PreferenceSettings(danger_time=20.0))):
         world = build_world(base.with_settings(replace(base.settings, preferences=prefs)))
-        result = run_headless(world, make_policy("qlearning"), strategy="qlearning", sim_time_s=400_000.0, seed=17,
+        policy = make_policy("qlearning", LearningSettings(learner=learner))  # type: ignore[arg-type]
+        result = run_headless(world, policy, strategy="qlearning", sim_time_s=400_000.0, seed=17,
                               evaluate_plan=False)
         e = result.engine
         assert isinstance(e.reward, WeightedReward if name == "averse" else ColmasReward)
