@@ -16,6 +16,7 @@ from colmas_app.scenario import (
     PALETTE,
     Constraint,
     Event,
+    LearningSettings,
     Motion,
     Scenario,
     Settings,
@@ -52,9 +53,10 @@ def circle(zid: str, kind: str, x: float, y: float, r: float) -> Zone:
 
 
 def settings(name: str, description: str, *, horizon_s: float, seed: int = 1, events: tuple[Event, ...] = (),
-             altitude_m: float | None = None) -> Settings:
+             altitude_m: float | None = None, learner: str = "planned") -> Settings:
     return Settings(name=name, description=description, events=events,
-                    simulation=SimulationSettings(seed=seed, horizon_s=horizon_s, altitude_m=altitude_m))
+                    simulation=SimulationSettings(seed=seed, horizon_s=horizon_s, altitude_m=altitude_m),
+                    learning=LearningSettings(learner=learner))  # type: ignore[arg-type]
 
 
 SQUARE4 = [(-2500.0, -2000.0), (2500.0, -2500.0), (2000.0, 2500.0), (-2000.0, 2000.0)]
@@ -136,8 +138,10 @@ def moving() -> Scenario:
     return Scenario(settings(
         "Moving targets: 2 UAVs, 6 targets (2 moving)",
         "Two targets move (a random-waypoint convoy in a 1.5 km circle, a vehicle looping a scripted path): the "
-        "engine steps in dt and UAVs pursue the targets' current positions.",
-        horizon_s=60_000), targets=tuple(ts), uavs=uavs([(-1000.0, 0.0), (1000.0, 0.0)]),
+        "engine steps in dt and UAVs pursue the targets' current positions. It names the plan-free `colmas` "
+        "learner, which settles on a cycle here; the default `planned` learner keeps re-ordering its stops as the "
+        "targets drift and does not converge (docs/learning.md).",
+        horizon_s=60_000, learner="colmas"), targets=tuple(ts), uavs=uavs([(-1000.0, 0.0), (1000.0, 0.0)]),
         zones=(circle("nfz-1", "no_flight_zone", -3000.0, 0.0, 800.0),))
 
 
@@ -166,7 +170,7 @@ def default() -> Scenario:
     st = settings("COLMAS Studio default: 3 UAVs over the Jacksboro fault",
                   "Ten targets around Cross Mountain, Tennessee (real 3-arc-second DEM), three no-flight zones, a "
                   "danger zone, and one constraint of each kind (paper Figures 3-4). Press Start to watch the "
-                  "UAVs learn their patterns.", horizon_s=600_000)
+                  "UAVs learn their patterns.", horizon_s=600_000, seed=2)
     return Scenario(st, targets=s.targets, uavs=s.uavs, zones=s.zones, constraints=cons)
 
 
