@@ -1,16 +1,19 @@
-"""Benchmark the ``weighted`` reward: does the Q-learner avoid danger when the preferences say so?
+"""Benchmark the learner under the preferences: does it avoid danger when the preferences say so?
 
 On generated layouts, targets on a ring around a danger zone (shortcuts across the ring enter it,
 :func:`colmas_app.preferences.layouts.ring_layout`) or danger zones across a random scatter
 (:func:`~colmas_app.preferences.layouts.random_layout`), the ``qlearning`` strategy runs headless twice
 per layout seed and run seed (``--runs``), once under the default weights (the ``colmas`` reward) and once under danger-averse
-weights (the ``weighted`` reward, chosen because the preferences are not the defaults). Printed per
+weights (the ``weighted`` reward, chosen because the preferences are not the defaults; the default
+``planned`` learner also takes the weighted planner's plan as its prior, ``--learner colmas`` has the
+reward alone). Printed per
 run, over the run's second half: time inside danger zones per hour (every leg flown between two
 visits, its length inside danger zones from the leg table at the UAV's speed) and the average
 idleness per target; then the means over all runs. Wall times are on a shared CPU.
 
     python benchmarks/bench_weighted_reward.py [--layout random|ring] [--danger-weight 4] [--seeds 12,...,17]
                                                [--runs 1] [--targets 12] [--uavs 3] [--sim-s 400000]
+                                               [--learner planned|colmas|paper]
 """
 
 from __future__ import annotations
@@ -29,11 +32,12 @@ from colmas_app.scenario.model import PreferenceSettings, Scenario
 from colmas_app.world.load import build_world
 
 
-def measure(scenario: Scenario, sim_s: float, seed: int) -> tuple[float, float, str, float]:
+def measure(scenario: Scenario, sim_s: float, seed: int, learner: str) -> tuple[float, float, str, float]:
     """(danger s/h, average idleness per target [s], reward name, wall [s]) of one headless run."""
     world = build_world(scenario)
     t0 = time.perf_counter()
-    result = run_headless(world, make_policy("qlearning", scenario.settings.learning), strategy="qlearning",
+    learning = replace(scenario.settings.learning, learner=learner)
+    result = run_headless(world, make_policy("qlearning", learning), strategy="qlearning",
                           sim_time_s=sim_s, seed=seed, evaluate_plan=False)
     wall = time.perf_counter() - t0
     e = result.engine
@@ -53,6 +57,8 @@ def main() -> None:
                     help="ring: targets around one danger zone; random: danger zones across a random scatter")
     ap.add_argument("--danger-weight", type=float, default=4.0,
                     help="danger_time weight next to average_idleness 1 (4: the recovery tests' danger-averse profile)")
+    ap.add_argument("--learner", choices=("planned", "colmas", "paper"), default="planned",
+                    help="learning.learner (planned, the default: the weighted planner's plan as the prior)")
     args = ap.parse_args()
     averse = PreferenceSettings(average_idleness=1.0, danger_time=args.danger_weight)
     rows: dict[str, list[tuple[float, float]]] = {"default": [], "danger-averse": []}
@@ -62,7 +68,7 @@ def main() -> None:
         for run_seed in (s + 1000 * k for k in range(args.runs)):
             for name, prefs in (("default", PreferenceSettings()), ("danger-averse", averse)):
                 scenario = base.with_settings(replace(base.settings, preferences=prefs))
-                danger, idle, reward, wall = measure(scenario, args.sim_s, run_seed)
+                danger, idle, reward, wall = measure(scenario, args.sim_s, run_seed, args.learner)
                 rows[name].append((danger, idle))
                 print(f"layout {s:3d} run seed {run_seed:5d}  {name:13s} reward {reward:8s}  danger {danger:8.1f} s/h  "
                       f"average idleness {idle:8.1f} s  ({wall:.1f} s wall)", flush=True)

@@ -1,10 +1,10 @@
 """Strategy names → policies: what ``LearningSettings.strategy``, ``colmas run --strategy`` and
 ``colmas compare --strategies`` accept.
 
-``qlearning`` (the default strategy) is the learner named by ``learning.learner``: ``colmas`` (the
-default) / ``paper`` (:class:`colmas_app.policies.qlearning.QLearningPolicy`, no plan), or ``planned`` (a
-team plan as the prior, per-UAV tabular Q-learning on top,
-:class:`colmas_app.policies.plan_learner.PlanLearner`). ``teams`` flies the best team plan
+``qlearning`` (the default strategy) is the learner named by ``learning.learner``: ``planned`` (the
+default: a team plan as the prior, per-UAV tabular Q-learning on top,
+:class:`colmas_app.policies.plan_learner.PlanLearner`), or ``colmas`` / ``paper``
+(:class:`colmas_app.policies.qlearning.QLearningPolicy`, no plan). ``teams`` flies the best team plan
 for the chosen objective (:class:`colmas_app.policies.team_policy.TeamPolicy`); ``cyclic_paced`` and
 ``partition_time`` are its two extreme shapes (one shared tour with even spacing at the slowest pace;
 one tour per UAV, the partition on time); ``teams_learned`` tries the planner's best three plans in

@@ -213,10 +213,11 @@ class LearningSettings:
     for ``objective``, the strongest planner: see the README) or a baseline name (``cyclic``, ``partition``,
     ...): one of :data:`Strategy` (checked by :mod:`colmas_app.scenario.validation`)."""
     learner: LearnerDesign = "planned"
-    """``colmas`` (default): richer state, reward = idleness of the target reached, no plan; ``planned``: a
-    team plan as the prior, per-UAV tabular Q-learning on top (:mod:`colmas_app.policies.plan_learner`;
-    as good as the ``teams`` planner, but its learned layer adds nothing measured, docs/learning.md);
-    ``paper``: the paper's state (last target) and team reward taken literally."""
+    """``planned`` (default): a team plan as the prior (the weighted planner's under non-default
+    ``preferences``), per-UAV tabular Q-learning on top (:mod:`colmas_app.policies.plan_learner`; it flies
+    the plan where the plan's model holds and learns where it does not, docs/learning.md); ``colmas``:
+    plan-free, richer state, reward = idleness of the target reached; ``paper``: the paper's state (last
+    target) and team reward taken literally."""
     actions: int = 3
     """k: the learner chooses among the k nearest targets (paper §6: 3)."""
     alpha: float = 0.1
