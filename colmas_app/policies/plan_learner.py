@@ -43,9 +43,9 @@ targets (``learning.actions``) and the next stop on one shared TSP tour; ``updat
 
 The plan source is pluggable: any callable ``(ctx) -> TeamPlan``; None re-plans with the team planner
 for the scenario's objective, unless the scenario weights more than average idleness
-(``colmas.preferences``): then the engine's :meth:`PlanLearner.bind` takes the plan from the weighted
-planner under those weights (:func:`colmas_app.preferences.plan_source.weighted_plan_source`, on the
-run's own world), as the ``weighted`` reward prices the learned part by them.
+(``colmas.preferences``): then the engine's :meth:`PlanLearner.bind` takes the plan for those weights
+(:func:`colmas_app.preferences.plan_source.preference_plan_source`, on the run's own world), as the
+``weighted`` reward prices the learned part by them.
 """
 
 from __future__ import annotations
@@ -139,13 +139,15 @@ class PlanLearner(TeamPolicy):
     # ---------------------------------------------------------------- planning
     def bind(self, space: Space, settings: EngineSettings) -> None:
         """Before a run: with no plan source given and ``colmas.preferences`` weighting more than average
-        idleness on a geographic space, the prior is the weighted planner's plan on the run's world."""
+        idleness on a geographic space, the prior is the preferences' plan on the run's world (the better
+        of the priced team plan and the weighted planner's walks,
+        :func:`~colmas_app.preferences.plan_source.preference_plan_source`)."""
         self._bound_source = None
         if self.plan_source is None and not settings.preferences.is_default and space.scenario is not None:
-            from colmas_app.preferences.plan_source import weighted_plan_source
+            from colmas_app.preferences.plan_source import preference_plan_source
 
             # a space built from a scenario is a World (graph spaces have none)
-            self._bound_source = weighted_plan_source(cast("World", space), settings.preferences)
+            self._bound_source = preference_plan_source(cast("World", space), settings.preferences)
 
     def reset(self, ctx: PatrolContext, seed: np.random.SeedSequence) -> None:
         self._seed_seq = seed

@@ -1,4 +1,19 @@
-"""The weighted planner as a plan source: its solution in the shape of the team planner's plan.
+"""The plan a plan-prior learner flies under the user's preferences, in the shape of the team planner's plan.
+
+:func:`preference_plan_source` (what the ``planned`` learner binds to when ``colmas.preferences`` weight
+more than average idleness) gives the better, by the true objective Σ wᵢ·φᵢ of the weights, of two plans:
+
+* the team planner's (:func:`~colmas_app.policies.team_plans.candidate_plans`: teams sharing evenly spaced
+  tours) on legs priced by the weights, :func:`priced_team_plan`: a metre inside a danger zone costs
+  1 + (w_danger_time + w_danger_length) / W metres, W the sum of the idleness weights (the exchange rate
+  of the ``weighted`` reward: a second in danger is worth w_danger_time / W seconds of flight), for the
+  idleness objective the weights stress most;
+* the weighted planner's per-UAV walks (:func:`weighted_team_plan`), which price every feature (also
+  distance, desired paths, overlap and clearance) but never share a tour.
+
+Measured (``python benchmarks/bench_weighted_reward.py --runs 3 --danger-weight 20``, 18 runs): the
+priced team plan avoids the danger zones as the weighted planner's walks do, at a lower idleness; see
+``docs/preferences.md``.
 
 A learner whose prior is a team plan (:class:`colmas_app.policies.team_plans.TeamPlan`, e.g. a plan
 learner seeded by :func:`~colmas_app.policies.team_plans.plan_teams`) can take its prior from the
@@ -22,17 +37,19 @@ objective, but over per-UAV walks only (no shared tours).
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from dataclasses import replace
 
 import numpy as np
 
 from colmas_app.evaluation.features import weight_vector
 from colmas_app.policies.base import PatrolContext
-from colmas_app.policies.team_plans import Group, TeamPlan
+from colmas_app.policies.team_plans import Group, TeamPlan, candidate_plans, closed_length
+from colmas_app.policies.tours import patrol_set
 from colmas_app.preferences.candidates import PreferenceContext
 from colmas_app.scenario.model import PreferenceSettings
 from colmas_app.world.world import World
 
-__all__ = ["weighted_plan_source", "weighted_team_plan"]
+__all__ = ["preference_plan_source", "priced_team_plan", "weighted_plan_source", "weighted_team_plan"]
 
 
 def weighted_team_plan(ctx: PreferenceContext, weights: PreferenceSettings | np.ndarray, *,
@@ -73,5 +90,73 @@ def weighted_plan_source(world: World, weights: PreferenceSettings | np.ndarray,
         pref = cache["context"]
         assert isinstance(pref, PreferenceContext)
         return weighted_team_plan(pref, weights, target_ids=ctx.target_ids, seed=seed)
+
+    return source
+
+
+def _idleness_objective(prefs: PreferenceSettings) -> str:
+    """The team planner's objective for the idleness weight the preferences stress most (ties: average)."""
+    stress = {"average": prefs.average_idleness, "weighted": prefs.weighted_idleness, "worst": prefs.worst_idleness}
+    return max(stress, key=lambda k: (stress[k], k == "average"))
+
+
+def priced_team_plan(pref: PreferenceContext, prefs: PreferenceSettings, ctx: PatrolContext, *,
+                     seed: int = 0) -> TeamPlan:
+    """The team planner's plan for ``ctx`` on legs priced by ``prefs`` (module docstring); each group's
+    ``length_m`` is its tour's true length (what the slots are timed by)."""
+    cost = np.asarray(ctx.cost_m, dtype=float)
+    index = [pref.table.index[t] for t in ctx.target_ids]
+    idle = prefs.average_idleness + prefs.weighted_idleness + prefs.worst_idleness
+    rate = (prefs.danger_time + prefs.danger_length) / (idle if idle > 0 else 1.0)
+    priced = cost.copy()
+    if rate > 0 and ctx.uav_ids:
+        danger = pref.table.legs(ctx.uav_ids[0])[1][np.ix_(index, index)]
+        priced = cost + rate * danger
+    uavs = list(ctx.uav_ids)
+    nodes = np.flatnonzero(patrol_set(ctx, uavs)).tolist()
+    banned = {u: {ctx.index[t] for t in c.no_targets if t in ctx.index} for u, c in ctx.constraints.items()}
+    weights = np.array([float(ctx.priority.get(t, 1.0)) for t in ctx.target_ids])
+    plan = candidate_plans(priced, nodes, uavs, ctx.speed_mps, weights=weights, objective=_idleness_objective(prefs),
+                           banned=banned, seed=seed)[0]
+    true = np.where(np.isfinite(cost), cost, np.inf)
+    return TeamPlan(tuple(replace(g, length_m=closed_length(0.5 * (true + true.T), g.order)) for g in plan.groups))
+
+
+def plan_cycles(plan: TeamPlan, target_ids: Sequence[str]) -> tuple[dict[str, list[str]], dict[str, float]]:
+    """(UAV → its tour as target ids, UAV → its phase [s]) of a team plan: the k members of a group fly
+    its tour evenly spaced in time, member j one revisit period (``Group.period_s``, 1/k of a lap) after
+    member j − 1."""
+    cycles: dict[str, list[str]] = {}
+    phases: dict[str, float] = {}
+    for g in plan.groups:
+        for j, u in enumerate(g.uavs):
+            cycles[u] = [target_ids[i] for i in g.order]
+            phases[u] = j * g.period_s
+    return cycles, phases
+
+
+def preference_plan_source(world: World, prefs: PreferenceSettings, *,
+                           seed: int = 0) -> Callable[[PatrolContext], TeamPlan]:
+    """A plan source ``(ctx) -> TeamPlan`` over ``world``: the better of the priced team plan and the
+    weighted planner's walks by Σ wᵢ·φᵢ (module docstring); the leg table is rebuilt when the world's
+    ``version`` changes."""
+    w = weight_vector(prefs)
+    cache: dict[str, object] = {}
+
+    def source(ctx: PatrolContext) -> TeamPlan:
+        if cache.get("version") != world.version:
+            cache["version"] = world.version
+            cache["context"] = PreferenceContext(world)
+        pref = cache["context"]
+        assert isinstance(pref, PreferenceContext)
+        best: tuple[float, TeamPlan] | None = None
+        for plan in (priced_team_plan(pref, prefs, ctx, seed=seed),
+                     weighted_team_plan(pref, prefs, target_ids=ctx.target_ids, seed=seed)):
+            cycles, phases = plan_cycles(plan, ctx.target_ids)
+            value = pref.planner.objective(w, pref.candidate("plan", cycles, phases_s=phases).features)
+            if best is None or value < best[0]:
+                best = (value, plan)
+        assert best is not None
+        return best[1]
 
     return source

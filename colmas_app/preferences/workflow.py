@@ -81,15 +81,15 @@ def learn_side_by_side(ctx: PreferenceContext, prefs: PreferenceSettings, *, sim
     """(learner under ``prefs``, learner under the default weights) on ``ctx``'s world: the ``qlearning``
     strategy run headless until it converges or ``sim_time_s`` (default: the scenario's horizon) passes,
     the first with the ``weighted`` reward, the second with the default one (``colmas``); the ``planned``
-    learner also takes its prior from the weighted planner under each run's weights
-    (:func:`~colmas_app.preferences.plan_source.weighted_plan_source`); each run's
-    patterns, with any target they miss inserted where it adds the least length, as a candidate."""
+    learner binds its prior to each run's weights (:meth:`~colmas_app.policies.plan_learner.PlanLearner.bind`:
+    the team planner's plan under the default weights, else
+    :func:`~colmas_app.preferences.plan_source.preference_plan_source`); each run's
+    patterns, with any target they miss inserted where it adds the least length, as a candidate (each UAV's
+    phase: when it last began its pattern, so that UAVs sharing one tour are counted apart)."""
     from colmas_app.engine.space import EngineSettings
     from colmas_app.experiments.headless import run_headless
     from colmas_app.experiments.plans import cover_targets
-    from colmas_app.policies.plan_learner import PlanLearner
     from colmas_app.policies.registry import make_policy
-    from colmas_app.preferences.plan_source import weighted_plan_source
 
     if not weight_vector(prefs).any():
         raise ColmasError("colmas.preferences: every weight is 0; give at least one weight a value above 0")
@@ -99,14 +99,17 @@ def learn_side_by_side(ctx: PreferenceContext, prefs: PreferenceSettings, *, sim
     for name, weights, reward in (("learner, these weights", prefs, "weighted"),
                                   ("learner, default weights", PreferenceSettings(), None)):
         settings = replace(base, preferences=weights, reward=reward)
-        policy = make_policy("qlearning", scenario.settings.learning)
-        if isinstance(policy, PlanLearner):  # the planned learner's prior: the plan under these weights
-            policy.plan_source = weighted_plan_source(ctx.world, weights)
+        policy = make_policy("qlearning", scenario.settings.learning)  # planned: binds to these weights
         result = run_headless(ctx.world, policy, strategy="qlearning",
                               settings=settings, sim_time_s=sim_time_s, until_converged=True, seed=seed,
                               evaluate_plan=False)
         cycles = cover_targets(result.cycles, ctx.table.legs(next(iter(ctx.world.uavs)))[0], ctx.table.target_ids)
-        out.append(ctx.candidate(name, cycles))
+        phases: dict[str, float] = {}  # when each UAV last began its cycle: UAVs sharing a tour fly apart
+        for visit in reversed(result.engine.visits):
+            walk = cycles.get(visit.uav)
+            if walk and visit.uav not in phases and visit.target == walk[0]:
+                phases[visit.uav] = visit.time_s
+        out.append(ctx.candidate(name, cycles, phases_s=phases))
     return out[0], out[1]
 
 

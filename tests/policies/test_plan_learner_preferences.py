@@ -6,12 +6,13 @@ from dataclasses import replace
 
 from colmas_app.engine.engine import Engine
 from colmas_app.engine.space import EngineSettings, SpaceBound
+from colmas_app.evaluation.features import weight_vector
 from colmas_app.policies.plan_learner import PlanLearner
 from colmas_app.policies.registry import make_policy
 from colmas_app.policies.team_plans import TeamPlan
 from colmas_app.preferences.candidates import PreferenceContext
 from colmas_app.preferences.layouts import random_layout
-from colmas_app.preferences.plan_source import weighted_team_plan
+from colmas_app.preferences.plan_source import plan_cycles, priced_team_plan, weighted_team_plan
 from colmas_app.scenario.model import PreferenceSettings
 from colmas_app.world.load import build_world
 
@@ -28,16 +29,33 @@ def _world(prefs: PreferenceSettings):  # noqa: ANN202 - a World
     return build_world(base.with_settings(replace(base.settings, preferences=prefs)))
 
 
-def test_non_default_preferences_give_the_weighted_planners_plan() -> None:
+def _value(world, plan: TeamPlan, ids: list[str], prefs: PreferenceSettings) -> tuple[float, float]:  # noqa: ANN001
+    """(Σ w·φ, time in danger [s/h]) of a team plan flown as planned."""
+    pref = PreferenceContext(world)
+    cycles, phases = plan_cycles(plan, ids)
+    f = pref.candidate("plan", cycles, phases_s=phases).features
+    return pref.planner.objective(weight_vector(prefs), f), f.danger_time_s_per_h
+
+
+def test_non_default_preferences_give_the_better_of_the_priced_team_plan_and_the_weighted_walks() -> None:
     world = _world(AVERSE)
     policy = make_policy("qlearning")
     assert isinstance(policy, PlanLearner) and isinstance(policy, SpaceBound)
     engine = Engine(world, policy)
     ids = engine.ctx.target_ids
-    expected = weighted_team_plan(PreferenceContext(world), AVERSE, target_ids=ids)
-    assert _walks(policy.plan, ids) == _walks(expected, ids)
-    # every group is one UAV with its own walk: the team planner's shared tours are not what is flown
-    assert all(len(g.uavs) == 1 for g in policy.plan.groups)
+    pref = PreferenceContext(world)
+    priced = priced_team_plan(pref, AVERSE, engine.ctx)
+    walks = weighted_team_plan(pref, AVERSE, target_ids=ids)
+    values = {"priced": _value(world, priced, ids, AVERSE), "walks": _value(world, walks, ids, AVERSE)}
+    best = priced if values["priced"][0] <= values["walks"][0] else walks
+    assert _walks(policy.plan, ids) == _walks(best, ids)
+    # on this layout the team plan for idleness alone crosses a danger zone and the chosen plan does not,
+    # at a lower objective than either plan it was chosen from... and than the plan for idleness alone
+    team = make_policy("teams")
+    Engine(world, team)
+    alone = _value(world, team.plan, ids, AVERSE)  # type: ignore[attr-defined]
+    assert alone[1] > 100.0 and _value(world, policy.plan, ids, AVERSE)[1] == 0.0
+    assert _value(world, policy.plan, ids, AVERSE)[0] == min(v[0] for v in values.values()) < alone[0]
 
 
 def test_default_preferences_keep_the_team_planners_plan() -> None:
@@ -67,8 +85,7 @@ def test_a_plan_source_given_by_the_caller_wins_and_rebinding_follows_the_settin
     # one policy reused: bound to the preferences' plan on the first run, dropped on a run with default weights
     auto = make_policy("qlearning")
     first = Engine(world, auto)
-    weighted = weighted_team_plan(PreferenceContext(world), AVERSE, target_ids=first.ctx.target_ids)
-    assert _walks(auto.plan, first.ctx.target_ids) == _walks(weighted, first.ctx.target_ids)
+    assert _walks(auto.plan, first.ctx.target_ids) != _walks(mine(first.ctx), first.ctx.target_ids)
     engine = Engine(world, auto, settings=replace(EngineSettings.for_space(world), preferences=PreferenceSettings()))
     team_plan = make_policy("teams")
     Engine(world, team_plan)

@@ -60,17 +60,17 @@ def test_the_source_follows_the_engines_target_order_and_refuses_bad_input(ctx) 
         weighted_team_plan(ctx, AVERSE, target_ids=[t for t in ids if t != "t-3"])
 
 
-def test_the_preferences_rerun_gives_the_planned_learner_the_weighted_plan() -> None:
-    """A scenario naming ``learner: planned``: its re-run under danger-averse weights flies the weighted
-    planner's plan (out of the danger zones), the default-weight run the plan for average idleness alone."""
+def test_the_preferences_rerun_gives_the_planned_learner_the_preferences_plan() -> None:
+    """A scenario naming ``learner: planned``: its re-run under danger-averse weights flies the plan for
+    those weights (out of the danger zones), the default-weight run the plan for average idleness alone."""
     from dataclasses import replace
 
     from colmas_app.preferences.workflow import learn_side_by_side
 
-    base = random_layout(11, targets=12, uavs=3, danger_zones=2)
+    base = random_layout(10, targets=12, uavs=3, danger_zones=2)
     learning = replace(base.settings.learning, learner="planned")
     world = build_world(base.with_settings(replace(base.settings, learning=learning)))
-    averse, default = learn_side_by_side(PreferenceContext(world), AVERSE, sim_time_s=100_000.0, seed=11)
-    assert default.features.danger_time_s_per_h > 100.0  # the plan for idleness alone crosses a zone (596 s/h)
+    averse, default = learn_side_by_side(PreferenceContext(world), AVERSE, sim_time_s=100_000.0, seed=10)
+    assert default.features.danger_time_s_per_h > 100.0  # the plan for idleness alone crosses a zone (696 s/h)
     assert averse.features.danger_time_s_per_h < 0.5 * default.features.danger_time_s_per_h
     assert averse.features.average_idleness_s < 1.25 * default.features.average_idleness_s
