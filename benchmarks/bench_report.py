@@ -148,7 +148,7 @@ def run_case(case: Case, strategies: list[str], seeds: list[int], learner: str |
         t0 = time.perf_counter()
         try:
             r = compare(case.factory, [strategy], seeds=seeds, horizon_s=case.horizon_s, settings=settings)
-            r.strategies = {name: r.strategies[strategy]}
+            r.strategies = {name: replace(r.strategies[strategy], name=name)}
         except Exception as exc:  # a benchmark goes on; the table says what failed
             case.errors[name] = f"{type(exc).__name__}: {exc}".splitlines()[0]
             print(f"  {case.name}: {name} failed: {case.errors[name]}", file=sys.stderr)

@@ -138,10 +138,8 @@ def moving() -> Scenario:
     return Scenario(settings(
         "Moving targets: 2 UAVs, 6 targets (2 moving)",
         "Two targets move (a random-waypoint convoy in a 1.5 km circle, a vehicle looping a scripted path): the "
-        "engine steps in dt and UAVs pursue the targets' current positions. It names the plan-free `colmas` "
-        "learner, which settles on a cycle here; the default `planned` learner keeps re-ordering its stops as the "
-        "targets drift and does not converge (docs/learning.md).",
-        horizon_s=60_000, learner="colmas"), targets=tuple(ts), uavs=uavs([(-1000.0, 0.0), (1000.0, 0.0)]),
+        "engine steps in dt and UAVs pursue the targets' current positions.",
+        horizon_s=60_000), targets=tuple(ts), uavs=uavs([(-1000.0, 0.0), (1000.0, 0.0)]),
         zones=(circle("nfz-1", "no_flight_zone", -3000.0, 0.0, 800.0),))
 
 

@@ -42,17 +42,16 @@ def test_runs_to_convergence(path: Path):
 
 @pytest.mark.parametrize("path", FILES, ids=[f.stem for f in FILES])
 def test_the_planned_learner_converges_on_every_scenario(path: Path):
-    """The shipped files name the ``colmas`` learner; the ``planned`` one converges on each too, at no
-    more than the ``teams`` plan it starts from (it may skip a stop, never fly worse on average). Not on
-    moving_targets: there the shared tour goes stale, the team flies unpaced and bunches up again and again
-    as the targets drift, and each time the learned part leaves the plan (no cycle repeats for the tracker's
-    200 decisions); it must still fly better than the plan there."""
+    """The ``planned`` learner (the default; the files name it) converges on each shipped file, at no more
+    than the ``teams`` plan (it may skip a stop, never fly worse on average). On moving_targets it asks the
+    planner for one tour per UAV: ``teams`` flies one shared tour there, which goes stale as the targets
+    drift, its members bunching up; the learner must fly at least 10 % better than it."""
     scenario, world = open_scenario(path)
     learning = replace(scenario.settings.learning, learner="planned")
     result = run_headless(world, make_policy("qlearning", learning), strategy="qlearning", until_converged=True,
                           seed=scenario.settings.simulation.seed)
     moving = path.stem == "moving_targets"
-    assert result.converged or moving, f"{path.name} did not converge within {scenario.settings.simulation.horizon_s} s"
+    assert result.converged, f"{path.name} did not converge within {scenario.settings.simulation.horizon_s} s"
     steady = result.online.steady
     assert steady is not None and all(s.visits > 0 for s in steady.per_target.values())
     # the plan alone, stopped at the same times (moving targets are stepped up to each stop)

@@ -111,6 +111,8 @@ class PlanLearner(TeamPolicy):
         self.plan_source = plan_source
         """The plan source given (None: the team planner, or the preferences' plan that :meth:`bind` finds)."""
         self._bound_source: PlanSource | None = None
+        self._targets_move: Callable[[], bool] | None = None
+        """The bound space's ``moving``: while targets move, the team planner gives each UAV its own tour."""
         self.prior_weight = float(prior_weight)
         self.open_weight = float(open_weight) if prior_weight > 0 else 0.0
         """B for the open set (an unpaced team's choice among the plan's next stop and the k nearest)."""
@@ -138,11 +140,13 @@ class PlanLearner(TeamPolicy):
 
     # ---------------------------------------------------------------- planning
     def bind(self, space: Space, settings: EngineSettings) -> None:
-        """Before a run: with no plan source given and ``colmas.preferences`` weighting more than average
+        """Before a run: note whether the space's targets move (then the team planner is asked for one tour
+        per UAV). With no plan source given and ``colmas.preferences`` weighting more than average
         idleness on a geographic space, the prior is the preferences' plan on the run's world (the better
         of the priced team plan and the weighted planner's walks,
         :func:`~colmas_app.preferences.plan_source.preference_plan_source`)."""
         self._bound_source = None
+        self._targets_move = space.moving
         if self.plan_source is None and not settings.preferences.is_default and space.scenario is not None:
             from colmas_app.preferences.plan_source import preference_plan_source
 
@@ -168,8 +172,10 @@ class PlanLearner(TeamPolicy):
             self.plan = TeamPlan(())
         elif (source := self.plan_source or self._bound_source) is not None:
             self.plan = source(ctx)
-        else:
-            self.plan = self._candidates(ctx, keep=keep)[0]
+        else:  # moving targets: a shared tour goes stale and its members bunch up, so one tour per UAV
+            moving = self._targets_move is not None and self._targets_move()
+            own = [max(1, min(len(ctx.uav_ids), len(ctx.target_ids)))] if moving else None
+            self.plan = self._candidates(ctx, keep=keep, group_counts=own)[0]
         self._boarding(ctx)
 
     # ---------------------------------------------------------------- deciding

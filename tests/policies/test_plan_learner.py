@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -12,7 +13,7 @@ from colmas_app.engine.legs import Visit
 from colmas_app.policies.base import PatrolContext
 from colmas_app.policies.plan_learner import PlanLearner
 from colmas_app.policies.registry import make_policy
-from colmas_app.policies.team_plans import Group, TeamPlan
+from colmas_app.policies.team_plans import Group, TeamPlan, plan_teams
 from colmas_app.scenario.model import (
     LearningSettings,
 )
@@ -110,22 +111,42 @@ def test_same_seed_same_flight() -> None:
     assert visits(3) == visits(3)
 
 
-def test_on_moving_targets_the_learned_part_beats_the_plan_it_starts_from() -> None:
-    # moving_targets: 2 UAVs share one tour of 6 targets, 2 of which move; the tour goes stale, the team flies
-    # unpaced and bunches up (a member heads to the stop the other is flying to). There the plan's bonus lapses
-    # and the open set (the plan's stop and the k nearest) is ranked by h + Q̃. Measured at seed 0: the plan
-    # 336.9 s, Q̃ frozen at 0 (h alone) 280.0 s, both 260.9 s: the learned Q̃ adds beyond h.
-    from pathlib import Path
+MOVING = Path(__file__).resolve().parents[2] / "scenarios" / "moving_targets.geojson"
 
+
+def _shared_tour(ctx: PatrolContext) -> TeamPlan:
+    """The team planner's plan with one group: every UAV on one tour."""
+    return plan_teams(ctx.cost_m, range(len(ctx.target_ids)), ctx.uav_ids, ctx.speed_mps, group_counts=[1])
+
+
+def test_with_moving_targets_the_plan_gives_each_uav_its_own_tour() -> None:
+    # moving_targets: 2 UAVs, 6 targets of which 2 move. Static, the planner's best is one shared tour; while
+    # targets move the learner asks it for one tour per UAV, and converges (tests/test_scenarios.py)
+    from colmas_app.world.load import open_scenario
+
+    _, space = open_scenario(MOVING)
+    learner = make_policy("qlearning")
+    assert isinstance(learner, PlanLearner)
+    Engine(space, learner)
+    assert sorted(len(g.uavs) for g in learner.plan.groups) == [1, 1]
+    team = make_policy("teams")
+    Engine(space, team)
+    assert [len(g.uavs) for g in team.plan.groups] == [2]  # type: ignore[attr-defined]
+
+
+def test_on_a_stale_shared_tour_the_learned_part_beats_the_plan_it_starts_from() -> None:
+    # moving_targets flown on one shared tour of 6 targets, 2 of which move (the plan source given): the tour
+    # goes stale, the team flies unpaced and bunches up (a member heads to the stop the other is flying to).
+    # There the plan's bonus lapses and the open set (the plan's stop and the k nearest) is ranked by h + Q̃.
+    # Measured at seed 0: the plan 336.9 s, Q̃ frozen at 0 (h alone) 280.0 s, both 260.9 s: the learned Q̃
+    # adds beyond h. (The default asks for one tour per UAV while targets move: 268.2 s, converged.)
     from colmas_app.engine.space import EngineSettings
     from colmas_app.world.load import open_scenario
 
-    path = Path(__file__).resolve().parents[2] / "scenarios" / "moving_targets.geojson"
-
     def steady(**options: bool) -> tuple[float, int]:
-        scenario, space = open_scenario(path)
+        scenario, space = open_scenario(MOVING)
         settings = EngineSettings.for_space(space)
-        learner = PlanLearner(replace(settings.learning, learner="planned"), **options)
+        learner = PlanLearner(replace(settings.learning, learner="planned"), plan_source=_shared_tour, **options)
         engine = Engine(space, learner, settings=settings, seed=0)
         engine.run(scenario.settings.simulation.horizon_s)
         s = engine.ledger.summary(engine.time_s, steady_from_s=0.5 * engine.time_s).steady
