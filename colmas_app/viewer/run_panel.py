@@ -16,7 +16,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import replace
-from typing import Any
+from typing import Any, get_args
 
 import numpy as np
 import viser
@@ -25,7 +25,13 @@ import viser.uplot as uplot
 from colmas_app.engine.runner import SimulationRunner
 from colmas_app.engine.snapshot import Snapshot
 from colmas_app.policies.registry import STRATEGIES
-from colmas_app.scenario.model import ExplorationSettings, LearningSettings, Scenario
+from colmas_app.scenario.model import (
+    ExplorationRule,
+    ExplorationSettings,
+    LearnerDesign,
+    LearningSettings,
+    Scenario,
+)
 from colmas_app.viewer.messages import Notices, escape_md
 from colmas_app.viewer.session import EditSession
 
@@ -42,7 +48,9 @@ SPEEDS: dict[str, float | None] = {
 """Speed choices: simulated seconds per wall second (None = as fast as the machine goes)."""
 PLOT_PERIOD_S = 0.25
 """The plot ships its whole series and a markdown update re-renders the panel: 4 times a second is plenty."""
-EXPLORATION_RULES = ("softmax", "epsilon_greedy", "greedy")
+EXPLORATION_RULES: tuple[str, ...] = get_args(ExplorationRule)
+LEARNERS: tuple[str, ...] = get_args(LearnerDesign)
+"""The learner designs ``qlearning`` runs (docs/learning.md): ``planned`` (default), ``colmas``, ``paper``."""
 
 
 def _clock(t_s: float) -> str:
@@ -120,6 +128,9 @@ class RunPanel:
         self.strategy = gui.add_dropdown("Strategy", STRATEGIES, initial_value=learning.strategy
                                          if learning.strategy in STRATEGIES else STRATEGIES[0])
         with gui.add_folder("Learning parameters", expand_by_default=False):
+            self.learner = gui.add_dropdown("Learner", LEARNERS, initial_value=learning.learner,
+                                            hint="qlearning's design: planned (a team plan as the prior, learning on "
+                                                 "top), colmas (plan-free), paper (the paper's, literally)")
             self.actions = gui.add_number("k actions", learning.actions, min=1, max=20, step=1,
                                           hint="The learner chooses among the k nearest targets")
             self.alpha = gui.add_number("alpha", learning.alpha, min=0.001, max=1.0, step=0.01)
@@ -151,7 +162,7 @@ class RunPanel:
         self.reset.on_click(g(self._reset))
         self.speed.on_update(g(lambda _: self.runner().set_speed(SPEEDS[self.speed.value])))
         self.strategy.on_update(g(self._learning_changed))
-        for w in (self.actions, self.alpha, self.gamma, self.rule, self.temperature, self.epsilon):
+        for w in (self.learner, self.actions, self.alpha, self.gamma, self.rule, self.temperature, self.epsilon):
             w.on_update(g(self._learning_changed))
         self._show_rule()
 
@@ -219,10 +230,11 @@ class RunPanel:
         """The scenario's learning settings with the panel's values."""
         old = self.session.scenario.settings.learning
         rule: Any = self.rule.value
+        learner: Any = self.learner.value
         exploration: ExplorationSettings = replace(old.exploration, rule=rule, temperature=float(self.temperature.value),
                                                    epsilon=float(self.epsilon.value))
-        return replace(old, strategy=self.strategy.value, actions=int(self.actions.value), alpha=float(self.alpha.value),
-                       gamma=float(self.gamma.value), exploration=exploration)
+        return replace(old, strategy=self.strategy.value, learner=learner, actions=int(self.actions.value),
+                       alpha=float(self.alpha.value), gamma=float(self.gamma.value), exploration=exploration)
 
     def _learning_changed(self, event: Any = None) -> None:
         self._show_rule()
@@ -244,7 +256,8 @@ class RunPanel:
         self.stopped = ""
         self.session.apply(s.with_settings(replace(s.settings, learning=learning)), "learning settings")
         self.runner().set_strategy(learning.strategy)
-        self.notices.show(f"Strategy {learning.strategy} (k = {learning.actions}, alpha = {learning.alpha}, "
+        design = f"learner {learning.learner}, " if learning.strategy == "qlearning" else ""
+        self.notices.show(f"Strategy {learning.strategy} ({design}k = {learning.actions}, alpha = {learning.alpha}, "
                           f"gamma = {learning.gamma}, {learning.exploration.rule}); the run restarts.")
 
     def sync(self) -> None:
@@ -258,7 +271,8 @@ class RunPanel:
         self._show_rule()
 
     def _set_values(self, learning: LearningSettings) -> None:
-        for widget, value in ((self.actions, learning.actions), (self.alpha, learning.alpha),
+        for widget, value in ((self.learner, learning.learner), (self.actions, learning.actions),
+                              (self.alpha, learning.alpha),
                               (self.gamma, learning.gamma), (self.rule, learning.exploration.rule),
                               (self.temperature, learning.exploration.temperature),
                               (self.epsilon, learning.exploration.epsilon)):

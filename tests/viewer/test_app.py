@@ -103,6 +103,21 @@ def test_learning_parameters_restart_the_run_with_them(app: ViewerApp) -> None:
     assert app.run_panel.strategy.value == LearningSettings().strategy and app.run_panel.actions.value == 2
 
 
+def test_the_learner_dropdown_switches_the_design_qlearning_runs(app: ViewerApp) -> None:
+    from colmas_app.policies.plan_learner import PlanLearner
+    from colmas_app.policies.qlearning import QLearningPolicy
+
+    assert app.run_panel.learner.value == "planned" and isinstance(app.runner.engine.policy, PlanLearner)
+    app.runner.step(2000.0)
+    app.run_panel.learner.value = "colmas"
+    assert app.session.scenario.settings.learning.learner == "colmas"
+    assert app.runner.snapshot().time_s == 0.0 and app.runner.status == "idle"
+    app.runner.step(500.0)
+    assert isinstance(app.runner.engine.policy, QLearningPolicy) and app.runner.engine.policy.learner == "colmas"
+    app.session.undo()
+    assert app.run_panel.learner.value == "planned"
+
+
 def test_snapshots_move_the_uavs_and_colour_the_targets(app: ViewerApp) -> None:
     ids, start_xy, _ = uav_poses(None, app.session.scenario, app.scene.frame)
     assert ids == ("u-1", "u-2")
