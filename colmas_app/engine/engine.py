@@ -25,13 +25,13 @@ from typing import TYPE_CHECKING, Literal
 import numpy as np
 
 from colmas_app.engine.legs import Decision, Leg, Visit, constraints_of
-from colmas_app.engine.rewards import Reward, RewardBook, make_reward
+from colmas_app.engine.rewards import COMPILED_REWARDS, Reward, RewardBook, make_reward
 from colmas_app.engine.space import EngineSettings, Space, run_seeds
 from colmas_app.engine.watchdog import Watchdog
 from colmas_app.errors import ColmasError
 from colmas_app.evaluation.idleness import IdlenessLedger
 from colmas_app.evaluation.patterns import PatternTracker
-from colmas_app.policies.base import PatrolContext, Policy
+from colmas_app.policies.base import FastPolicy, PatrolContext, Policy
 from colmas_app.scenario.model import Event, Scenario
 
 if TYPE_CHECKING:
@@ -81,7 +81,9 @@ class Engine:
         self.fast_forward: bool | Literal["auto"] = "auto"
         """Let :meth:`run` do static stretches in compiled batches when numba and the policy allow (same visits):
         True always, False never, ``"auto"`` once :data:`AUTO_FAST_AFTER` decisions are made (at once for a policy
-        whose decisions are compiled already, ``policy.compiled``: hpcc)."""
+        whose decisions are compiled already, ``policy.compiled``: hpcc). Only a
+        :class:`~colmas_app.policies.base.FastPolicy` under one of the
+        :data:`~colmas_app.engine.rewards.COMPILED_REWARDS` ever loads the compiled path."""
         self.seed = space.seed if seed is None else int(seed)
         self.reset(advance=False)
 
@@ -313,9 +315,13 @@ class Engine:
 
     def _run_events(self, t_end: float) -> Loop:
         switch_at = None
-        if self._batch:  # the loop below finishes what the compiled path leaves
-            # a policy whose own decisions are compiled has loaded numba already: no reason to wait
-            after = 0 if getattr(self.policy, "compiled", False) else AUTO_FAST_AFTER
+        policy = self.policy
+        # whether the compiled path could take over at all is judged without loading it (numba and LLVM cost
+        # ~110-150 MB and a second): a policy with an array form, a reward the compiled loop computes
+        if self._batch and isinstance(policy, FastPolicy) and type(self.reward) in COMPILED_REWARDS:
+            # the loop below finishes what the compiled path leaves; a policy whose own decisions are compiled
+            # has loaded numba already: no reason to wait
+            after = 0 if policy.compiled else AUTO_FAST_AFTER
             if self.fast_forward is True or self.decisions >= after:
                 self._fast_advance(t_end)
             else:

@@ -22,13 +22,14 @@ from __future__ import annotations
 
 import gc
 import math
-from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from colmas_app.engine.engine import MIN_LEG_S, Leg, Visit
 from colmas_app.engine.fast_kernel import CHUNK, FLOAT_STATE, INT_STATE, NUMBA, run_hpcc, run_kernel
-from colmas_app.engine.rewards import ColmasReward, TeamReward
+from colmas_app.engine.rewards import COMPILED_REWARDS
+from colmas_app.policies.base import FastPolicy
 from colmas_app.policies.baselines import HpccArrays
 from colmas_app.policies.exploration import Explorer
 
@@ -36,22 +37,7 @@ if TYPE_CHECKING:
     from colmas_app.engine.engine import Engine
     from colmas_app.policies.qlearning import LearnerArrays
 
-__all__ = ["FastForward", "FastPolicy", "available"]
-
-
-@runtime_checkable
-class FastPolicy(Protocol):
-    """A policy whose steps the compiled loop runs (:class:`~colmas_app.policies.qlearning.QLearningPolicy` and
-    :class:`~colmas_app.policies.baselines.HpccPolicy`), with its state as arrays."""
-
-    def to_arrays(self, ctx: Any) -> LearnerArrays | HpccArrays | None: ...
-
-    def from_arrays(self, arrays: Any) -> None: ...
-
-
-_NATIVE_REWARD = (ColmasReward, TeamReward)
-"""The reward the compiled loop computes (with the reward's own step) for each learner design
-(``LearnerArrays.design``)."""
+__all__ = ["FastForward", "available"]
 
 
 def available() -> bool:
@@ -191,8 +177,8 @@ class FastForward:
             return None
         arrays = e.policy.to_arrays(ctx)
         if isinstance(arrays, HpccArrays):  # the reward's value is not needed, only its book (pure rewards)
-            return arrays if type(e.reward) in _NATIVE_REWARD else None
-        if arrays is None or type(e.reward) is not _NATIVE_REWARD[arrays.design]:
+            return arrays if type(e.reward) in COMPILED_REWARDS else None
+        if arrays is None or type(e.reward) is not COMPILED_REWARDS[arrays.design]:
             return None
         return arrays if self._pairs_for(arrays).finite else None
 

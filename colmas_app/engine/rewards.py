@@ -42,7 +42,7 @@ from colmas_app.scenario.model import PreferenceSettings
 if TYPE_CHECKING:
     from colmas_app.engine.space import EngineSettings, Space
 
-__all__ = ["REWARDS", "ColmasReward", "Reward", "RewardBook", "TeamReward", "Transition", "WeightedReward", "arrival",
+__all__ = ["COMPILED_REWARDS", "REWARDS", "ColmasReward", "Reward", "RewardBook", "TeamReward", "Transition", "WeightedReward", "arrival",
            "colmas_reward", "make_reward", "register_reward", "team_reward"]
 
 
@@ -158,6 +158,11 @@ class ColmasReward:
 
     def __call__(self, t: Transition, ctx: PatrolContext) -> float:
         return colmas_reward(t.found_s, t.leg_s, t.own, self.travel, self.inv_scale)
+
+
+COMPILED_REWARDS: tuple[type[Reward], ...] = (ColmasReward, TeamReward)
+"""The rewards the engine's compiled loop computes (with the reward's own step), indexed by the learner design
+(``LearnerArrays.design``); hpcc needs only their book, so any of them. Other rewards keep a run on the plain loop."""
 
 
 WORST_CAP = 4.0

@@ -17,11 +17,15 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Protocol
+from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
 import numpy as np
 
-__all__ = ["PatrolContext", "Policy", "UavConstraints"]
+if TYPE_CHECKING:
+    from colmas_app.policies.baselines import HpccArrays
+    from colmas_app.policies.qlearning import LearnerArrays
+
+__all__ = ["FastPolicy", "PatrolContext", "Policy", "UavConstraints"]
 
 
 @dataclass
@@ -120,3 +124,21 @@ class Policy(Protocol):
     def choose(self, uav: str, at: str | None, ctx: PatrolContext) -> str:
         """The next target of ``uav``, which has just reached ``at`` (None: it is away from any target)."""
         ...
+
+
+@runtime_checkable
+class FastPolicy(Protocol):
+    """A policy whose decisions the engine's compiled loop (:mod:`colmas_app.engine.fast_forward`) can make, with
+    its state as arrays (:class:`~colmas_app.policies.qlearning.QLearningPolicy`,
+    :class:`~colmas_app.policies.baselines.HpccPolicy`). The engine checks this before it loads the compiled
+    path, so a policy without it (``planned``, the planners) never loads numba."""
+
+    compiled: bool
+    """Its own decisions are compiled already (numba is loaded at :meth:`Policy.reset`: hpcc), so the engine's
+    ``fast_forward="auto"`` need not wait :data:`~colmas_app.engine.engine.AUTO_FAST_AFTER` decisions."""
+
+    def to_arrays(self, ctx: PatrolContext) -> LearnerArrays | HpccArrays | None:
+        """The state as arrays for a compiled stretch (None: this stretch runs on the plain loop)."""
+
+    def from_arrays(self, arrays: Any) -> None:
+        """Take back the state the compiled stretch changed in place."""

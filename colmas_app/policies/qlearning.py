@@ -307,6 +307,9 @@ class QLearningPolicy(_CandidatePolicy):
     for ``colmas``; ``reheat`` is the fraction of the start temperature a world change restores.
     """
 
+    compiled = False
+    """Its decisions run compiled only in the engine's compiled stretches (:meth:`to_arrays`), which load numba."""
+
     def __init__(self, settings: LearningSettings | None = None, *, candidates: CandidateMode | None = None,
                  reheat: float = 0.3) -> None:
         settings = settings if settings is not None and settings.learner != "planned" else replace(settings or LearningSettings(), learner="colmas")  # noqa: E501  ("planned" is policies.plan_learner)

@@ -218,3 +218,22 @@ def test_auto_switches_to_the_compiled_path_mid_run_with_the_same_result() -> No
             "assert e.decisions < AUTO_FAST_AFTER and e.compiled_decisions == 0\n"
             "assert 'numba' not in sys.modules and 'colmas_app.engine.fast_kernel' not in sys.modules\n")
     subprocess.run([sys.executable, "-c", code], cwd=ROOT, check=True)  # a short run never loads numba
+
+
+def test_a_policy_without_an_array_form_never_loads_the_compiled_path() -> None:
+    """Past AUTO_FAST_AFTER decisions the engine hands over only to a FastPolicy: the ``planned`` learner (no
+    compiled kernel) stays on the plain loop without importing numba, the ``colmas`` learner switches."""
+    code = ("import dataclasses, sys\n"
+            "from colmas_app.engine.engine import AUTO_FAST_AFTER, Engine\n"
+            "from colmas_app.policies.registry import make_policy\n"
+            "from colmas_app.world.load import open_scenario\n"
+            f"scenario, world = open_scenario({str(STATIC['exp2'])!r})\n"
+            "learning = dataclasses.replace(scenario.settings.learning, learner=sys.argv[1])\n"
+            "e = Engine(world, make_policy('qlearning', learning))\n"
+            "e.run(float(sys.argv[2]))\n"
+            "print(e.decisions > AUTO_FAST_AFTER, e.compiled_decisions > 0, 'numba' in sys.modules,\n"
+            "      'colmas_app.engine.fast_forward' in sys.modules)\n")
+    for learner, sim_s, expected in (("planned", "3e6", "True False False False"), ("colmas", "3e6", "True True True True")):
+        out = subprocess.run([sys.executable, "-c", code, learner, sim_s], cwd=ROOT, capture_output=True, text=True,
+                             check=True)
+        assert out.stdout.split() == expected.split(), learner
