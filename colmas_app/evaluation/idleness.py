@@ -18,9 +18,10 @@ Naming convention — peers differ, so mind which figure you compare:
   does count for ``worst_idleness_s`` (the largest instantaneous idleness any target reached).
 
 Memory: the ledger keeps every event (≈ 56 bytes each, in ``array('d')``) so that summaries over any
-later window and plots of I(t) stay exact. A ledger told its summary windows in advance
-(:meth:`IdlenessLedger.bound`, headless runs of a known length) keeps only the latest events and folds
-older ones into per-window sums (:mod:`colmas_app.evaluation.windows`), so its memory stays flat.
+later window and plots of I(t) stay exact. A ledger told the starts of the windows it may be asked for
+(:meth:`IdlenessLedger.bound`: headless runs, of a known length or until convergence) keeps only the
+latest events and folds older ones into per-segment sums (:mod:`colmas_app.evaluation.windows`), so its
+memory stays flat.
 """
 
 from __future__ import annotations
@@ -33,10 +34,10 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from colmas_app.evaluation.windows import Part, TargetStats, Window, target_part
+from colmas_app.evaluation.windows import Part, Segment, TargetStats, target_part
 
-__all__ = ["KEEP_EVENTS", "IdlenessLedger", "IdlenessSummary", "TargetStats", "advance_running", "idleness_series",
-           "running_integral", "visit_value"]
+__all__ = ["KEEP_EVENTS", "IdlenessLedger", "IdlenessSummary", "KeptHistory", "TargetStats", "advance_running",
+           "idleness_series", "running_integral", "visit_value"]
 
 KEEP_EVENTS = 50_000
 """Events of history a bounded ledger (:meth:`IdlenessLedger.bound`) keeps at least."""
@@ -61,6 +62,20 @@ def visit_value(value: float, t_s: float, last_s: float) -> float:
     """I(t) right after a visit at ``t_s`` of a target last visited at ``last_s`` (I(t) before: ``value``)."""
     v = value - (t_s - last_s)
     return v if not v < 0.0 else 0.0
+
+
+@dataclass(frozen=True)
+class KeptHistory:
+    """How much history a ledger holds (:meth:`IdlenessLedger.kept`): what bounds its memory."""
+
+    events: int
+    """Events (visits, targets added or removed) whose state is kept for exact queries of the past."""
+    visits: int
+    """Visit times kept, all targets."""
+    targets: tuple[str, ...]
+    """Targets with history kept (those existing now, and removed ones still inside the kept history)."""
+    segments: int
+    """Window segments holding folded sums (0 for a ledger that keeps everything)."""
 
 
 @dataclass(frozen=True)
@@ -109,7 +124,9 @@ class IdlenessLedger:
         """Where summaries start (the ledger's start, or where :meth:`forget_before` left it)."""
         self.kept_from_s = self.t0_s
         """Queries of the past (``integral``, ``idleness``, series) may ask from here on."""
-        self._windows: dict[float, Window] = {}
+        self._segments: list[Segment] = []
+        """Window segments by start, t0 first (bounded ledgers); sums of the history before ``_folded_s``."""
+        self._folded_s = self.t0_s
         self._keep = 0
         self._last: dict[str, float] = {}
         self._visits: dict[str, array[float]] = {}
@@ -229,36 +246,62 @@ class IdlenessLedger:
             return
         self._drop_before(t)
         self.t0_s = t
-        self._windows = {a: w for a, w in self._windows.items() if a >= t}
+        if self._segments:
+            self._segments = [seg for seg in self._segments if seg.start_s >= t]
+            if t >= self._folded_s and (not self._segments or self._segments[0].start_s != t):
+                self._segments.insert(0, Segment(t))
 
     def bound(self, windows_from_s: Iterable[float] = (), *, keep_events: int = KEEP_EVENTS) -> None:
         """Keep between ``keep_events`` and twice as many events of history (memory stays flat however long
         the run), while the summaries from ``t0_s`` and from each of ``windows_from_s`` stay exact: the history
-        dropped is first folded into their sums (:mod:`colmas_app.evaluation.windows`). Queries of the past
-        then reach back only to :attr:`kept_from_s`, and a summary from another start is refused."""
+        dropped is first folded into one segment per window start (:mod:`colmas_app.evaluation.windows`).
+        Calling it again declares the windows anew: a start no longer declared stops being one (its sums join
+        the segment before it), a new start must lie in the kept history. Queries of the past then reach back
+        only to :attr:`kept_from_s`, and a summary from an undeclared start before it is refused."""
         if keep_events < 1:
             raise ValueError(f"keep_events must be at least 1, not {keep_events}")
-        for a in (self.t0_s, *(float(x) for x in windows_from_s)):
-            if not a >= self.kept_from_s:
+        old = {seg.start_s: seg for seg in self._segments}
+        starts = sorted({self.t0_s, *(float(x) for x in windows_from_s)})
+        for a in starts:
+            if a not in old and not a >= self.kept_from_s:
                 raise ValueError(f"a window from {a} s is before the kept history (from {self.kept_from_s} s)")
-            self._windows.setdefault(a, Window(a, a))
+        if not self._segments:
+            self._folded_s = self.kept_from_s
+        wanted = set(starts)
+        segments: list[Segment] = []
+        for seg in self._segments:  # in time order: an undeclared start's sums join the segment before it
+            if seg.start_s in wanted:
+                segments.append(seg)
+            elif segments:
+                segments[-1].add(seg)
+        segments.extend(Segment(a) for a in starts if a not in old)  # in the kept history: nothing folded yet
+        self._segments = sorted(segments, key=lambda seg: seg.start_s)
         self._keep = int(keep_events)
 
+    def kept(self) -> KeptHistory:
+        """How much history the ledger holds now."""
+        return KeptHistory(events=len(self._ev_t), visits=len(self._visit_t), targets=tuple(self._lives),
+                           segments=len(self._segments))
+
     def _fold(self) -> None:
-        """Fold the oldest events into the windows' sums and drop them (all but the latest ``keep``)."""
+        """Fold the oldest events into the segments' sums and drop them (all but the latest ``keep``)."""
         c = self._ev_t[len(self._ev_t) - self._keep]
-        for w in self._windows.values():
-            lo = w.upto_s
-            if not c > lo:
+        lo = self._folded_s
+        if not c > lo:
+            return
+        ends = [seg.start_s for seg in self._segments[1:]] + [math.inf]
+        for seg, end in zip(self._segments, ends, strict=True):
+            a, b = max(seg.start_s, lo), min(end, c)
+            if not b > a:
                 continue
-            if w.integral_at_start is None:
-                w.integral_at_start = self.integral(w.start_s)
+            if seg.integral_at_start is None:
+                seg.integral_at_start = self.integral(seg.start_s)
             for target_id, lives in self._lives.items():
-                part = target_part(np.frombuffer(self._visits[target_id], dtype=np.float64), lives, lo, c)
+                part = target_part(np.frombuffer(self._visits[target_id], dtype=np.float64), lives, a, b)
                 if part.present:
-                    w.parts.setdefault(target_id, Part()).add(part)
-            self._count_by_uav(lo, c, w.visits_by_uav)
-            w.upto_s = c
+                    seg.parts.setdefault(target_id, Part()).add(part)
+            self._count_by_uav(a, b, seg.visits_by_uav)
+        self._folded_s = c
         self._drop_before(c)
 
     def _count_by_uav(self, a: float, b: float, into: dict[str, int]) -> None:
@@ -363,12 +406,19 @@ class IdlenessLedger:
         return replace(whole, steady=steady)
 
     def _window(self, a: float, b: float) -> IdlenessSummary:
-        w = self._windows.get(a)
-        lo = w.upto_s if w is not None else a
+        first = next((k for k, seg in enumerate(self._segments) if seg.start_s == a), None)
+        folded = self._segments[first:] if first is not None else []
+        lo = max(a, self._folded_s) if folded else a
         if not lo >= self.kept_from_s:
             raise ValueError(f"a summary from {a} s needs history this ledger no longer keeps (kept from "
                              f"{self.kept_from_s} s): bound() it with that window start")
-        parts = {t: p.copy() for t, p in w.parts.items()} if w is not None else {}
+        parts: dict[str, Part] = {}
+        visits_by_uav: dict[str, int] = {}
+        for seg in folded:
+            for target_id, p in seg.parts.items():
+                parts.setdefault(target_id, Part()).add(p)
+            for uav, n in seg.visits_by_uav.items():
+                visits_by_uav[uav] = visits_by_uav.get(uav, 0) + n
         for target_id, lives in self._lives.items():
             part = target_part(np.frombuffer(self._visits[target_id], dtype=np.float64), lives, lo, b)
             if part.present:
@@ -377,10 +427,9 @@ class IdlenessLedger:
         for part in parts.values():
             pooled.add(part)
         mean, longest, qmean = pooled.interval_stats()
-        start = w.integral_at_start if w is not None and w.integral_at_start is not None else self.integral(a)
-        area = self.integral(b) - start
+        at_start = folded[0].integral_at_start if folded else None
+        area = self.integral(b) - (at_start if at_start is not None else self.integral(a))
         duration = b - a
-        visits_by_uav = dict(w.visits_by_uav) if w is not None else {}
         self._count_by_uav(lo, b, visits_by_uav)
         return IdlenessSummary(
             start_s=a,

@@ -4,8 +4,10 @@ A summary window [a, b] of :class:`~colmas_app.evaluation.idleness.IdlenessLedge
 c into [a, c] and [c, b] without changing a figure: visits (and the intervals they end) fall in one
 piece or the other, the idleness integral ∫I_m dt adds, the worst instantaneous idleness is the larger
 of the two, and the interval mean and quadratic mean come from sums of intervals and of their squares.
-So a bounded ledger can fold the history it drops into a :class:`Part` per target and window, and its
-summaries stay exact (up to the order of floating-point additions).
+So a bounded ledger cuts time into segments (:class:`Segment`) at the starts of the windows it may be asked
+for and folds the history it drops into each segment's :class:`Part` per target: a window from one of
+those starts is the sum of the segments from it on plus the history still kept, exact (up to the order
+of floating-point additions) however many windows there are, at the cost of the segments a fold crosses.
 """
 
 from __future__ import annotations
@@ -17,7 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["Part", "TargetStats", "Window", "target_part"]
+__all__ = ["Part", "Segment", "TargetStats", "target_part"]
 
 
 @dataclass(frozen=True)
@@ -118,13 +120,19 @@ def target_part(visits: NDArray[np.float64], lives: Sequence[Sequence[float]], a
 
 
 @dataclass
-class Window:
-    """A summary window a bounded ledger keeps exact: what it has folded so far of the history it dropped."""
+class Segment:
+    """The figures of the targets from ``start_s`` (a window start a bounded ledger keeps exact) to the next
+    segment's start, as far as the ledger has folded its dropped history into them."""
 
     start_s: float
-    upto_s: float
-    """The folded pieces cover [start_s, upto_s]."""
     integral_at_start: float | None = None
     """∫I dt up to ``start_s`` (taken before the history there is dropped)."""
     parts: dict[str, Part] = field(default_factory=dict)
     visits_by_uav: dict[str, int] = field(default_factory=dict)
+
+    def add(self, other: Segment) -> None:
+        """Extend this segment by the next one (which then starts no window of its own)."""
+        for target_id, part in other.parts.items():
+            self.parts.setdefault(target_id, Part()).add(part)
+        for uav, n in other.visits_by_uav.items():
+            self.visits_by_uav[uav] = self.visits_by_uav.get(uav, 0) + n

@@ -54,18 +54,24 @@ def run_headless(space: Space, policy: Any, *, strategy: str, settings: EngineSe
     t0 = time.perf_counter()
     engine = Engine(space, settings=settings, seed=seed)
     horizon = sim_time_s if sim_time_s is not None else engine.settings.horizon_s
-    if not until_converged:  # the summary windows are known now: the ledger's memory stays flat
-        engine.ledger.bound([engine.settings.warmup_fraction * horizon])
     chunks = 200
-    for k in range(1, chunks + 1):
-        drive(engine, policy, horizon if k == chunks else horizon * k / chunks)  # ends exactly at the horizon
+    ends = [horizon * k / chunks for k in range(1, chunks)] + [horizon]  # the last ends exactly at the horizon
+    warm = engine.settings.warmup_fraction
+    # the summary windows are known ahead, from warm·end of the chunk the run stops after (the horizon's when it
+    # runs to the end): the ledger folds what it drops into their sums and its memory stays flat
+    if not until_converged:
+        engine.ledger.bound([warm * horizon])
+    k = 0
+    for k, end in enumerate(ends):
+        if until_converged:  # a stop after this chunk or a later one: earlier windows' starts fold away
+            engine.ledger.bound([warm * e for e in ends[k:]])
+        drive(engine, policy, end)
         if progress is not None:
             progress(engine.time_s, horizon, engine)
         if until_converged and engine.converged():
             break
     wall = time.perf_counter() - t0
-    warm = engine.settings.warmup_fraction
-    online = engine.ledger.summary(engine.time_s, steady_from_s=warm * engine.time_s)
+    online = engine.ledger.summary(engine.time_s, steady_from_s=warm * ends[k])
     cycles: dict[str, list[str]] = {}
     for u in space.uavs:
         c = engine.tracker.pattern(u)

@@ -9,8 +9,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from colmas_app.engine.engine import Engine
-from colmas_app.evaluation.idleness import IdlenessLedger, IdlenessSummary
+from colmas_app.engine.engine import Engine, drive
+from colmas_app.engine.space import EngineSettings
+from colmas_app.evaluation.idleness import KEEP_EVENTS, IdlenessLedger, IdlenessSummary
+from colmas_app.experiments.headless import run_headless
 from colmas_app.policies.qlearning import QLearningPolicy
 from colmas_app.world.load import open_scenario
 
@@ -103,3 +105,57 @@ def test_a_bounded_engine_run_makes_the_same_visits_and_figures(name: str, fast:
     assert [tuple(v) for v in bounded.visits] == [tuple(v) for v in full.visits]
     assert bounded.ledger.kept_from_s > 0.5 * 1.5e5
     assert_same(bounded.ledger.summary(1.5e5, steady_from_s=0.75e5), full.ledger.summary(1.5e5, steady_from_s=0.75e5))
+
+
+def test_windows_declared_anew_at_each_chunk_stay_exact_at_every_stop() -> None:
+    """As an ``--until-converged`` run declares them: before chunk k the windows from half of each later chunk's
+    end; the run may stop after any chunk, and its summary is the full history's, with the history kept bounded."""
+    rng = np.random.default_rng(7)
+    targets = ["a", "b", "c", "d"]
+    full, bounded = IdlenessLedger(targets), IdlenessLedger(targets)
+    times = np.cumsum(rng.choice([0.0, 1.0], size=6000, p=[0.1, 0.9]) * rng.uniform(0.0, 6.0, size=6000))
+    ends = [float(x) for x in np.linspace(times[-1] / 30, times[-1], 30)]
+    ends[-1] = float(times[-1])
+    done = 0
+    for k, end in enumerate(ends):
+        bounded.bound([0.5 * e for e in ends[k:]], keep_events=60)
+        while done < len(times) and times[done] <= end:
+            if done == 2500:
+                for ledger in (full, bounded):
+                    ledger.remove_target("d", float(times[done]))
+            elif done == 4000:
+                for ledger in (full, bounded):
+                    ledger.add_target("d", float(times[done]))
+            else:
+                target, uav = str(rng.choice(targets[:3] if 2500 < done < 4000 else targets)), str(rng.choice(["u", "v"]))
+                full.visit(target, float(times[done]), uav)
+                bounded.visit(target, float(times[done]), uav)
+            done += 1
+        assert_same(bounded.summary(end, steady_from_s=0.5 * end), full.summary(end, steady_from_s=0.5 * end))
+        kept = bounded.kept()
+        assert kept.events <= 2 * 60 + 1 and kept.segments <= 1 + len(ends) - k
+    assert bounded.kept_from_s > 0.9 * ends[-1] and bounded.kept().segments == 2  # t0 and the last stop's window
+    with pytest.raises(ValueError, match="no longer keeps"):
+        bounded.summary(ends[-1], steady_from_s=0.5 * ends[-2])  # declared once, no more: folded into its neighbour
+
+
+def test_an_until_converged_run_keeps_the_figures_of_the_full_history_and_a_bounded_one() -> None:
+    """run_headless(until_converged=True) on a run that never converges (stable_decisions out of reach) past
+    twice KEEP_EVENTS visits: the same figures as the same run with every event kept, and flat history."""
+    scenario, world = open_scenario(ROOT / "scenarios" / "exp2_2uavs_4targets.geojson")
+    learning = dataclasses.replace(scenario.settings.learning, stable_decisions=10_000_000)
+    settings = EngineSettings.for_space(world)
+    settings = dataclasses.replace(settings, learning=learning)
+    horizon = 1e7
+    result = run_headless(world, QLearningPolicy(learning), strategy="qlearning", settings=settings,
+                          sim_time_s=horizon, until_converged=True, seed=2, evaluate_plan=False)
+    assert not result.converged and result.engine.time_s == horizon
+    assert result.engine.visit_count > 2 * KEEP_EVENTS
+    kept = result.engine.ledger.kept()
+    assert kept.events <= 2 * KEEP_EVENTS + 1 and kept.visits <= 2 * KEEP_EVENTS and kept.segments == 2
+    full = Engine(world, QLearningPolicy(learning), settings=settings, seed=2)
+    for k in range(1, 201):  # the same chunks as run_headless
+        drive(full, full.policy, horizon if k == 200 else horizon * k / 200)
+    assert [tuple(v) for v in full.visits] == [tuple(v) for v in result.engine.visits]
+    assert full.ledger.kept().events > 2 * KEEP_EVENTS  # this one kept everything
+    assert_same(result.online, full.ledger.summary(horizon, steady_from_s=settings.warmup_fraction * horizon))
