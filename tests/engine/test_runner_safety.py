@@ -149,7 +149,7 @@ def test_a_long_live_run_keeps_a_bounded_number_of_visits_but_counts_them_all(sc
         _wait(lambda: runner.engine.visit_count > 2200, "a few thousand visits")
         runner.pause()
         assert len(runner.engine.visits) <= 200 + 200 // 4 + 1
-        assert len(runner.engine.ledger._ev_t) <= 2 * (200 + 200 // 4 + 1)  # the idleness history too
+        assert runner.engine.ledger.kept().events <= 2 * (200 + 200 // 4 + 1)  # the idleness history too
         assert runner.snapshot().visits == runner.engine.visit_count > len(runner.engine.visits)
         assert runner.solution()["type"] == "FeatureCollection"  # the export still works on the kept visits
     finally:

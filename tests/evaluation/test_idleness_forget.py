@@ -29,7 +29,7 @@ def test_figures_after_the_cut_are_unchanged(cut: float) -> None:
     end = full.running()[0] + 10.0
     start = min(cut, full.running()[0])
     before = full.summary(end, steady_from_s=max(start, 0.5 * end))
-    window = full._window(start, end)
+    window = full.summary(end, steady_from_s=start).steady
     trimmed.forget_before(cut)
     assert trimmed.t0_s == start
     after = trimmed.summary(end, steady_from_s=max(start, 0.5 * end))
@@ -45,8 +45,9 @@ def test_figures_after_the_cut_are_unchanged(cut: float) -> None:
 
 def test_forgetting_shrinks_the_history_and_earlier_times_are_refused() -> None:
     ledger = _ledger(2)
-    n = len(ledger._ev_t)
+    n = ledger.kept().events
+    assert "c" in ledger.kept().targets
     ledger.forget_before(ledger.running()[0] - 50.0)
-    assert len(ledger._ev_t) < n // 10 and "c" not in ledger._lives  # c was removed long before
+    assert ledger.kept().events < n // 10 and "c" not in ledger.kept().targets  # c was removed long before
     with pytest.raises(ValueError, match="before the history the ledger keeps"):
         ledger.idleness("a", 1.0)
