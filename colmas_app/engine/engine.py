@@ -48,8 +48,10 @@ AUTO_FAST_AFTER = 25_000
 """With ``fast_forward="auto"`` the compiled path starts after this many decisions: importing numba and
 loading its compiled code take about as long as this many decisions on the plain loop, so short runs
 (and the start of every run) stay on the plain loop. Both paths give the same visits bit for bit."""
-VISIT_LOG = 100_000
-"""How many of the latest visits :attr:`Engine.visits` keeps (memory stays flat however long the run)."""
+VISIT_LOG = 20_000
+"""How many of the latest visits :attr:`Engine.visits` keeps at least (memory stays flat however long the run; a
+visit costs ~100 bytes here, and the live run keeps as many): more when the convergence check needs them, twice
+every UAV's ``stable_decisions`` (:meth:`Engine.converged` reads back that far)."""
 
 _APPLIED = object()
 """What the loop yields once a choice is applied (the driver may stop there)."""
@@ -114,8 +116,8 @@ class Engine:
         self.decisions = 0
         self.distance_m = {u: 0.0 for u in space.uavs}
         self.danger_crossings = {u: 0 for u in space.uavs}
-        self.visits: deque[Visit] = deque(maxlen=VISIT_LOG)
-        """The latest visits (at most :data:`VISIT_LOG`; the ledger keeps every figure of all of them)."""
+        self.visits: deque[Visit] = deque(maxlen=max(VISIT_LOG, 2 * len(space.uavs) * learning.stable_decisions))
+        """The latest visits (see :data:`VISIT_LOG`; the ledger keeps every figure of all of them)."""
         self.visit_count = 0
         """Visits made so far."""
         self.events: list[Event] = list(self.settings.events)

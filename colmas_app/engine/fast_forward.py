@@ -30,12 +30,12 @@ from colmas_app.engine.engine import MIN_LEG_S, Leg, Visit
 from colmas_app.engine.fast_kernel import CHUNK, FLOAT_STATE, INT_STATE, NUMBA, run_hpcc, run_kernel
 from colmas_app.engine.rewards import COMPILED_REWARDS
 from colmas_app.policies.base import FastPolicy
-from colmas_app.policies.baselines import HpccArrays
 from colmas_app.policies.exploration import Explorer
+from colmas_app.policies.qlearning import LearnerArrays  # loaded already (fast_kernel compiles its steps)
 
-if TYPE_CHECKING:
+if TYPE_CHECKING:  # baselines not at run time: it loads the tour solvers (scipy, elkai: ~23 MB) the Q-learner never needs
     from colmas_app.engine.engine import Engine
-    from colmas_app.policies.qlearning import LearnerArrays
+    from colmas_app.policies.baselines import HpccArrays
 
 __all__ = ["FastForward", "available"]
 
@@ -176,9 +176,11 @@ class FastForward:
         if set(e.ledger.target_ids) != set(ctx.target_ids) or len(e.ledger.target_ids) != len(ctx.target_ids):
             return None
         arrays = e.policy.to_arrays(ctx)
-        if isinstance(arrays, HpccArrays):  # the reward's value is not needed, only its book (pure rewards)
+        if arrays is None:
+            return None
+        if not isinstance(arrays, LearnerArrays):  # hpcc's: the reward's value is not needed, only its book
             return arrays if type(e.reward) in COMPILED_REWARDS else None
-        if arrays is None or type(e.reward) is not COMPILED_REWARDS[arrays.design]:
+        if type(e.reward) is not COMPILED_REWARDS[arrays.design]:
             return None
         return arrays if self._pairs_for(arrays).finite else None
 
@@ -212,7 +214,7 @@ class FastForward:
         out_f = np.empty((CHUNK, 2))
         out_i = np.empty((CHUNK, 2), dtype=np.int64)
         done = 0
-        if isinstance(arrays, HpccArrays):
+        if not isinstance(arrays, LearnerArrays):  # hpcc's
             book = e.reward_state
             seen = np.array(book.seen, dtype=float)
             mine = np.array([book.mine.get(u, [-math.inf] * len(seen)) for u in uavs], dtype=float).reshape(len(uavs), -1)

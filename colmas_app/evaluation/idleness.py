@@ -39,8 +39,9 @@ from colmas_app.evaluation.windows import Part, Segment, TargetStats, target_par
 __all__ = ["KEEP_EVENTS", "IdlenessLedger", "IdlenessSummary", "KeptHistory", "TargetStats", "advance_running",
            "idleness_series", "running_integral", "visit_value"]
 
-KEEP_EVENTS = 50_000
-"""Events of history a bounded ledger (:meth:`IdlenessLedger.bound`) keeps at least."""
+KEEP_EVENTS = 10_000
+"""Events of history a bounded ledger (:meth:`IdlenessLedger.bound`) keeps at least (and twice as many at most:
+~1.2 MB; a fold costs one pass over the targets per segment it crosses, every ``KEEP_EVENTS`` events)."""
 
 
 def advance_running(now_s: float, value: float, area: float, count: float, t_s: float) -> tuple[float, float]:
