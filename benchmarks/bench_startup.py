@@ -11,7 +11,7 @@ them, and one warm-up run writes the caches first): without it every start compi
 Then, for each of the two learners (``planned``: pure Python; ``colmas``: the engine's compiled numba path
 takes over after ``AUTO_FAST_AFTER`` decisions), it prints the peak memory (max RSS) of the same run for
 2·10⁵ s and for 2·10⁷ s, and their ratio. The long ``colmas`` run loads numba and LLVM, which the short
-one never does: that fixed cost (~140 MB, broken down in ``docs/performance.md``) is most of its ratio.
+one never does: that fixed cost (~125 MB, broken down in ``docs/memory.md``) is most of its ratio.
 
 Goals on a 2-core machine: ``--help`` ≤ 0.3 s, the 2·10⁵ s run ≤ 1.0 s in all, memory at 2·10⁷ s ≤ 1.2 ×
 memory at 2·10⁵ s. On a shared machine the wall times are upper bounds: the load average is printed.

@@ -48,10 +48,10 @@ AUTO_FAST_AFTER = 25_000
 """With ``fast_forward="auto"`` the compiled path starts after this many decisions: importing numba and
 loading its compiled code take about as long as this many decisions on the plain loop, so short runs
 (and the start of every run) stay on the plain loop. Both paths give the same visits bit for bit."""
-VISIT_LOG = 20_000
-"""How many of the latest visits :attr:`Engine.visits` keeps at least (memory stays flat however long the run; a
-visit costs ~100 bytes here, and the live run keeps as many): more when the convergence check needs them, twice
-every UAV's ``stable_decisions`` (:meth:`Engine.converged` reads back that far)."""
+VISIT_LOG = (20_000, 100_000)
+"""How many of the latest visits :attr:`Engine.visits` keeps (~100 bytes each; memory stays flat however long the
+run): twice every UAV's ``stable_decisions`` (:meth:`Engine.converged` reads back that far), within these bounds
+(beyond the upper one it may deny convergence, never claim it falsely)."""
 
 _APPLIED = object()
 """What the loop yields once a choice is applied (the driver may stop there)."""
@@ -83,9 +83,7 @@ class Engine:
         self.fast_forward: bool | Literal["auto"] = "auto"
         """Let :meth:`run` do static stretches in compiled batches when numba and the policy allow (same visits):
         True always, False never, ``"auto"`` once :data:`AUTO_FAST_AFTER` decisions are made (at once for a policy
-        whose decisions are compiled already, ``policy.compiled``: hpcc). Only a
-        :class:`~colmas_app.policies.base.FastPolicy` under one of the
-        :data:`~colmas_app.engine.rewards.COMPILED_REWARDS` ever loads the compiled path."""
+        whose decisions are compiled already, ``policy.compiled``: hpcc). Only a ``FastPolicy`` ever loads it."""
         self.seed = space.seed if seed is None else int(seed)
         self.reset(advance=False)
 
@@ -116,7 +114,7 @@ class Engine:
         self.decisions = 0
         self.distance_m = {u: 0.0 for u in space.uavs}
         self.danger_crossings = {u: 0 for u in space.uavs}
-        self.visits: deque[Visit] = deque(maxlen=max(VISIT_LOG, 2 * len(space.uavs) * learning.stable_decisions))
+        self.visits: deque[Visit] = deque(maxlen=int(np.clip(2 * len(space.uavs) * learning.stable_decisions, *VISIT_LOG)))
         """The latest visits (see :data:`VISIT_LOG`; the ledger keeps every figure of all of them)."""
         self.visit_count = 0
         """Visits made so far."""
@@ -318,11 +316,10 @@ class Engine:
     def _run_events(self, t_end: float) -> Loop:
         switch_at = None
         policy = self.policy
-        # whether the compiled path could take over at all is judged without loading it (numba and LLVM cost
-        # ~110-150 MB and a second): a policy with an array form, a reward the compiled loop computes
+        # judged without loading the compiled path (numba and LLVM: ~125 MB, a second): a policy with an array form
+        # under a reward it computes. The loop below finishes what it leaves; a policy whose own decisions are
+        # compiled has loaded numba already: no reason to wait
         if self._batch and isinstance(policy, FastPolicy) and type(self.reward) in COMPILED_REWARDS:
-            # the loop below finishes what the compiled path leaves; a policy whose own decisions are compiled
-            # has loaded numba already: no reason to wait
             after = 0 if policy.compiled else AUTO_FAST_AFTER
             if self.fast_forward is True or self.decisions >= after:
                 self._fast_advance(t_end)
