@@ -42,7 +42,7 @@ class TargetStats:
     """Quadratic mean (root mean square) of those intervals (NaN when there is none)."""
 
 
-@dataclass
+@dataclass(slots=True)
 class Part:
     """The figures of one target over a piece of a window, as sums."""
 
