@@ -76,7 +76,7 @@ class KeptHistory:
     targets: tuple[str, ...]
     """Targets with history kept (those existing now, and removed ones still inside the kept history)."""
     segments: int
-    """Window segments holding folded sums (0 for a ledger that keeps everything)."""
+    """Window segments, one per declared window start and t0 (0 for a ledger that keeps everything)."""
 
 
 @dataclass(frozen=True)
@@ -413,13 +413,10 @@ class IdlenessLedger:
         if not lo >= self.kept_from_s:
             raise ValueError(f"a summary from {a} s needs history this ledger no longer keeps (kept from "
                              f"{self.kept_from_s} s): bound() it with that window start")
-        parts: dict[str, Part] = {}
-        visits_by_uav: dict[str, int] = {}
+        total = Segment(a)  # the folded sums from a on (the segments themselves stay as they are)
         for seg in folded:
-            for target_id, p in seg.parts.items():
-                parts.setdefault(target_id, Part()).add(p)
-            for uav, n in seg.visits_by_uav.items():
-                visits_by_uav[uav] = visits_by_uav.get(uav, 0) + n
+            total.add(seg)
+        parts, visits_by_uav = total.parts, total.visits_by_uav
         for target_id, lives in self._lives.items():
             part = target_part(np.frombuffer(self._visits[target_id], dtype=np.float64), lives, lo, b)
             if part.present:

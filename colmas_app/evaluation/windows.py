@@ -71,10 +71,6 @@ class Part:
         self.squares += other.squares
         self.longest_s = max(self.longest_s, other.longest_s)
 
-    def copy(self) -> Part:
-        return Part(self.present, self.exists_s, self.area, self.worst_s, self.intervals, self.total_s, self.squares,
-                    self.longest_s)
-
     def interval_stats(self) -> tuple[float, float, float]:
         """(mean, longest, quadratic mean) of the intervals (NaN when there is none)."""
         if not self.intervals:
