@@ -221,19 +221,25 @@ def test_auto_switches_to_the_compiled_path_mid_run_with_the_same_result() -> No
 
 
 def test_a_policy_without_an_array_form_never_loads_the_compiled_path() -> None:
-    """Past AUTO_FAST_AFTER decisions the engine hands over only to a FastPolicy: the ``planned`` learner (no
-    compiled kernel) stays on the plain loop without importing numba, the ``colmas`` learner switches."""
+    """Past AUTO_FAST_AFTER decisions the engine hands over only to a FastPolicy under a reward the compiled loop
+    computes: the ``planned`` learner (no compiled kernel) and the ``colmas`` learner under the ``weighted`` reward
+    stay on the plain loop without importing numba; the ``colmas`` learner under its own reward switches."""
     code = ("import dataclasses, sys\n"
             "from colmas_app.engine.engine import AUTO_FAST_AFTER, Engine\n"
+            "from colmas_app.engine.space import EngineSettings\n"
             "from colmas_app.policies.registry import make_policy\n"
             "from colmas_app.world.load import open_scenario\n"
             f"scenario, world = open_scenario({str(STATIC['exp2'])!r})\n"
             "learning = dataclasses.replace(scenario.settings.learning, learner=sys.argv[1])\n"
-            "e = Engine(world, make_policy('qlearning', learning))\n"
-            "e.run(float(sys.argv[2]))\n"
+            "settings = dataclasses.replace(EngineSettings.for_space(world), learning=learning,\n"
+            "                               reward=sys.argv[2] or None)\n"
+            "e = Engine(world, make_policy('qlearning', learning), settings=settings)\n"
+            "e.run(3e6)\n"
             "print(e.decisions > AUTO_FAST_AFTER, e.compiled_decisions > 0, 'numba' in sys.modules,\n"
             "      'colmas_app.engine.fast_forward' in sys.modules)\n")
-    for learner, sim_s, expected in (("planned", "3e6", "True False False False"), ("colmas", "3e6", "True True True True")):
-        out = subprocess.run([sys.executable, "-c", code, learner, sim_s], cwd=ROOT, capture_output=True, text=True,
+    for learner, reward, expected in (("planned", "", "True False False False"),
+                                      ("colmas", "weighted", "True False False False"),
+                                      ("colmas", "", "True True True True")):
+        out = subprocess.run([sys.executable, "-c", code, learner, reward], cwd=ROOT, capture_output=True, text=True,
                              check=True)
-        assert out.stdout.split() == expected.split(), learner
+        assert out.stdout.split() == expected.split(), (learner, reward)
