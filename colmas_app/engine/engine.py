@@ -25,13 +25,13 @@ from typing import TYPE_CHECKING, Literal
 import numpy as np
 
 from colmas_app.engine.legs import Decision, Leg, Visit, constraints_of
-from colmas_app.engine.rewards import Reward, RewardBook, make_reward
+from colmas_app.engine.rewards import COMPILED_REWARDS, Reward, RewardBook, make_reward
 from colmas_app.engine.space import EngineSettings, Space, SpaceBound, run_seeds
 from colmas_app.engine.watchdog import Watchdog
 from colmas_app.errors import ColmasError
 from colmas_app.evaluation.idleness import IdlenessLedger
 from colmas_app.evaluation.patterns import PatternTracker, pattern_window_for
-from colmas_app.policies.base import PatrolContext, Policy
+from colmas_app.policies.base import FastPolicy, PatrolContext, Policy
 from colmas_app.scenario.model import Event, Scenario
 
 if TYPE_CHECKING:
@@ -48,8 +48,10 @@ AUTO_FAST_AFTER = 25_000
 """With ``fast_forward="auto"`` the compiled path starts after this many decisions: importing numba and
 loading its compiled code take about as long as this many decisions on the plain loop, so short runs
 (and the start of every run) stay on the plain loop. Both paths give the same visits bit for bit."""
-VISIT_LOG = 100_000
-"""How many of the latest visits :attr:`Engine.visits` keeps (memory stays flat however long the run)."""
+VISIT_LOG = (20_000, 100_000)
+"""How many of the latest visits :attr:`Engine.visits` keeps (~100 bytes each; memory stays flat however long the
+run): twice every UAV's ``stable_decisions`` (:meth:`Engine.converged` reads back that far), within these bounds
+(beyond the upper one it may deny convergence, never claim it falsely)."""
 
 _APPLIED = object()
 """What the loop yields once a choice is applied (the driver may stop there)."""
@@ -81,7 +83,7 @@ class Engine:
         self.fast_forward: bool | Literal["auto"] = "auto"
         """Let :meth:`run` do static stretches in compiled batches when numba and the policy allow (same visits):
         True always, False never, ``"auto"`` once :data:`AUTO_FAST_AFTER` decisions are made (at once for a policy
-        whose decisions are compiled already, ``policy.compiled``: hpcc)."""
+        whose decisions are compiled already, ``policy.compiled``: hpcc). Only a ``FastPolicy`` ever loads it."""
         self.seed = space.seed if seed is None else int(seed)
         self.reset(advance=False)
 
@@ -113,8 +115,8 @@ class Engine:
         self.decisions = 0
         self.distance_m = {u: 0.0 for u in space.uavs}
         self.danger_crossings = {u: 0 for u in space.uavs}
-        self.visits: deque[Visit] = deque(maxlen=VISIT_LOG)
-        """The latest visits (at most :data:`VISIT_LOG`; the ledger keeps every figure of all of them)."""
+        self.visits: deque[Visit] = deque(maxlen=int(np.clip(2 * len(space.uavs) * learning.stable_decisions, *VISIT_LOG)))
+        """The latest visits (see :data:`VISIT_LOG`; the ledger keeps every figure of all of them)."""
         self.visit_count = 0
         """Visits made so far."""
         self.events: list[Event] = list(self.settings.events)
@@ -318,9 +320,12 @@ class Engine:
 
     def _run_events(self, t_end: float) -> Loop:
         switch_at = None
-        if self._batch:  # the loop below finishes what the compiled path leaves
-            # a policy whose own decisions are compiled has loaded numba already: no reason to wait
-            after = 0 if getattr(self.policy, "compiled", False) else AUTO_FAST_AFTER
+        policy = self.policy
+        # judged without loading the compiled path (numba and LLVM: ~125 MB, a second): a policy with an array form
+        # under a reward it computes. The loop below finishes what it leaves; a policy whose own decisions are
+        # compiled has loaded numba already: no reason to wait
+        if self._batch and isinstance(policy, FastPolicy) and type(self.reward) in COMPILED_REWARDS:
+            after = 0 if policy.compiled else AUTO_FAST_AFTER
             if self.fast_forward is True or self.decisions >= after:
                 self._fast_advance(t_end)
             else:
