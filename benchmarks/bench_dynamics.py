@@ -1,29 +1,42 @@
 """Change and faults: idleness before, during and after a timed change, and the recovery time, per strategy.
 
-Situations (25 targets, 5 UAVs at 25 m/s, generated on the default terrain, ``--seeds`` layouts), the change at
-``--at`` simulated seconds:
+Situations (generated ``--layout``, default 25 targets / 5 UAVs at 25 m/s on the default terrain, one
+layout per seed), the change at ``--at`` simulated seconds:
 
 * ``lose a UAV``    u-5 leaves the team (``{"at_s": t, "remove": "u-5"}``);
 * ``add 5 targets`` five new targets appear;
 * ``zone appears``  a no-flight zone of 1.2 km radius appears in the middle of the area.
 
-Figures, average idleness per target (P/2 convention) over a sliding window of ``--window`` s:
-*before* (the window ending at the change), *during* (the worst window after it), *after* (the last window),
-and *recovery*: the simulated seconds from the change until the windowed average stays within 5 % of the
-best *after* figure of all strategies (the best plan found for the new situation). ``qlearning`` is the
-default learner (``planned``: it re-plans from its current plan and keeps its learned values); ``teams`` re-plans from
-its current plan; ``teams_learned`` re-plans and re-runs its trials; ``cyclic`` re-plans its tour; the
-``reactive`` agent just goes on.
+Arms: ``qlearning`` is the learner with ``learner: planned`` (it re-plans from its current plan and keeps its
+learned values), ``cyclic`` re-plans its tour, ``reactive`` just goes on (``teams``, ``teams_learned``,
+``partition`` … may be added with ``--strategies``).
 
-    python benchmarks/bench_dynamics.py [--seeds 2] [--at 40000] [--horizon 120000] [--window 4000]
-        [--strategies qlearning,teams,teams_learned,cyclic,reactive]
+Measurement. The ledger's exact ∫I dt is sampled every ``--step`` s; the average idleness per target (P/2
+convention) *at* time t is its mean over the window of ``--window`` s centred on t (the resolution of a
+recovery time is ± half a window; at 500 s a steady plan's windowed figure stays within 2.8 % of its mean
+on these layouts, inside the 5 % band). Per run: *before* (the mean over the window before the change),
+*during* (the worst window after it), *after* (the mean over the last quarter of the run). The reference
+"best plan for the new situation" is the lowest of: every plan arm's steady figure (mean over the second
+half) flown *fresh* on the changed world (the events applied at t = 0: ``qlearning``, ``teams``, ``cyclic``)
+and every arm's *after* figure. *Recovery*: simulated seconds from the change until the windowed average
+stays within 5 % of that reference (the first window centre after the last one above it). Against the
+re-planned ``cyclic``: the ratio of recovery times (the must-show: ≤ 2) and whether ``qlearning`` recovers
+faster than ``reactive``.
+
+Re-convergence: for ``qlearning`` the simulated seconds from the change until :meth:`Engine.converged`
+holds again, and until every UAV's pattern is stable (``tracker.stable``, with ``stable_decisions`` decisions
+made after the change), against the time a fresh run on the changed world takes from its start.
+
+    python benchmarks/bench_dynamics.py [--seeds 3] [--at 40000] [--horizon 100000] [--window 500] [--step 50]
+        [--layout uniform_25x5] [--strategies qlearning,cyclic,reactive]
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 import sys
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -38,17 +51,20 @@ from colmas_app.scenario.model import Event, Scenario, Target, Zone  # noqa: E40
 from colmas_app.terrain import default_terrain  # noqa: E402
 from colmas_app.world.load import build_world  # noqa: E402
 
-STRATEGIES = ("qlearning", "teams", "teams_learned", "cyclic", "reactive")
+STRATEGIES = ("qlearning", "cyclic", "reactive")
+FRESH = ("qlearning", "teams", "cyclic")
+"""The plan arms flown fresh on the changed world for the reference."""
+SITUATIONS = ("lose a UAV", "add 5 targets", "zone appears")
 TOLERANCE = 1.05
 
 
-def situation(name: str, seed: int, at_s: float, horizon_s: float) -> Scenario:
-    base = layout("uniform_25x5", seed, horizon_s=horizon_s)
+def situation(name: str, seed: int, at_s: float, horizon_s: float, kind: str = "uniform_25x5") -> Scenario:
+    base = layout(kind, seed, horizon_s=horizon_s)
     rng = np.random.default_rng([seed, 99])
     lon = [t.position[0] for t in base.targets]
     lat = [t.position[1] for t in base.targets]
     if name == "lose a UAV":
-        events: tuple[Event, ...] = (Event(at_s=at_s, remove="u-5"),)
+        events: tuple[Event, ...] = (Event(at_s=at_s, remove=base.uavs[-1].id),)
     elif name == "add 5 targets":
         events = tuple(Event(at_s=at_s, add=Target(f"new-{k}", (float(rng.uniform(min(lon), max(lon))),
                                                                  float(rng.uniform(min(lat), max(lat))))))
@@ -61,66 +77,146 @@ def situation(name: str, seed: int, at_s: float, horizon_s: float) -> Scenario:
     if name == "zone appears":
         c = np.array([np.mean(lon), np.mean(lat)])
         targets = tuple(t for t in targets if np.hypot(*((np.array(t.position) - c) * [85_000, 111_000])) > 1500)
-    return replace(base, targets=targets, settings=replace(base.settings, events=events))
+    settings = replace(base.settings, events=events,
+                       learning=replace(base.settings.learning, learner="planned"))
+    return replace(base, targets=targets, settings=settings)
 
 
-def windowed(strategy_samples: list[tuple[float, float, int]], window_s: float) -> np.ndarray:
-    """(K, 2): sample time, average idleness per target over the window ending there."""
-    t = np.array([s[0] for s in strategy_samples])
-    area = np.array([s[1] for s in strategy_samples])
-    count = np.array([s[2] for s in strategy_samples])
+def changed(scenario: Scenario) -> Scenario:
+    """The world after every timed event of ``scenario``, from t = 0 (what a fresh re-plan is measured on)."""
+    for ev in scenario.settings.events:
+        scenario = scenario.with_event(ev)
+    return replace(scenario, settings=replace(scenario.settings, events=()))
+
+
+def windowed(samples: list[tuple[float, float, int]], window_s: float, *, centred: bool = False) -> np.ndarray:
+    """(K, 2): time, average idleness per target over the window ending there (``centred``: centred on it).
+
+    ``samples`` are (time, ∫I dt up to it, number of targets then), evenly spaced."""
+    t = np.array([s[0] for s in samples])
+    area = np.array([s[1] for s in samples])
+    count = np.array([s[2] for s in samples])
     out = []
     for k in range(len(t)):
-        j = int(np.searchsorted(t, t[k] - window_s))
+        j = int(np.searchsorted(t, t[k] - window_s - 1e-6))
         if t[k] - t[j] < window_s * 0.999:
             continue
-        out.append((t[k], (area[k] - area[j]) / (window_s * max(count[k], 1))))
+        out.append((t[k] - window_s / 2 if centred else t[k], (area[k] - area[j]) / (window_s * max(count[k], 1))))
     return np.array(out)
 
 
-def run(scenario: Scenario, strategy: str, seed: int, horizon_s: float, step_s: float) -> list[tuple[float, float, int]]:
-    terrain = default_terrain()
+def recovery_s(series: np.ndarray, at_s: float, reference: float) -> float:
+    """Seconds from ``at_s`` until ``series`` (time, value) stays within 5 % of ``reference``; inf if it ends above."""
+    t, y = series[:, 0], series[:, 1]
+    bad = np.flatnonzero((t > at_s) & (y > TOLERANCE * reference))
+    if not bad.size:
+        return 0.0
+    if bad[-1] == len(t) - 1:
+        return math.inf
+    return float(t[bad[-1] + 1] - at_s)
+
+
+@dataclass
+class Run:
+    samples: list[tuple[float, float, int]]
+    converged_s: float
+    """First sampled time after ``since_s`` at which :meth:`Engine.converged` held (inf: never)."""
+    stable_s: float
+    """First sampled time after ``since_s`` at which every UAV's pattern was stable with ``stable_decisions``
+    decisions made since then (inf: never)."""
+
+
+def run(scenario: Scenario, strategy: str, seed: int, horizon_s: float, step_s: float, since_s: float = 0.0) -> Run:
+    """Fly ``strategy`` to ``horizon_s``, sampling the ledger every ``step_s`` (and at ``since_s``)."""
     priority = {t.id: t.priority for t in scenario.targets}
-    engine = Engine(build_world(scenario, terrain, check=False),
+    engine = Engine(build_world(scenario, default_terrain(), check=False),
                     make_policy(strategy, scenario.settings.learning, priority), seed=seed)
+    need = scenario.settings.learning.stable_decisions
+    times = sorted({*np.arange(step_s, horizon_s + step_s / 2, step_s).tolist(), since_s} - {0.0})
     samples = []
-    t = 0.0
-    while t < horizon_s:
-        t = min(horizon_s, t + step_s)
+    converged_s = stable_s = math.inf
+    counted: dict[str, int] = {}
+    for t in times:
         engine.run(t)
         samples.append((t, engine.ledger.integral(t), len(engine.space.target_ids)))
-    return samples
+        if t == since_s:
+            counted = {u: engine.tracker.decisions(u) for u in engine.space.uavs}
+        if t > since_s and not math.isfinite(converged_s) and engine.converged():
+            converged_s = t
+        if t > since_s and not math.isfinite(stable_s) and all(
+                engine.tracker.stable(u) and engine.tracker.decisions(u) - counted.get(u, 0) >= need
+                for u in engine.space.uavs):
+            stable_s = t
+    return Run(samples, converged_s, stable_s)
+
+
+def _s(x: float) -> str:
+    return "never" if not math.isfinite(x) else f"{x:,.0f}"
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--seeds", type=int, default=2)
+    ap.add_argument("--seeds", type=int, default=3)
     ap.add_argument("--at", type=float, default=40_000.0)
-    ap.add_argument("--horizon", type=float, default=120_000.0)
-    ap.add_argument("--window", type=float, default=4_000.0)
+    ap.add_argument("--horizon", type=float, default=100_000.0)
+    ap.add_argument("--window", type=float, default=500.0)
+    ap.add_argument("--step", type=float, default=50.0)
+    ap.add_argument("--layout", default="uniform_25x5", help="a benchmarks/layouts.py kind with ≥ 2 UAVs")
+    ap.add_argument("--situations", default=",".join(SITUATIONS))
     ap.add_argument("--strategies", default=",".join(STRATEGIES), help="comma-separated (default: %(default)s)")
     args = ap.parse_args()
     strategies = [s.strip() for s in args.strategies.split(",") if s.strip()]
-    step = args.window / 8
-    print(f"change at {args.at:,.0f} s, horizon {args.horizon:,.0f} s, window {args.window:,.0f} s; "
-          "average idleness per target [s]; recovery [s] to within 5 % of the best 'after'")
-    print("| situation | seed | strategy | before | during (worst) | after | recovery [s] |")
-    print("|---|---:|---|---:|---:|---:|---:|")
-    for name in ("lose a UAV", "add 5 targets", "zone appears"):
+    for need in ("qlearning", "cyclic"):
+        if need not in strategies:
+            strategies.insert(0, need)
+    at, step, window = args.at, args.step, args.window
+    print(f"{args.layout}, change at {at:,.0f} s, horizon {args.horizon:,.0f} s, window {window:,.0f} s centred, "
+          f"step {step:,.0f} s; average idleness per target [s]; recovery [s] to within 5 % of the reference")
+    print("| situation | seed | reference | strategy | before | during (worst) | after | recovery [s] | ÷ cyclic |")
+    print("|---|---:|---:|---|---:|---:|---:|---:|---:|")
+    tally: dict[str, list[tuple[bool, bool]]] = {}
+    notes = []
+    for name in [s.strip() for s in args.situations.split(",") if s.strip()]:
         for seed in range(args.seeds):
-            sc = situation(name, seed, args.at, args.horizon)
-            series = {s: windowed(run(sc, s, seed, args.horizon, step), args.window) for s in strategies}
-            best_after = min(float(v[-1, 1]) for v in series.values())
+            sc = situation(name, seed, at, args.horizon, args.layout)
+            runs = {s: run(sc, s, seed, args.horizon, step, since_s=at) for s in strategies}
+            series = {s: windowed(r.samples, window, centred=True) for s, r in runs.items()}
+            after = {s: float(v[v[:, 0] >= at + 0.75 * (args.horizon - at), 1].mean()) for s, v in series.items()}
+            new = changed(sc)
+            span = args.horizon - at
+            fresh = {s: run(new, s, seed, span, step) for s in FRESH}
+            steady = {s: float(v[v[:, 0] >= span / 2, 1].mean())
+                      for s, v in ((s, windowed(r.samples, window, centred=True)) for s, r in fresh.items())}
+            reference = min([*steady.values(), *after.values()])
+            rec = {s: recovery_s(v, at, reference) for s, v in series.items()}
             for s, v in series.items():
                 t, y = v[:, 0], v[:, 1]
-                before = float(y[np.searchsorted(t, args.at) - 1])
-                post = t > args.at
-                during = float(y[post].max())
-                bad = np.flatnonzero(post & (y > TOLERANCE * best_after))
-                recovered = (float(t[bad[-1]]) - args.at + step) if bad.size else 0.0
-                text = "not recovered" if bad.size and bad[-1] == len(t) - 1 else f"{recovered:,.0f}"
-                print(f"| {name} | {seed} | {s} | {before:,.1f} | {during:,.1f} | {float(y[-1]):,.1f} | {text} |",
-                      flush=True)
+                before = float(y[np.searchsorted(t, at - window / 2) - 1])
+                during = float(y[t > at].max())
+                ratio = "" if s == "cyclic" else (
+                    "—" if rec["cyclic"] == 0 and rec[s] == 0 else
+                    "∞" if rec["cyclic"] == 0 or not math.isfinite(rec[s]) else f"{rec[s] / rec['cyclic']:.2f}")
+                print(f"| {name} | {seed} | {reference:,.1f} | {s} | {before:,.1f} | {during:,.1f} | {after[s]:,.1f} | "
+                      f"{_s(rec[s])} | {ratio} |", flush=True)
+            q = rec["qlearning"]
+            within = q <= 2 * rec["cyclic"]
+            beats = "reactive" not in rec or q < rec["reactive"]
+            tally.setdefault(name, []).append((within, beats))
+            ql, qf = runs["qlearning"], fresh["qlearning"]
+            notes.append(f"| {name} | {seed} | {_s(ql.converged_s - at)} | {_s(ql.stable_s - at)} | "
+                         f"{_s(qf.converged_s)} | {_s(qf.stable_s)} | "
+                         + " | ".join(f"{steady[s]:,.1f}" for s in FRESH) + " |")
+    print("\nqlearning (planned) against the re-planned cyclic and the reactive baseline:")
+    for name, marks in tally.items():
+        print(f"- {name}: within 2 × cyclic's recovery in {sum(w for w, _ in marks)} of {len(marks)}, "
+              f"faster than reactive in {sum(b for _, b in marks)} of {len(marks)}")
+    print("\nRe-convergence of qlearning (planned) after the change [s after it], against a fresh run on the "
+          "changed world [s from its start]; the fresh runs' steady figures [s]:")
+    print("| situation | seed | converged after change | all UAVs stable after change | fresh: converged | "
+          "fresh: all stable | " + " | ".join(f"fresh {s}" for s in FRESH) + " |")
+    print("|---|---:|---:|---:|---:|---:|" + "---:|" * len(FRESH))
+    for line in notes:
+        print(line)
 
 
 if __name__ == "__main__":
