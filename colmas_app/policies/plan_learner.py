@@ -200,6 +200,7 @@ class PlanLearner(TeamPolicy):
                 follower.expected = j  # the tour goes on from the stop reached
             else:  # off the group's tour (the open set's nearest may be another group's): board again
                 follower.place = follower.expected = None
+            self.note(uav, at, choice, ctx)
         return choice
 
     def _idleness_prior(self, uav: str, agent: _Agent, cands: list[str], at: str, ctx: PatrolContext) -> list[float]:

@@ -8,9 +8,15 @@ member j is due at stop q at τ₀ + arc_q / v_min + j·P + i·k·P (P = L / (k�
 a UAV loiters (``PatrolContext.hold_s``) just long enough to arrive on its slot, so a faster member
 flies at the team's pace instead of catching up (unless the fastest alone would do better than the
 paced team: then every member flies at full speed, see :attr:`~colmas_app.policies.team_plans.Group.paced`).
-The first member to decide fixes τ₀ (arriving at
-the stop after the one it stands on, when that is on the tour, e.g. after a re-plan: turning back to the
-nearest stop cost up to a lap of transient; else at its nearest stop); each later one takes the free slot and entry stop it can reach soonest.
+The first member to decide fixes τ₀. After a re-plan
+(a change) the policy knows where and when every member flying a leg will next decide (the target it flies
+to and its arrival, noted at its last decision), so the first member boards the whole team at once
+(:func:`joint_boarding`): among the anchors at which some member reaches one of its nearest stops exactly
+on a slot, the one whose slot assignment (min-sum, Hungarian) brings the last member onto its slot
+soonest; each member then takes its assigned slot when it decides, entering where that slot is due
+soonest. Without that knowledge (the start) the first member arrives on time at the stop after the one
+it stands on, when that is on the tour, else at its nearest stop, and each later one takes the free slot
+and entry stop it can reach soonest.
 
 After a change (a target or UAV added or removed, a zone appears, a priority changes) the plan is
 re-derived *from the one being flown*: the previous groups, less what disappeared, seed the search
@@ -21,16 +27,18 @@ reshuffle for nothing).
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
 from typing import Any, Literal
 
 import numpy as np
+from scipy.optimize import linear_sum_assignment
 
 from colmas_app.policies.base import PatrolContext
 from colmas_app.policies.team_plans import TeamPlan, candidate_plans, plan_value
 from colmas_app.policies.tours import Tour, TourFollower, patrol_set
 
-__all__ = ["Priority", "Shape", "TeamPolicy"]
+__all__ = ["Boarder", "Priority", "Shape", "TeamPolicy", "entries", "joint_boarding"]
 
 Priority = Mapping[str, float] | Callable[[], Mapping[str, float]]
 """Target id → priority, or a function returning the current ones."""
@@ -41,6 +49,10 @@ or each UAV its ``own`` tour (``partition_time``: the min-max / min-sum partitio
 
 LATE_FRACTION = 0.25
 """A member later than its slot by less than this fraction of the team's spacing P leaves at once."""
+
+ENTRY_STOPS = 4
+"""In a joint boarding a member may enter at one of this many nearest stops or next stops along the tour
+(see :func:`entries`)."""
 
 
 class TeamPolicy:
@@ -70,6 +82,11 @@ class TeamPolicy:
         self._planned_cost: np.ndarray | None = None
         """The cost matrix the plan was made on: when targets move the engine refreshes ``ctx.cost_m`` at
         every decision, the slot schedule is stale, and the team flies unpaced (as ``cyclic`` does)."""
+        self.eta: dict[str, tuple[str, float]] = {}
+        """UAV → (the target it flies to, when it gets there [s]), noted at each decision (kept across re-plans:
+        where and when each member decides next is what a joint boarding plans with)."""
+        self.reserved: dict[str, int] = {}
+        """UAV → the slot a joint boarding gave it, until it decides and takes it."""
 
     # ---------------------------------------------------------------- planning
     def reset(self, ctx: PatrolContext, seed: np.random.SeedSequence) -> None:
@@ -113,6 +130,7 @@ class TeamPolicy:
         self.followers = {}
         self.slot = {}
         self.anchor_s = {}
+        self.reserved = {}
         for grp in self.plan.groups:
             tour = Tour.of(grp.order, ctx.cost_m)
             for u in grp.uavs:
@@ -151,18 +169,28 @@ class TeamPolicy:
 
     # ---------------------------------------------------------------- flying
     def choose(self, uav: str, at: str | None, ctx: PatrolContext) -> str:
+        target = ctx.target_ids[self._step(uav, at, ctx)]
+        self.note(uav, at, target, ctx)
+        return target
+
+    def note(self, uav: str, at: str | None, target: str, ctx: PatrolContext) -> None:
+        """Remember when ``uav``, leaving ``at`` for ``target`` now (after its hold), will get there."""
+        leg_s = float(ctx.costs_from(uav, at)[ctx.index[target]]) / max(ctx.speed_mps.get(uav, 1.0), 1e-9)
+        self.eta[uav] = (target, ctx.time_s + ctx.hold_s.get(uav, 0.0) + leg_s)
+
+    def _step(self, uav: str, at: str | None, ctx: PatrolContext) -> int:
         follower = self.followers.get(uav)
         if follower is None:
             follower = self.followers[uav] = TourFollower(Tour.of([], ctx.cost_m))
         follower.arrived(ctx.index.get(at) if at is not None else None)
         g = self.group_of.get(uav)
         if g is None:
-            return ctx.target_ids[follower.next_stop(ctx, uav, at)]
+            return follower.next_stop(ctx, uav, at)
         group = self.plan.groups[g]
         if follower.place is None:
             step = self._join(uav, at, ctx, g, follower)
             if step is not None:
-                return ctx.target_ids[step]
+                return step
         order = follower.tour.order
         succ = order[(follower.place + 1) % len(order)] if follower.place is not None else None
         costs = ctx.costs_from(uav, at)
@@ -176,7 +204,7 @@ class TeamPolicy:
             flight_s = float(costs[step]) / ctx.speed_mps[uav]
             due = self._next_slot(g, self.slot[uav], follower.tour, step, ctx.time_s + flight_s)
             ctx.hold_s[uav] = max(0.0, due - ctx.time_s - flight_s)
-        return ctx.target_ids[step]
+        return step
 
     def _period(self, g: int) -> float:
         grp = self.plan.groups[g]
@@ -193,6 +221,34 @@ class TeamPolicy:
         laps = math.ceil((earliest_s - LATE_FRACTION * period - base) / lap)
         return base + laps * lap
 
+    def _board_team(self, uav: str, at: str | None, ctx: PatrolContext, g: int, stops: list[int]) -> int | None:
+        """The first member to decide after a re-plan boards every member whose next decision is known
+        (:func:`joint_boarding`) and returns its own entry stop; None when it is the only one known."""
+        grp = self.plan.groups[g]
+        only = np.zeros(len(ctx.target_ids), dtype=bool)
+        only[stops] = True
+        members = [uav]
+        team = [Boarder(ctx.costs_from(uav, at), ctx.time_s, ctx.speed_mps[uav], only, ctx.index.get(at or ""))]
+        for u in grp.uavs:
+            eta = self.eta.get(u)
+            if u == uav or u in self.slot or eta is None or eta[0] not in ctx.index or ctx.heading.get(u) != eta[0]:
+                continue
+            j = ctx.index[eta[0]]
+            members.append(u)
+            team.append(Boarder(ctx.cost_m[j], max(eta[1], ctx.time_s), ctx.speed_mps[u], ctx.allowed_next(u, eta[0]), j))
+        if len(members) < 2:
+            return None
+        board = joint_boarding(self.followers[uav].tour, grp.pace_mps, self._period(g), len(grp.uavs), team,
+                               ctx.last_visit_s, ctx.time_s, self.weights(ctx))
+        if board is None:
+            return None
+        anchor_s, slots, step, due_s = board
+        self.anchor_s[g] = anchor_s
+        self.slot[uav] = slots[0]
+        self.reserved.update(zip(members[1:], slots[1:], strict=True))
+        ctx.hold_s[uav] = max(0.0, due_s - ctx.time_s - float(team[0].costs_m[step]) / team[0].speed_mps)
+        return step
+
     def _join(self, uav: str, at: str | None, ctx: PatrolContext, g: int, follower: TourFollower) -> int | None:
         """Board the group's tour: the first member fixes the schedule, later ones take a free slot."""
         grp = self.plan.groups[g]
@@ -208,6 +264,10 @@ class TeamPolicy:
             follower.expected = step
             return step
         if g not in self.anchor_s:
+            board = self._board_team(uav, at, ctx, g, stops)
+            if board is not None:
+                follower.expected = board
+                return board
             here = ctx.index.get(at) if at is not None else None
             ahead = tour.order[(tour.position[here] + 1) % len(tour.order)] if here in tour.position else None
             step = ahead if ahead in stops else min(stops, key=lambda t: (costs[t], t))
@@ -217,7 +277,11 @@ class TeamPolicy:
             follower.expected = step
             return step
         taken = {self.slot[u] for u in grp.uavs if u in self.slot}
-        free = [j for j in range(len(grp.uavs)) if j not in taken] or [0]
+        held = {j for u, j in self.reserved.items() if u != uav and u in grp.uavs}
+        mine = self.reserved.pop(uav, None)
+        free = ([mine] if mine is not None and mine not in taken else
+                [j for j in range(len(grp.uavs)) if j not in taken | held] or
+                [j for j in range(len(grp.uavs)) if j not in taken] or [0])
         best: tuple[float, int, int] | None = None
         for t in stops:
             arrive = ctx.time_s + float(costs[t]) / v
@@ -231,6 +295,98 @@ class TeamPolicy:
         ctx.hold_s[uav] = max(0.0, due - ctx.time_s - float(costs[step]) / v)
         follower.expected = step
         return step
+
+
+@dataclass(frozen=True)
+class Boarder:
+    """A member about to board: where it decides next and when."""
+
+    costs_m: np.ndarray
+    """(M,) distances [m] from there to every target."""
+    time_s: float
+    speed_mps: float
+    allowed: np.ndarray
+    """(M,) bool: the targets it may fly to from there."""
+    at: int | None = None
+    """The target it decides at (None: away from any target)."""
+
+
+def entries(tour: Tour, b: Boarder) -> np.ndarray:
+    """Positions on ``tour`` where ``b`` may enter: its ``ENTRY_STOPS`` nearest allowed stops and, when it
+    stands on the tour, the next ``ENTRY_STOPS`` stops along it."""
+    n = len(tour.order)
+    c = np.asarray(b.costs_m, dtype=float)[list(tour.order)]
+    ok = np.isfinite(c) & np.asarray(b.allowed, dtype=bool)[list(tour.order)]
+    pos = np.flatnonzero(ok)
+    near = pos[np.argsort(c[pos], kind="stable")[:ENTRY_STOPS]]
+    if b.at not in tour.position:
+        return near
+    ahead = (tour.position[b.at] + 1 + np.arange(min(ENTRY_STOPS, n - 1))) % n
+    return np.unique(np.concatenate([near, ahead[ok[ahead]]]))
+
+
+def joint_boarding(tour: Tour, pace_mps: float, period_s: float, slots: int, team: Sequence[Boarder],
+                   last_visit_s: np.ndarray, now_s: float, weights: np.ndarray | None = None
+                   ) -> tuple[float, list[int], int, float] | None:
+    """Board members of a paced team of ``slots`` onto ``tour`` at once, for the least idleness meanwhile.
+
+    Slot j is due at stop q at τ + arc_q / pace + j·P + m·k·P (any whole m). A member's due time for a slot
+    is the first due time at one of its :func:`entries` at or after it can get there; once on its slot it
+    visits every stop on the slot's schedule. Candidate anchors are those at which some member reaches
+    an entry exactly on a slot; for each, members get distinct slots by the least total wait (Hungarian).
+    The boarding kept is the one with the least idleness of the tour's targets (weighted by ``weights``:
+    ∫ Σ w·idleness dt from ``now_s`` until a lap after the latest member is on its slot, from
+    ``last_visit_s`` and each member's visit where it decides next), then the earliest last member.
+    Returns (τ, each member's slot, member 0's entry stop, its due time), or None when a member has no entry.
+    """
+    order = np.asarray(tour.order, dtype=int)
+    offset = np.asarray(tour.arc_m, dtype=float) / pace_mps
+    lap = period_s * slots
+    if not (order.size and lap > 0 and math.isfinite(lap)) or len(team) > slots:
+        return None
+    options = []
+    for b in team:
+        pos = entries(tour, b)
+        if pos.size == 0:
+            return None
+        options.append((pos, b.time_s + np.asarray(b.costs_m, dtype=float)[order[pos]] / b.speed_mps))
+    starts = np.array([b.time_s for b in team])[:, None]
+    spacing = np.arange(slots) * period_s
+    boardings = []
+    for tau in np.unique(np.concatenate([np.mod(arrive - offset[pos], period_s) for pos, arrive in options])):
+        due = np.empty((len(team), slots))
+        stop = np.empty((len(team), slots), dtype=int)
+        for i, (pos, arrive) in enumerate(options):
+            base = tau + offset[pos][:, None] + spacing[None, :]
+            when = base + np.ceil((arrive[:, None] - base) / lap - 1e-9) * lap
+            k = np.argmin(when, axis=0)
+            due[i], stop[i] = when[k, np.arange(slots)], pos[k]
+        rows, cols = linear_sum_assignment(due - starts)
+        assigned = cols[np.argsort(rows)]
+        boardings.append((float(tau), assigned, due[np.arange(len(team)), assigned], int(stop[0, assigned[0]])))
+    end_s = max(float(b[2].max()) for b in boardings) + lap
+    last = np.asarray(last_visit_s, dtype=float)[order]
+    w = np.ones(order.size) if weights is None else np.asarray(weights, dtype=float)[order]
+    met = [(tour.position[b.at], b.time_s) for b in team if b.at in tour.position and b.time_s > now_s]
+    laps = np.arange(int(math.ceil((end_s - now_s) / lap)) + 1) * lap
+    best: tuple[tuple[float, float], int] | None = None
+    for n, (tau, assigned, dues, _) in enumerate(boardings):
+        first = tau + offset[:, None] + assigned[None, :] * period_s  # (stops, members): each one's slot times
+        first = first + np.ceil((dues[None, :] - first) / lap - 1e-9) * lap
+        visits = (first[:, :, None] + laps[None, None, :]).reshape(order.size, -1)
+        extra = np.full((order.size, 1), end_s)
+        for p, t_s in met:
+            extra = np.concatenate([extra, np.full((order.size, 1), end_s)], axis=1)
+            extra[p, -1] = t_s
+        points = np.sort(np.clip(np.concatenate([visits, extra], axis=1), now_s, end_s), axis=1)
+        prev = np.concatenate([last[:, None], points[:, :-1]], axis=1)
+        area = float((w * (((points - prev) ** 2).sum(axis=1) - (now_s - last) ** 2)).sum() / 2)
+        score = (area, float(dues.max()))
+        if best is None or score < best[0]:
+            best = (score, n)
+    assert best is not None
+    tau, assigned, dues, entry = boardings[best[1]]
+    return tau, [int(j) for j in assigned], int(order[entry]), float(dues[0])
 
 
 def _unconstrained(ctx: PatrolContext, uav: str) -> bool:
