@@ -23,9 +23,14 @@ stays within 5 % of that reference (the first window centre after the last one a
 re-planned ``cyclic``: the ratio of recovery times (the must-show: ≤ 2) and whether ``qlearning`` recovers
 faster than ``reactive``.
 
-Re-convergence: for ``qlearning`` the simulated seconds from the change until :meth:`Engine.converged`
-holds again, and until every UAV's pattern is stable (``tracker.stable``, with ``stable_decisions`` decisions
-made after the change), against the time a fresh run on the changed world takes from its start.
+*Settles*: the same against the arm's own *after* figure (how long its transient lasts, also where
+``cyclic`` never reaches the reference, e.g. mixed speeds).
+
+Re-convergence of ``qlearning``, in simulated seconds after the change, against a fresh run on the changed
+world from its start: *settled*, from when every UAV repeats its final cycle of targets to the end (read
+from the visits: :func:`settled_s`); *converged*, when :meth:`Engine.converged` holds again (the pattern
+tracker's proof: a periodic cycle found in its window of ``pattern_window`` decisions, then held for
+``stable_decisions`` decisions made after the change); *all UAVs stable*, every UAV's ``tracker.stable``.
 
     python benchmarks/bench_dynamics.py [--seeds 3] [--at 40000] [--horizon 100000] [--window 500] [--step 50]
         [--layout uniform_25x5] [--strategies qlearning,cyclic,reactive]
@@ -116,9 +121,32 @@ def recovery_s(series: np.ndarray, at_s: float, reference: float) -> float:
     return float(t[bad[-1] + 1] - at_s)
 
 
+def settled_s(visits: list[tuple[float, str, str]], since_s: float) -> float:
+    """The time from which every UAV visiting since ``since_s`` repeats its final cycle of targets to the end
+    (inf: one whose visits do not end on three repeats of a cycle).
+
+    ``visits`` are (time, UAV, target). A UAV's final cycle is the shortest period p whose last 3p visits
+    repeat; its settling time is its first visit from which every visit equals the one p before it."""
+    out = since_s
+    for uav in sorted({u for t, u, _ in visits if t >= since_s}):
+        times = [t for t, u, _ in visits if u == uav and t >= since_s]
+        seq = [x for t, u, x in visits if u == uav and t >= since_s]
+        n = len(seq)
+        period = next((p for p in range(1, n // 3 + 1) if all(seq[i] == seq[i - p] for i in range(n - 2 * p, n))), 0)
+        if not period:
+            return math.inf
+        i = n - 1
+        while i - period >= 0 and seq[i] == seq[i - period]:
+            i -= 1
+        out = max(out, times[max(0, i - period + 1)])
+    return out
+
+
 @dataclass
 class Run:
     samples: list[tuple[float, float, int]]
+    settled_s: float
+    """From when every UAV repeats its final cycle (:func:`settled_s`)."""
     converged_s: float
     """First sampled time after ``since_s`` at which :meth:`Engine.converged` held (inf: never)."""
     stable_s: float
@@ -129,8 +157,10 @@ class Run:
 def run(scenario: Scenario, strategy: str, seed: int, horizon_s: float, step_s: float, since_s: float = 0.0) -> Run:
     """Fly ``strategy`` to ``horizon_s``, sampling the ledger every ``step_s`` (and at ``since_s``)."""
     priority = {t.id: t.priority for t in scenario.targets}
+    visits: list[tuple[float, str, str]] = []
     engine = Engine(build_world(scenario, default_terrain(), check=False),
-                    make_policy(strategy, scenario.settings.learning, priority), seed=seed)
+                    make_policy(strategy, scenario.settings.learning, priority), seed=seed,
+                    on_visit=lambda v: visits.append((v.time_s, v.uav, v.target)))
     need = scenario.settings.learning.stable_decisions
     times = sorted({*np.arange(step_s, horizon_s + step_s / 2, step_s).tolist(), since_s} - {0.0})
     samples = []
@@ -147,11 +177,21 @@ def run(scenario: Scenario, strategy: str, seed: int, horizon_s: float, step_s: 
                 engine.tracker.stable(u) and engine.tracker.decisions(u) - counted.get(u, 0) >= need
                 for u in engine.space.uavs):
             stable_s = t
-    return Run(samples, converged_s, stable_s)
+    return Run(samples, settled_s(visits, since_s), converged_s, stable_s)
 
 
 def _s(x: float) -> str:
     return "never" if not math.isfinite(x) else f"{x:,.0f}"
+
+
+def _ratio(x: float, cyclic: float) -> str:
+    if not math.isfinite(cyclic):
+        return "cyclic never"
+    if not math.isfinite(x):
+        return "∞"
+    if cyclic == 0:
+        return "—" if x == 0 else "∞ (cyclic 0)"
+    return f"{x / cyclic:.2f}"
 
 
 def main() -> None:
@@ -172,8 +212,9 @@ def main() -> None:
     at, step, window = args.at, args.step, args.window
     print(f"{args.layout}, change at {at:,.0f} s, horizon {args.horizon:,.0f} s, window {window:,.0f} s centred, "
           f"step {step:,.0f} s; average idleness per target [s]; recovery [s] to within 5 % of the reference")
-    print("| situation | seed | reference | strategy | before | during (worst) | after | recovery [s] | ÷ cyclic |")
-    print("|---|---:|---:|---|---:|---:|---:|---:|---:|")
+    print("| situation | seed | reference | strategy | before | during (worst) | after | recovery [s] | ÷ cyclic "
+          "| settles [s] |")
+    print("|---|---:|---:|---|---:|---:|---:|---:|---:|---:|")
     tally: dict[str, list[tuple[bool, bool]]] = {}
     notes = []
     for name in [s.strip() for s in args.situations.split(",") if s.strip()]:
@@ -193,18 +234,16 @@ def main() -> None:
                 t, y = v[:, 0], v[:, 1]
                 before = float(y[np.searchsorted(t, at - window / 2) - 1])
                 during = float(y[t > at].max())
-                ratio = "" if s == "cyclic" else (
-                    "—" if rec["cyclic"] == 0 and rec[s] == 0 else
-                    "∞" if rec["cyclic"] == 0 or not math.isfinite(rec[s]) else f"{rec[s] / rec['cyclic']:.2f}")
                 print(f"| {name} | {seed} | {reference:,.1f} | {s} | {before:,.1f} | {during:,.1f} | {after[s]:,.1f} | "
-                      f"{_s(rec[s])} | {ratio} |", flush=True)
+                      f"{_s(rec[s])} | {'' if s == 'cyclic' else _ratio(rec[s], rec['cyclic'])} | "
+                      f"{_s(recovery_s(v, at, after[s]))} |", flush=True)
             q = rec["qlearning"]
             within = q <= 2 * rec["cyclic"]
             beats = "reactive" not in rec or q < rec["reactive"]
             tally.setdefault(name, []).append((within, beats))
             ql, qf = runs["qlearning"], fresh["qlearning"]
-            notes.append(f"| {name} | {seed} | {_s(ql.converged_s - at)} | {_s(ql.stable_s - at)} | "
-                         f"{_s(qf.converged_s)} | {_s(qf.stable_s)} | "
+            notes.append(f"| {name} | {seed} | {_s(ql.settled_s - at)} | {_s(ql.converged_s - at)} | "
+                         f"{_s(ql.stable_s - at)} | {_s(qf.settled_s)} | {_s(qf.converged_s)} | {_s(qf.stable_s)} | "
                          + " | ".join(f"{steady[s]:,.1f}" for s in FRESH) + " |")
     print("\nqlearning (planned) against the re-planned cyclic and the reactive baseline:")
     for name, marks in tally.items():
@@ -212,9 +251,9 @@ def main() -> None:
               f"faster than reactive in {sum(b for _, b in marks)} of {len(marks)}")
     print("\nRe-convergence of qlearning (planned) after the change [s after it], against a fresh run on the "
           "changed world [s from its start]; the fresh runs' steady figures [s]:")
-    print("| situation | seed | converged after change | all UAVs stable after change | fresh: converged | "
+    print("| situation | seed | settled | converged | all UAVs stable | fresh: settled | fresh: converged | "
           "fresh: all stable | " + " | ".join(f"fresh {s}" for s in FRESH) + " |")
-    print("|---|---:|---:|---:|---:|---:|" + "---:|" * len(FRESH))
+    print("|---|---:|---:|---:|---:|---:|---:|---:|" + "---:|" * len(FRESH))
     for line in notes:
         print(line)
 

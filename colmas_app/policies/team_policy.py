@@ -87,6 +87,10 @@ class TeamPolicy:
         where and when each member decides next is what a joint boarding plans with)."""
         self.reserved: dict[str, int] = {}
         """UAV → the slot a joint boarding gave it, until it decides and takes it."""
+        self._tours: list[Tour] = []
+        """Each group's tour as boarded (in the indices of ``target_ids``)."""
+        self.plan_before: list[tuple[tuple[str, ...], float]] = []
+        """Each group's team and pace as boarded (a group the change left as it was keeps its schedule)."""
 
     # ---------------------------------------------------------------- planning
     def reset(self, ctx: PatrolContext, seed: np.random.SeedSequence) -> None:
@@ -123,7 +127,11 @@ class TeamPolicy:
         self._boarding(ctx)
 
     def _boarding(self, ctx: PatrolContext) -> None:
-        """Every UAV (re)boards its group's tour of ``self.plan`` at its next decision."""
+        """Every UAV (re)boards its group's tour of ``self.plan`` at its next decision, except in a group the
+        change left as it was (the same stops in the same order, legs, team and pace): that one keeps
+        flying its schedule."""
+        old_ids, old_tours, old_followers = self.target_ids, self._tours, self.followers
+        old_slot, old_anchor = self.slot, self.anchor_s
         self.target_ids = list(ctx.target_ids)
         self._planned_cost = ctx.cost_m
         self.group_of = self.plan.owner()
@@ -131,10 +139,29 @@ class TeamPolicy:
         self.slot = {}
         self.anchor_s = {}
         self.reserved = {}
-        for grp in self.plan.groups:
+        self._tours = []
+        for g, grp in enumerate(self.plan.groups):
             tour = Tour.of(grp.order, ctx.cost_m)
+            self._tours.append(tour)
             for u in grp.uavs:
                 self.followers[u] = TourFollower(tour)
+            for h, old in enumerate(old_tours):
+                shift = _rotation(old, old_ids, tour, ctx.target_ids)
+                if shift is None or self.plan_before[h] != (grp.uavs, grp.pace_mps):
+                    continue
+                for u in grp.uavs:
+                    was = old_followers.get(u)
+                    if was is not None:
+                        self.followers[u].place = (None if was.place is None else
+                                                   (was.place - shift) % len(tour.order))
+                        self.followers[u].expected = (None if was.expected is None else
+                                                      ctx.index[old_ids[was.expected]])
+                    if u in old_slot:
+                        self.slot[u] = old_slot[u]
+                if h in old_anchor:
+                    self.anchor_s[g] = old_anchor[h] + old.arc_m[shift] / grp.pace_mps
+                break
+        self.plan_before = [(grp.uavs, grp.pace_mps) for grp in self.plan.groups]
 
     def _previous(self, ctx: PatrolContext, nodes: list[int]) -> list[tuple[list[int], list[str]]] | None:
         """The groups being flown, in the new context's indices, less what disappeared, plus what is new."""
@@ -387,6 +414,25 @@ def joint_boarding(tour: Tour, pace_mps: float, period_s: float, slots: int, tea
     assert best is not None
     tau, assigned, dues, entry = boardings[best[1]]
     return tau, [int(j) for j in assigned], int(order[entry]), float(dues[0])
+
+
+def _rotation(old: Tour, old_ids: Sequence[str], new: Tour, new_ids: Sequence[str]) -> int | None:
+    """The place in ``old`` of ``new``'s first stop when ``new`` is ``old`` rotated (the same targets by id in
+    the same order, the same legs); None otherwise."""
+    if len(old.order) != len(new.order) or not new.order or not math.isclose(old.length_m, new.length_m,
+                                                                              rel_tol=1e-9, abs_tol=1e-6):
+        return None
+    first = new_ids[new.order[0]]
+    shift = next((p for p, t in enumerate(old.order) if old_ids[t] == first), None)
+    if shift is None:
+        return None
+    n = len(old.order)
+    for k in range(n):
+        a, b = old.order[(shift + k) % n], new.order[k]
+        arc = (old.arc_m[(shift + k) % n] - old.arc_m[shift]) % old.length_m if k else 0.0
+        if old_ids[a] != new_ids[b] or not math.isclose(arc, new.arc_m[k], rel_tol=1e-9, abs_tol=1e-6):
+            return None
+    return shift
 
 
 def _unconstrained(ctx: PatrolContext, uav: str) -> bool:
