@@ -14,7 +14,7 @@ Arms, all :class:`colmas_app.policies.plan_learner.PlanLearner` flown through th
 Cases: generated layouts (:mod:`layouts`, ``--seeds`` each; ``moving``: targets drive random waypoints), the shipped ``moving_targets`` scenario
 (targets move: the plan's tours go stale), the classic graph maps shipped in the package where flying
 over a node is a visit (``--no-graphs`` to leave them out), and the changes of :mod:`bench_dynamics` at ``--at`` (a UAV lost, 5 targets added, a zone appears, on
-25 / 5): the windowed average idleness at the end and the recovery time as it measures them. Prints each arm's
+25 / 5): the windowed average idleness at the end and the recovery time as it measures them (500 s windows). Prints each arm's
 steady-state average and worst idleness ÷ the ``prior only`` arm's, and how many times the learned part
 overrode the plan in the steady half (``skips``); then the changes; then the wall time to convergence on 25 / 5
 and 200 / 20.
@@ -108,12 +108,13 @@ def _scenario_space(space: Space) -> tuple[Space, EngineSettings]:
 
 
 def changes(seeds: int, at_s: float, horizon_s: float, window_s: float) -> None:
-    """The three changes of :mod:`bench_dynamics` (a UAV lost, 5 targets added, a zone appears; 25 / 5)."""
-    from bench_dynamics import TOLERANCE, situation, windowed
+    """The three changes of :mod:`bench_dynamics` (a UAV lost, 5 targets added, a zone appears; 25 / 5), measured
+    as it measures them (windows of ``window_s`` centred on their time, sampled every 50 s)."""
+    from bench_dynamics import recovery_s, situation, windowed
 
     terrain = default_terrain()
-    print(f"\nA change at {at_s:,.0f} s (25 targets, 5 UAVs): windowed average idleness at the end [s], "
-          "and recovery [s] (until within 5 % of the best arm's end figure)")
+    print(f"\nA change at {at_s:,.0f} s (25 targets, 5 UAVs): windowed average idleness over the last quarter [s], "
+          f"and recovery [s] (until the {window_s:,.0f} s centred window stays within 5 % of the best arm's figure)")
     print("| change | seed | " + " | ".join(ARMS) + " |\n|---|---:|" + "---:|" * len(ARMS))
     for name in ("lose a UAV", "add 5 targets", "zone appears"):
         for seed in range(seeds):
@@ -124,19 +125,16 @@ def changes(seeds: int, at_s: float, horizon_s: float, window_s: float) -> None:
                 settings = EngineSettings.for_space(space)
                 engine = Engine(space, ARMS[arm](settings.learning), settings=settings, seed=seed)
                 samples = []
-                t = 0.0
-                while t < horizon_s:
-                    t = min(horizon_s, t + window_s / 8)
-                    engine.run(t)
-                    samples.append((t, engine.ledger.integral(t), len(engine.space.target_ids)))
-                series[arm] = windowed(samples, window_s)
-            best = min(float(v[-1, 1]) for v in series.values())
+                for t in np.arange(50.0, horizon_s + 25.0, 50.0):
+                    engine.run(float(t))
+                    samples.append((float(t), engine.ledger.integral(float(t)), len(engine.space.target_ids)))
+                series[arm] = windowed(samples, window_s, centred=True)
+            after = {arm: float(v[v[:, 0] >= at_s + 0.75 * (horizon_s - at_s), 1].mean()) for arm, v in series.items()}
+            best = min(after.values())
             cells = []
-            for v in series.values():
-                t, y = v[:, 0], v[:, 1]
-                bad = np.flatnonzero((t > at_s) & (y > TOLERANCE * best))
-                rec = "never" if bad.size and bad[-1] == len(t) - 1 else f"{(t[bad[-1]] - at_s) if bad.size else 0:,.0f}"
-                cells.append(f"{float(y[-1]):,.1f} ({rec})")
+            for arm, v in series.items():
+                rec = recovery_s(v, at_s, best)
+                cells.append(f"{after[arm]:,.1f} ({'never' if not np.isfinite(rec) else f'{rec:,.0f}'})")
             print(f"| {name} | {seed} | " + " | ".join(cells) + " |", flush=True)
 
 
@@ -174,7 +172,7 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--no-dynamics", action="store_true", help="leave out the changes and the convergence times")
     ap.add_argument("--at", type=float, default=40_000.0)
     ap.add_argument("--horizon", type=float, default=120_000.0)
-    ap.add_argument("--window", type=float, default=4_000.0)
+    ap.add_argument("--window", type=float, default=500.0)
     args = ap.parse_args(argv)
     print("Each cell: steady average ÷ prior only / steady worst ÷ prior only (skips of the plan in the steady half)")
     print("| case | prior only avg [s] | " + " | ".join(ARMS) + " |\n|---|---:|" + "---:|" * len(ARMS))

@@ -34,7 +34,11 @@ what h predicts, as it turned out). Here the learned part decides which next tar
 
 After a change (a UAV lost or added, targets added or removed, a zone appearing) the plan source
 re-plans from the plan being flown, Q̃ keeps every value whose targets still exist, and exploration is
-reheated to ``reheat`` of its start level: re-converging from what it knew, not from scratch.
+reheated to ``reheat`` of its start level: re-converging from what it knew, not from scratch. A group
+the change left as it was keeps flying its schedule; every other paced team is boarded at once by its
+first member to decide (:func:`~colmas_app.policies.team_policy.joint_boarding`: slots and entries for
+every member whose next decision is known, for the least idleness meanwhile). Measured
+(``benchmarks/bench_dynamics.py``): ``docs/learning.md``.
 
 Ablations (``benchmarks/learning_ablation.py``): ``learn=False`` is the prior only (the plan flown as
 ``teams`` flies it); ``prior_weight=0`` is learning only: no plan at all, h + Q̃ over the k nearest
