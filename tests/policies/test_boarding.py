@@ -30,22 +30,21 @@ PLANNED = LearningSettings(learner="planned")
 SPEED_MPS = 25.0  # the scenario default
 
 
+def _lonlat(x: float, y: float) -> tuple[float, float]:
+    terrain = default_terrain()
+    lon, lat = terrain.to_lonlat(terrain.width_m / 2 + x, terrain.height_m / 2 + y)
+    return float(lon), float(lat)
+
+
 def ring(n: int, radius_m: float, uavs: int, event: Event) -> World:
     """``n`` targets on a regular n-gon of ``radius_m`` on the default terrain, ``uavs`` UAVs starting evenly
     spaced on it (at targets 0, n/uavs, …), and one timed ``event``."""
-    terrain = default_terrain()
-    cx, cy = terrain.width_m / 2, terrain.height_m / 2
-
-    def lonlat(x: float, y: float) -> tuple[float, float]:
-        lon, lat = terrain.to_lonlat(cx + x, cy + y)
-        return float(lon), float(lat)
-
     pts = [(radius_m * math.cos(2 * math.pi * k / n), radius_m * math.sin(2 * math.pi * k / n)) for k in range(n)]
     scenario = Scenario(settings=Settings(simulation=SimulationSettings(horizon_s=1e5), learning=PLANNED,
                                           events=(event,)),
-                        targets=tuple(Target(f"t{i}", lonlat(*p)) for i, p in enumerate(pts)),
-                        uavs=tuple(Uav(f"u-{k + 1}", lonlat(*pts[k * (n // uavs)])) for k in range(uavs)))
-    return build_world(scenario, terrain)
+                        targets=tuple(Target(f"t{i}", _lonlat(*p)) for i, p in enumerate(pts)),
+                        uavs=tuple(Uav(f"u-{k + 1}", _lonlat(*pts[k * (n // uavs)])) for k in range(uavs)))
+    return build_world(scenario, default_terrain())
 
 
 def window_average(engine: Engine, from_s: float, length_s: float) -> float:
@@ -123,8 +122,3 @@ def test_a_change_that_leaves_the_tour_as_it_was_keeps_the_schedule() -> None:
     assert all(g == pytest.approx(period, rel=1e-9) for target in gaps.values() for g in target)
     assert sum(len(g) for g in gaps.values()) > 12 * 30
 
-
-def _lonlat(x: float, y: float) -> tuple[float, float]:
-    terrain = default_terrain()
-    lon, lat = terrain.to_lonlat(terrain.width_m / 2 + x, terrain.height_m / 2 + y)
-    return float(lon), float(lat)
