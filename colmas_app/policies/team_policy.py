@@ -11,10 +11,10 @@ paced team: then every member flies at full speed, see :attr:`~colmas_app.polici
 The first member to decide fixes τ₀. After a re-plan
 (a change) the policy knows where and when every member flying a leg will next decide (the target it flies
 to and its arrival, noted at its last decision), so the first member boards the whole team at once
-(:func:`joint_boarding`): among the anchors at which some member reaches one of its nearest stops exactly
-on a slot, the one whose slot assignment (min-sum, Hungarian) brings the last member onto its slot
-soonest; each member then takes its assigned slot when it decides, entering where that slot is due
-soonest. Without that knowledge (the start) the first member arrives on time at the stop after the one
+(:func:`joint_boarding`: anchors at which some member reaches one of its entry stops exactly on a slot,
+slots by the least total wait, the boarding with the least idleness meanwhile kept); each member then
+takes its assigned slot when it decides, entering where that slot is due soonest. A group the change left
+as it was (same stops in the same order, legs, team and pace) does not board again: it keeps its schedule. Without that knowledge (the start) the first member arrives on time at the stop after the one
 it stands on, when that is on the tour, else at its nearest stop, and each later one takes the free slot
 and entry stop it can reach soonest.
 
@@ -89,7 +89,7 @@ class TeamPolicy:
         """UAV → the slot a joint boarding gave it, until it decides and takes it."""
         self._tours: list[Tour] = []
         """Each group's tour as boarded (in the indices of ``target_ids``)."""
-        self.plan_before: list[tuple[tuple[str, ...], float]] = []
+        self._flown: list[tuple[tuple[str, ...], float]] = []
         """Each group's team and pace as boarded (a group the change left as it was keeps its schedule)."""
 
     # ---------------------------------------------------------------- planning
@@ -147,7 +147,7 @@ class TeamPolicy:
                 self.followers[u] = TourFollower(tour)
             for h, old in enumerate(old_tours):
                 shift = _rotation(old, old_ids, tour, ctx.target_ids)
-                if shift is None or self.plan_before[h] != (grp.uavs, grp.pace_mps):
+                if shift is None or self._flown[h] != (grp.uavs, grp.pace_mps):
                     continue
                 for u in grp.uavs:
                     was = old_followers.get(u)
@@ -155,13 +155,13 @@ class TeamPolicy:
                         self.followers[u].place = (None if was.place is None else
                                                    (was.place - shift) % len(tour.order))
                         self.followers[u].expected = (None if was.expected is None else
-                                                      ctx.index[old_ids[was.expected]])
+                                                      ctx.index.get(old_ids[was.expected]))
                     if u in old_slot:
                         self.slot[u] = old_slot[u]
                 if h in old_anchor:
                     self.anchor_s[g] = old_anchor[h] + old.arc_m[shift] / grp.pace_mps
                 break
-        self.plan_before = [(grp.uavs, grp.pace_mps) for grp in self.plan.groups]
+        self._flown = [(grp.uavs, grp.pace_mps) for grp in self.plan.groups]
 
     def _previous(self, ctx: PatrolContext, nodes: list[int]) -> list[tuple[list[int], list[str]]] | None:
         """The groups being flown, in the new context's indices, less what disappeared, plus what is new."""
@@ -255,7 +255,8 @@ class TeamPolicy:
         only = np.zeros(len(ctx.target_ids), dtype=bool)
         only[stops] = True
         members = [uav]
-        team = [Boarder(ctx.costs_from(uav, at), ctx.time_s, ctx.speed_mps[uav], only, ctx.index.get(at or ""))]
+        here = ctx.index.get(at) if at is not None else None
+        team = [Boarder(ctx.costs_from(uav, at), ctx.time_s, ctx.speed_mps[uav], only, here)]
         for u in grp.uavs:
             eta = self.eta.get(u)
             if u == uav or u in self.slot or eta is None or eta[0] not in ctx.index or ctx.heading.get(u) != eta[0]:
@@ -401,10 +402,9 @@ def joint_boarding(tour: Tour, pace_mps: float, period_s: float, slots: int, tea
         first = tau + offset[:, None] + assigned[None, :] * period_s  # (stops, members): each one's slot times
         first = first + np.ceil((dues[None, :] - first) / lap - 1e-9) * lap
         visits = (first[:, :, None] + laps[None, None, :]).reshape(order.size, -1)
-        extra = np.full((order.size, 1), end_s)
-        for p, t_s in met:
-            extra = np.concatenate([extra, np.full((order.size, 1), end_s)], axis=1)
-            extra[p, -1] = t_s
+        extra = np.full((order.size, len(met) + 1), end_s)  # where members decide next: a visit there
+        for k, (p, t_s) in enumerate(met):
+            extra[p, k] = t_s
         points = np.sort(np.clip(np.concatenate([visits, extra], axis=1), now_s, end_s), axis=1)
         prev = np.concatenate([last[:, None], points[:, :-1]], axis=1)
         area = float((w * (((points - prev) ** 2).sum(axis=1) - (now_s - last) ** 2)).sum() / 2)
