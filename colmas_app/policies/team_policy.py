@@ -38,7 +38,7 @@ from colmas_app.policies.base import PatrolContext
 from colmas_app.policies.team_plans import TeamPlan, candidate_plans, plan_value
 from colmas_app.policies.tours import Tour, TourFollower, patrol_set
 
-__all__ = ["Boarder", "Priority", "Shape", "TeamPolicy", "entries", "joint_boarding"]
+__all__ = ["Boarder", "Priority", "Shape", "TeamPolicy", "entries", "joint_boarding", "tour_rotation"]
 
 Priority = Mapping[str, float] | Callable[[], Mapping[str, float]]
 """Target id → priority, or a function returning the current ones."""
@@ -146,7 +146,7 @@ class TeamPolicy:
             for u in grp.uavs:
                 self.followers[u] = TourFollower(tour)
             for h, old in enumerate(old_tours):
-                shift = _rotation(old, old_ids, tour, ctx.target_ids)
+                shift = tour_rotation(old, old_ids, tour, ctx.target_ids)
                 if shift is None or self._flown[h] != (grp.uavs, grp.pace_mps):
                     continue
                 for u in grp.uavs:
@@ -416,7 +416,7 @@ def joint_boarding(tour: Tour, pace_mps: float, period_s: float, slots: int, tea
     return tau, [int(j) for j in assigned], int(order[entry]), float(dues[0])
 
 
-def _rotation(old: Tour, old_ids: Sequence[str], new: Tour, new_ids: Sequence[str]) -> int | None:
+def tour_rotation(old: Tour, old_ids: Sequence[str], new: Tour, new_ids: Sequence[str]) -> int | None:
     """The place in ``old`` of ``new``'s first stop when ``new`` is ``old`` rotated (the same targets by id in
     the same order, the same legs); None otherwise."""
     if len(old.order) != len(new.order) or not new.order or not math.isclose(old.length_m, new.length_m,

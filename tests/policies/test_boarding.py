@@ -10,7 +10,7 @@ import pytest
 from colmas_app.engine.engine import Engine
 from colmas_app.engine.legs import Visit
 from colmas_app.policies.registry import make_policy
-from colmas_app.policies.team_policy import Boarder, joint_boarding
+from colmas_app.policies.team_policy import Boarder, joint_boarding, tour_rotation
 from colmas_app.policies.tours import Tour
 from colmas_app.scenario.model import (
     Event,
@@ -122,3 +122,21 @@ def test_a_change_that_leaves_the_tour_as_it_was_keeps_the_schedule() -> None:
     assert all(g == pytest.approx(period, rel=1e-9) for target in gaps.values() for g in target)
     assert sum(len(g) for g in gaps.values()) > 12 * 30
 
+
+
+def test_a_tour_is_recognised_rotated_and_in_new_indices_but_not_with_other_legs() -> None:
+    # a 300 × 400 m rectangle a → b → c → d; after a change the targets are indexed anew and the tour starts at b
+    old_ids, new_ids = ["a", "b", "c", "d"], ["x", "d", "c", "b", "a"]
+    old_xy = np.array([(0, 0), (300, 0), (300, 400), (0, 400)], dtype=float)
+    new_xy = np.array([(5000, 5000), (0, 400), (300, 400), (300, 0), (0, 0)], dtype=float)
+
+    def cost(xy: np.ndarray) -> np.ndarray:
+        return np.hypot(*(xy[:, None] - xy[None]).transpose(2, 0, 1))
+
+    old = Tour.of([0, 1, 2, 3], cost(old_xy))
+    assert tour_rotation(old, old_ids, Tour.of([3, 2, 1, 4], cost(new_xy)), new_ids) == 1  # b c d a: b is old place 1
+    assert old.arc_m[1] == pytest.approx(300.0)  # so the schedule's anchor moves by 300 m / pace
+    assert tour_rotation(old, old_ids, Tour.of([3, 1, 2, 4], cost(new_xy)), new_ids) is None  # b d c a: another order
+    moved = new_xy.copy()
+    moved[2] = (300, 500)  # c moved: same order, other legs
+    assert tour_rotation(old, old_ids, Tour.of([3, 2, 1, 4], cost(moved)), new_ids) is None
