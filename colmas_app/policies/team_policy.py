@@ -131,7 +131,7 @@ class TeamPolicy:
         change left as it was (the same stops in the same order, legs, team and pace): that one keeps
         flying its schedule."""
         old_ids, old_tours, old_followers = self.target_ids, self._tours, self.followers
-        old_slot, old_anchor = self.slot, self.anchor_s
+        old_slot, old_anchor, old_reserved = self.slot, self.anchor_s, self.reserved
         self.target_ids = list(ctx.target_ids)
         self._planned_cost = ctx.cost_m
         self.group_of = self.plan.owner()
@@ -158,6 +158,8 @@ class TeamPolicy:
                                                       ctx.index.get(old_ids[was.expected]))
                     if u in old_slot:
                         self.slot[u] = old_slot[u]
+                    elif u in old_reserved:  # a joint boarding still under way goes on
+                        self.reserved[u] = old_reserved[u]
                 if h in old_anchor:
                     self.anchor_s[g] = old_anchor[h] + old.arc_m[shift] / grp.pace_mps
                 break
