@@ -50,7 +50,7 @@ or each UAV its ``own`` tour (``partition_time``: the min-max / min-sum partitio
 LATE_FRACTION = 0.25
 """A member later than its slot by less than this fraction of the team's spacing P leaves at once."""
 
-ENTRY_STOPS = 4
+ENTRY_STOPS = 8
 """In a joint boarding a member may enter at one of this many nearest stops or next stops along the tour
 (see :func:`entries`)."""
 
