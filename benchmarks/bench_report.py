@@ -3,8 +3,8 @@
 Runs the generated layouts of :mod:`layouts` (uniform 100 × 10, 200 × 20 and 25 × 5, four far clusters
 8 × 60, a wall of zones with a gap, mixed speeds 15/25/40 m/s, mixed priorities; one layout per seed,
 horizon 10⁵ s × ``--horizon-scale``, ``learning.objective`` from ``--objective``), ``scenarios/*.geojson``
-and the maps of ``../shared/benchmarks`` (SimPatrol ``simpatrol/*.xml``, ROS ``patrolling_sim/*.graph``;
-relative to the repository root's parent, skipped when absent) for each strategy and seed, writes a
+and the classic maps shipped in ``colmas_app/data/maps`` (SimPatrol ``simpatrol/*.xml``, ROS
+``patrolling_sim/*.graph``; ``--maps DIR`` for others) for each strategy and seed, writes a
 Markdown table of each strategy's steady-state idleness divided by the best strategy's (per-target
 time-averaged idleness, P/2, and the worst idleness) and prints the headline: the learner before
 (``qlearning:colmas``, the plan-free ``colmas`` learner, last round's default) and after (``qlearning``
@@ -43,7 +43,8 @@ from colmas_app.policies.registry import STRATEGIES, check_strategy  # noqa: E40
 
 __all__ = ["Case", "main"]
 
-BENCHMARKS = ROOT.parent / "shared" / "benchmarks"
+BENCHMARKS = ROOT / "colmas_app" / "data" / "maps"
+"""The classic maps shipped in the package (SimPatrol and patrolling_sim; sources in its README)."""
 LEARNER = "qlearning"
 BEFORE = "qlearning:colmas"
 FIGURE = "steady_average_idleness_s"
