@@ -32,7 +32,6 @@ from dataclasses import dataclass
 from typing import Any, Literal
 
 import numpy as np
-from scipy.optimize import linear_sum_assignment
 
 from colmas_app.policies.base import PatrolContext
 from colmas_app.policies.team_plans import TeamPlan, candidate_plans, plan_value
@@ -380,6 +379,8 @@ def joint_boarding(tour: Tour, pace_mps: float, period_s: float, slots: int, tea
         if pos.size == 0:
             return None
         options.append((pos, b.time_s + np.asarray(b.costs_m, dtype=float)[order[pos]] / b.speed_mps))
+    from scipy.optimize import linear_sum_assignment  # here: a run that never re-boards a team loads no scipy
+
     starts = np.array([b.time_s for b in team])[:, None]
     spacing = np.arange(slots) * period_s
     boardings = []
