@@ -49,6 +49,8 @@ LEARNER = "qlearning"
 BEFORE = "qlearning:colmas"
 FIGURE = "steady_average_idleness_s"
 WORST = "steady_worst_idleness_s"
+OBJECTIVE_FIGURE = {"average": FIGURE, "weighted": "steady_weighted_idleness_s", "worst": WORST}
+"""The headline's first figure: the one ``learning.objective`` ranks by."""
 
 
 @dataclass
@@ -227,16 +229,16 @@ def versus_best(case: Case, name: str, figure: str) -> tuple[float, str]:
 
 
 def headline(cases: list[Case]) -> list[str]:
-    """Per case: before (``qlearning:colmas``) and after (``qlearning``) ÷ the best baseline, average and worst
-    idleness, and the share of the learner's runs that converged."""
-    rows = ["| case | best baseline (avg) | before avg | after avg | best baseline (worst) | before worst "
+    """Per case: before (``qlearning:colmas``) and after (``qlearning``) ÷ the best baseline, on the objective's
+    figure (average, weighted or worst idleness) and on the worst idleness, and the learner's runs that converged."""
+    rows = ["| case | best baseline (objective) | before | after | best baseline (worst) | before worst "
             "| after worst | converged before / after |", "|---|---|---:|---:|---|---:|---:|---:|"]
     for case in cases:
         if case.result is None:
             rows.append(f"| {case.name} | no run succeeded | | | | | | |")
             continue
         cells = [case.name]
-        for figure in (FIGURE, WORST):
+        for figure in (OBJECTIVE_FIGURE.get(case.result.objective, FIGURE), WORST):
             _, best = versus_best(case, LEARNER, figure)
             cells += [best] + [f"{versus_best(case, n, figure)[0]:.3f}" for n in (BEFORE, LEARNER)]
         done = [case.result.strategies[n].values("converged") if n in case.result.strategies else None
@@ -287,8 +289,9 @@ def main(argv: list[str] | None = None) -> int:
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(markdown(cases, strategies, seeds, args.horizon_scale), encoding="utf-8")
     print(f"report written to {out} ({time.perf_counter() - t0:,.0f} s)\n")
-    print(f"Headline — before ({BEFORE}) and after ({LEARNER}, default learner) ÷ the best baseline, steady-state "
-          "average and worst idleness; converged = the learner's runs that converged within the horizon:")
+    print(f"Headline — before ({BEFORE}) and after ({LEARNER}, default learner) ÷ the best baseline, steady state, "
+          "on the objective's idleness and the worst idleness; converged = the learner's runs that converged "
+          "within the horizon:")
     for row in headline(cases):
         print(f"  {row}")
     return 0
