@@ -78,18 +78,27 @@ def weighted_team_plan(ctx: PreferenceContext, weights: PreferenceSettings | np.
     return TeamPlan(tuple(groups))
 
 
+class _Contexts:
+    """The world's :class:`PreferenceContext` (its leg table), built again when the world's ``version`` changes."""
+
+    def __init__(self, world: World) -> None:
+        self.world = world
+        self.version: int | None = None
+        self.context: PreferenceContext | None = None
+
+    def __call__(self) -> PreferenceContext:
+        if self.context is None or self.version != self.world.version:
+            self.version, self.context = self.world.version, PreferenceContext(self.world)
+        return self.context
+
+
 def weighted_plan_source(world: World, weights: PreferenceSettings | np.ndarray, *,
                          seed: int = 0) -> Callable[[PatrolContext], TeamPlan]:
     """A plan source ``(ctx) -> TeamPlan`` over ``world`` (re-planned when the world's version changes)."""
-    cache: dict[str, object] = {}
+    context = _Contexts(world)
 
     def source(ctx: PatrolContext) -> TeamPlan:
-        if cache.get("version") != world.version:
-            cache["version"] = world.version
-            cache["context"] = PreferenceContext(world)
-        pref = cache["context"]
-        assert isinstance(pref, PreferenceContext)
-        return weighted_team_plan(pref, weights, target_ids=ctx.target_ids, seed=seed)
+        return weighted_team_plan(context(), weights, target_ids=ctx.target_ids, seed=seed)
 
     return source
 
@@ -141,14 +150,10 @@ def preference_plan_source(world: World, prefs: PreferenceSettings, *,
     weighted planner's walks by Σ wᵢ·φᵢ (module docstring); the leg table is rebuilt when the world's
     ``version`` changes."""
     w = weight_vector(prefs)
-    cache: dict[str, object] = {}
+    context = _Contexts(world)
 
     def source(ctx: PatrolContext) -> TeamPlan:
-        if cache.get("version") != world.version:
-            cache["version"] = world.version
-            cache["context"] = PreferenceContext(world)
-        pref = cache["context"]
-        assert isinstance(pref, PreferenceContext)
+        pref = context()
         best: tuple[float, TeamPlan] | None = None
         for plan in (priced_team_plan(pref, prefs, ctx, seed=seed),
                      weighted_team_plan(pref, prefs, target_ids=ctx.target_ids, seed=seed)):
