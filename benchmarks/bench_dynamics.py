@@ -5,7 +5,9 @@ layout per seed), the change at ``--at`` simulated seconds:
 
 * ``lose a UAV``    u-5 leaves the team (``{"at_s": t, "remove": "u-5"}``);
 * ``add 5 targets`` five new targets appear;
-* ``zone appears``  a no-flight zone of 1.2 km radius appears in the middle of the area.
+* ``zone appears``  a no-flight zone of 1.2 km radius appears in the middle of the area;
+* ``add a UAV``     a sixth UAV (same speed) joins in the middle (``--situations "add a UAV,..."``);
+* ``remove 5 targets`` five targets (seeded) disappear.
 
 Arms: ``qlearning`` is the learner with ``learner: planned`` (it re-plans from its current plan and keeps its
 learned values), ``cyclic`` re-plans its tour, ``reactive`` just goes on (``teams``, ``teams_learned``,
@@ -52,7 +54,7 @@ from layouts import layout  # noqa: E402
 
 from colmas_app.engine.engine import Engine  # noqa: E402
 from colmas_app.policies.registry import make_policy  # noqa: E402
-from colmas_app.scenario.model import Event, Scenario, Target, Zone  # noqa: E402
+from colmas_app.scenario.model import Event, Scenario, Target, Uav, Zone  # noqa: E402
 from colmas_app.terrain import default_terrain  # noqa: E402
 from colmas_app.world.load import build_world  # noqa: E402
 
@@ -60,6 +62,8 @@ STRATEGIES = ("qlearning", "cyclic", "reactive")
 FRESH = ("qlearning", "teams", "cyclic")
 """The plan arms flown fresh on the changed world for the reference."""
 SITUATIONS = ("lose a UAV", "add 5 targets", "zone appears")
+"""The issue's three situations (the default); ``--situations`` also takes those of :data:`MORE`."""
+MORE = ("add a UAV", "remove 5 targets")
 TOLERANCE = 1.05
 
 
@@ -70,13 +74,21 @@ def situation(name: str, seed: int, at_s: float, horizon_s: float, kind: str = "
     lat = [t.position[1] for t in base.targets]
     if name == "lose a UAV":
         events: tuple[Event, ...] = (Event(at_s=at_s, remove=base.uavs[-1].id),)
+    elif name == "add a UAV":
+        centre = (float(np.mean(lon)), float(np.mean(lat)))
+        events = (Event(at_s=at_s, add=Uav("u-new", centre, speed_mps=base.uavs[0].speed_mps)),)
+    elif name == "remove 5 targets":
+        gone = rng.choice(len(base.targets), size=5, replace=False)
+        events = tuple(Event(at_s=at_s, remove=base.targets[int(k)].id) for k in sorted(gone))
     elif name == "add 5 targets":
         events = tuple(Event(at_s=at_s, add=Target(f"new-{k}", (float(rng.uniform(min(lon), max(lon))),
                                                                  float(rng.uniform(min(lat), max(lat))))))
                        for k in range(5))
-    else:
+    elif name == "zone appears":
         centre = (float(np.mean(lon)), float(np.mean(lat)))
         events = (Event(at_s=at_s, add=Zone("nfz-new", "no_flight_zone", centre=centre, radius_m=1200.0)),)
+    else:
+        raise SystemExit(f"unknown situation {name!r}: choose among {', '.join(SITUATIONS + MORE)}")
     # targets inside the new zone's radius would be unreachable: keep them out of the way
     targets = base.targets
     if name == "zone appears":
