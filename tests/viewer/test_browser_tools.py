@@ -59,7 +59,11 @@ def test_measure_and_inspect_clicks_read_the_terrain(app, open_page) -> None:
     for dx in (-1000.0, 1000.0, 1000.0):
         n = len(app.editor.measure.points)
         page.click_scene(_ground(app, dx, 1200.0 if n < 2 else -1200.0))
-        wait_for(lambda n=n: len(app.editor.measure.points) == n + 1, what=f"measure point {n + 1}")
+        try:
+            wait_for(lambda n=n: len(app.editor.measure.points) == n + 1, what=f"measure point {n + 1}")
+        except pytest.fail.Exception:  # say what the server saw: a missed click, a doubled one, or none
+            pytest.fail(f"measure point {n + 1} did not arrive: points {app.editor.measure.points}, "
+                        f"hint {app.editor.hint.content!r}")
     segs = geodesic_segments_m(app.editor.measure.lonlats)
     assert segs[0] == pytest.approx(2000.0, rel=0.03) and segs[1] == pytest.approx(2400.0, rel=0.03)
     content = app.editor.readout.content
