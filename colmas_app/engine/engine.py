@@ -50,7 +50,8 @@ loading its compiled code take about as long as this many decisions on the plain
 (and the start of every run) stay on the plain loop. Both paths give the same visits bit for bit."""
 VISIT_LOG = (20_000, 100_000)
 """How many of the latest visits :attr:`Engine.visits` keeps (~100 bytes each; memory stays flat however long the
-run): twice every UAV's ``stable_decisions`` (:meth:`Engine.converged` reads back that far), within these bounds
+run): twice every UAV's ``stable_decisions`` or pattern window, whichever is longer (:meth:`Engine.converged`
+reads back that far), within these bounds
 (beyond the upper one it may deny convergence, never claim it falsely)."""
 
 _APPLIED = object()
@@ -115,7 +116,7 @@ class Engine:
         self.decisions = 0
         self.distance_m = {u: 0.0 for u in space.uavs}
         self.danger_crossings = {u: 0 for u in space.uavs}
-        self.visits: deque[Visit] = deque(maxlen=int(np.clip(2 * len(space.uavs) * learning.stable_decisions, *VISIT_LOG)))
+        self.visits: deque[Visit] = deque(maxlen=int(np.clip(2 * len(space.uavs) * self._cover_visits(), *VISIT_LOG)))
         """The latest visits (see :data:`VISIT_LOG`; the ledger keeps every figure of all of them)."""
         self.visit_count = 0
         """Visits made so far."""
@@ -467,7 +468,13 @@ class Engine:
         need = self.settings.learning.stable_decisions
         if not all(self.tracker.decisions(u) - self._decisions_at_change.get(u, 0) >= need for u in self.space.uavs):
             return False
-        return self._recent_visits_cover(need)
+        return self._recent_visits_cover(self._cover_visits())
+
+    def _cover_visits(self) -> int:
+        """How many of each UAV's latest visits the coverage check reads: ``stable_decisions``, or the pattern
+        window when that is longer (a cycle through more targets than ``stable_decisions``, e.g. one UAV on
+        300 targets, must still be seen whole)."""
+        return max(self.settings.learning.stable_decisions, self.tracker.window)
 
     def _recent_visits_cover(self, per_uav: int) -> bool:
         """Whether each UAV's latest ``per_uav`` visits (pass-through visits included) together reach every

@@ -283,6 +283,10 @@ class PlanLearner(TeamPolicy):
         unconstrained = not _constrained(ctx, uav)
         ok = skip != ctx.index[at] and (math.isfinite(float(costs[skip])) if unconstrained
                                         else bool(ctx.allowed_next(uav, at)[skip]))
+        # a skip whose shortest path flies over p anyway (graphs: p is passed through, a visit) is the same
+        # flight: not a choice, only noise in the decisions the patterns are read from
+        ok = ok and not math.isclose(float(costs[skip]), float(costs[j]) + float(ctx.cost_m[j][skip]),
+                                     rel_tol=1e-9, abs_tol=1e-6)
         return ([plan_id, ctx.target_ids[skip]] if ok else [plan_id]), self.prior_weight * v, False
 
     def _free_actions(self, uav: str, at: str, i: int, ctx: PatrolContext) -> list[str]:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import replace
 from pathlib import Path
 
@@ -182,3 +183,39 @@ def test_an_unpaced_member_leaving_for_another_groups_target_boards_its_tour_aga
     assert left, "the open set never took another group's target"
     s = engine.ledger.summary(engine.time_s, steady_from_s=10_000).steady
     assert s is not None and all(st.visits > 0 for st in s.per_target.values())
+
+
+def test_one_uav_on_a_tour_longer_than_stable_decisions_converges() -> None:
+    # 250 targets on a circle of 20 km radius, one UAV at 25 m/s: a lap is 250 decisions (5 027 s), more than
+    # stable_decisions (200). The pattern window (2.25 × 250 = 563) holds it twice; convergence must also read
+    # that far back to see every target visited (reading 200 visits it never could)
+    points = [(20_000.0 * math.cos(2 * math.pi * k / 250), 20_000.0 * math.sin(2 * math.pi * k / 250))
+              for k in range(250)]
+    engine = Engine(space_of(points, [0], [25.0]), make_policy("qlearning", PLANNED))
+    engine.run(40_000)
+    assert engine.tracker.window == 563 and engine.tracker.stable("u-1")
+    assert engine.converged()
+
+
+def test_on_a_graph_a_skip_that_flies_over_the_stop_anyway_is_not_offered() -> None:
+    # DIAG_labs, one agent: the plan's tour of 27 stops; some legs pass through the next stop on the way to
+    # the one after it, so skipping it is the same flight (a pass-through is a visit). Offered, such skips were
+    # taken at random (16 in a run) and each shifted the cycle's phase: the patterns never settled
+    from colmas_app.graphs import load_graph
+    from colmas_app.graphs.space import graph_settings, graph_space
+
+    graph = load_graph(Path(__file__).resolve().parents[2] / "colmas_app" / "data" / "maps" / "patrolling_sim"
+                       / "DIAG_labs.graph")
+    settings = graph_settings(graph)
+    learner = make_policy("qlearning", settings.learning)
+    assert isinstance(learner, PlanLearner)
+    engine = Engine(graph_space(graph, 1, seed=0), learner, settings=settings, seed=0)
+    engine.run(settings.horizon_s)
+    assert learner.skips_s == [] and engine.converged()
+    plan = Engine(graph_space(graph, 1, seed=0), make_policy("teams"), settings=settings, seed=0)
+    plan.run(settings.horizon_s)
+    half = settings.warmup_fraction * settings.horizon_s
+    mine = engine.ledger.summary(engine.time_s, steady_from_s=half).steady
+    theirs = plan.ledger.summary(plan.time_s, steady_from_s=half).steady
+    assert mine is not None and theirs is not None
+    assert mine.average_idleness_s == pytest.approx(theirs.average_idleness_s, rel=1e-9)
