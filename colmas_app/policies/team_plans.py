@@ -37,7 +37,7 @@ import numpy as np
 
 from colmas_app.policies.tsp import solve_tour
 
-__all__ = ["Group", "TeamPlan", "candidate_plans", "closed_length", "plan_teams", "plan_value"]
+__all__ = ["Group", "TeamPlan", "candidate_plans", "group_length_m", "plan_teams", "plan_value"]
 
 _REFINED = 3
 """Group counts whose plans get the local search (the best after cutting and dealing)."""
@@ -82,7 +82,7 @@ class TeamPlan:
         return {t for g in self.groups for t in g.order}
 
 
-def closed_length(cost: np.ndarray, order: Sequence[int]) -> float:
+def group_length_m(cost: np.ndarray, order: Sequence[int]) -> float:
     """Closed length of a tour; a single target is flown as a bounce to its nearest other target."""
     if len(order) == 0:
         return 0.0
@@ -188,7 +188,7 @@ class _Problem:
         """Move single targets to other groups' cheapest insertion while the objective improves."""
         cost = self.cost
         pieces = [list(p) for p in pieces]
-        length = np.array([closed_length(cost, p) for p in pieces])
+        length = np.array([group_length_m(cost, p) for p in pieces])
         cap = np.array([self.capacity(t) for t in teams])
         sizes = np.array([len(p) for p in pieces], dtype=float)
         w = np.array([float(self.weights[p].sum()) for p in pieces], dtype=float)
@@ -202,7 +202,7 @@ class _Problem:
                         continue
                     t = pieces[a][pos]
                     rest = pieces[a][:pos] + pieces[a][pos + 1:]
-                    new_a = closed_length(cost, rest)
+                    new_a = group_length_m(cost, rest)
                     for b in range(len(pieces)):
                         if b == a or t in banned[b]:
                             continue
@@ -212,7 +212,7 @@ class _Problem:
                             at = int(np.argmin(delta))
                             new_b = length[b] + float(delta[at])
                         else:
-                            at, new_b = 0, closed_length(cost, [*p.tolist(), t])
+                            at, new_b = 0, group_length_m(cost, [*p.tolist(), t])
                         trial_len = length.copy()
                         trial_len[a], trial_len[b] = new_a, new_b
                         s2, w2 = sizes.copy(), w.copy()
@@ -241,9 +241,9 @@ class _Problem:
             if len(piece) > 3:
                 local = solve_tour(self.cost[np.ix_(piece, piece)], seed=self.seed, time_limit_s=0.02)
                 candidate = [piece[i] for i in local]
-                if closed_length(self.cost, candidate) < closed_length(self.cost, piece):
+                if group_length_m(self.cost, candidate) < group_length_m(self.cost, piece):
                     order = candidate
-            groups.append(Group(tuple(order), tuple(team), closed_length(self.cost, order),
+            groups.append(Group(tuple(order), tuple(team), group_length_m(self.cost, order),
                                 min(self.speed[u] for u in team), max(self.speed[u] for u in team)))
         return TeamPlan(tuple(groups))
 
@@ -309,10 +309,10 @@ def candidate_plans(cost_m: np.ndarray, nodes: Sequence[int], uavs: Sequence[str
         best: tuple[tuple[float, float], list[list[int]], list[list[str]]] | None = None
         for _ in range(_ROUNDS):
             pieces = prob.cut(tour, shares)
-            lengths = [closed_length(cost, p) for p in pieces]
+            lengths = [group_length_m(cost, p) for p in pieces]
             teams = prob.deal(pieces, lengths)
             pieces = _repair_banned(prob, pieces, teams)
-            value = plan_value(TeamPlan(tuple(Group(tuple(p), tuple(t), closed_length(cost, p),
+            value = plan_value(TeamPlan(tuple(Group(tuple(p), tuple(t), group_length_m(cost, p),
                                                     min(prob.speed[u] for u in t), max(prob.speed[u] for u in t))
                                               for p, t in zip(pieces, teams, strict=True) if p and t)), w, objective)
             if best is None or value < best[0]:
@@ -329,6 +329,6 @@ def candidate_plans(cost_m: np.ndarray, nodes: Sequence[int], uavs: Sequence[str
     for _, pieces, teams in rough[:refined + (1 if start else 0)]:
         if polish:
             pieces, teams = prob.improve(pieces, teams)
-            pieces, teams = prob.improve(pieces, prob.deal(pieces, [closed_length(cost, p) for p in pieces]))
+            pieces, teams = prob.improve(pieces, prob.deal(pieces, [group_length_m(cost, p) for p in pieces]))
         plans.append(prob.solve(_repair_banned(prob, pieces, teams), teams))
     return sorted(plans, key=lambda p: plan_value(p, w, objective))

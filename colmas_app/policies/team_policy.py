@@ -35,7 +35,7 @@ import numpy as np
 
 from colmas_app.policies.base import PatrolContext
 from colmas_app.policies.team_plans import TeamPlan, candidate_plans, plan_value
-from colmas_app.policies.tours import Tour, TourFollower, patrol_set
+from colmas_app.policies.tours import Tour, TourFollower, planning_targets
 
 __all__ = ["Boarder", "Priority", "Shape", "TeamPolicy", "entries", "joint_boarding", "tour_rotation"]
 
@@ -112,11 +112,9 @@ class TeamPolicy:
     def _candidates(self, ctx: PatrolContext, *, keep: bool, **options: Any) -> list[TeamPlan]:
         """The planner's plans for the context (seeded from the plan being flown when ``keep``)."""
         self._ctx_priority = ctx.priority
-        uavs = list(ctx.uav_ids)
-        nodes = np.flatnonzero(patrol_set(ctx, uavs)).tolist()
-        banned = {u: {ctx.index[t] for t in c.no_targets if t in ctx.index} for u, c in ctx.constraints.items()}
+        nodes, banned = planning_targets(ctx)
         start = self._previous(ctx, nodes) if keep else None
-        return candidate_plans(ctx.cost_m, nodes, uavs, ctx.speed_mps, weights=self.weights(ctx),
+        return candidate_plans(ctx.cost_m, nodes, list(ctx.uav_ids), ctx.speed_mps, weights=self.weights(ctx),
                                objective=self.objective, banned=banned, seed=self.seed, start=start,
                                polish=self.polish, **options)
 

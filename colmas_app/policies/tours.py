@@ -31,6 +31,7 @@ __all__ = [
     "build_tour",
     "closed_length",
     "patrol_set",
+    "planning_targets",
     "split_tour",
 ]
 
@@ -83,6 +84,14 @@ def patrol_set(ctx: PatrolContext, uavs: Sequence[str]) -> np.ndarray:
         banned = c.no_targets if c is not None else set()
         anyone |= np.array([t not in banned for t in ctx.target_ids], dtype=bool)
     return keep & anyone
+
+
+def planning_targets(ctx: PatrolContext) -> tuple[list[int], dict[str, set[int]]]:
+    """What the team planner plans over: the patrol set of the whole team (target indices) and each UAV's
+    no-flight targets (indices)."""
+    nodes = np.flatnonzero(patrol_set(ctx, list(ctx.uav_ids))).tolist()
+    banned = {u: {ctx.index[t] for t in c.no_targets if t in ctx.index} for u, c in ctx.constraints.items()}
+    return nodes, banned
 
 
 def _planning_cost(ctx: PatrolContext, uavs: Sequence[str]) -> np.ndarray:

@@ -43,8 +43,8 @@ import numpy as np
 
 from colmas_app.evaluation.features import weight_vector
 from colmas_app.policies.base import PatrolContext
-from colmas_app.policies.team_plans import Group, TeamPlan, candidate_plans, closed_length
-from colmas_app.policies.tours import patrol_set
+from colmas_app.policies.team_plans import Group, TeamPlan, candidate_plans, group_length_m
+from colmas_app.policies.tours import planning_targets
 from colmas_app.preferences.candidates import PreferenceContext
 from colmas_app.scenario.model import PreferenceSettings
 from colmas_app.world.world import World
@@ -114,21 +114,18 @@ def priced_team_plan(pref: PreferenceContext, prefs: PreferenceSettings, ctx: Pa
     """The team planner's plan for ``ctx`` on legs priced by ``prefs`` (module docstring); each group's
     ``length_m`` is its tour's true length (what the slots are timed by)."""
     cost = np.asarray(ctx.cost_m, dtype=float)
-    index = [pref.table.index[t] for t in ctx.target_ids]
     idle = prefs.average_idleness + prefs.weighted_idleness + prefs.worst_idleness
     rate = (prefs.danger_time + prefs.danger_length) / (idle if idle > 0 else 1.0)
-    priced = cost.copy()
+    priced = cost
     if rate > 0 and ctx.uav_ids:
-        danger = pref.table.legs(ctx.uav_ids[0])[1][np.ix_(index, index)]
-        priced = cost + rate * danger
-    uavs = list(ctx.uav_ids)
-    nodes = np.flatnonzero(patrol_set(ctx, uavs)).tolist()
-    banned = {u: {ctx.index[t] for t in c.no_targets if t in ctx.index} for u, c in ctx.constraints.items()}
+        index = [pref.table.index[t] for t in ctx.target_ids]
+        priced = cost + rate * pref.table.legs(ctx.uav_ids[0])[1][np.ix_(index, index)]
+    nodes, banned = planning_targets(ctx)
     weights = np.array([float(ctx.priority.get(t, 1.0)) for t in ctx.target_ids])
-    plan = candidate_plans(priced, nodes, uavs, ctx.speed_mps, weights=weights, objective=_idleness_objective(prefs),
-                           banned=banned, seed=seed)[0]
-    true = np.where(np.isfinite(cost), cost, np.inf)
-    return TeamPlan(tuple(replace(g, length_m=closed_length(0.5 * (true + true.T), g.order)) for g in plan.groups))
+    plan = candidate_plans(priced, nodes, list(ctx.uav_ids), ctx.speed_mps, weights=weights,
+                           objective=_idleness_objective(prefs), banned=banned, seed=seed)[0]
+    symmetric = 0.5 * (cost + cost.T)  # what the planner measures its groups on
+    return TeamPlan(tuple(replace(g, length_m=group_length_m(symmetric, g.order)) for g in plan.groups))
 
 
 def plan_cycles(plan: TeamPlan, target_ids: Sequence[str]) -> tuple[dict[str, list[str]], dict[str, float]]:
