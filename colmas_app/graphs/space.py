@@ -8,9 +8,10 @@ is drawn through the layout positions of the nodes on it. A layout need not pres
 drawn polyline, parametrised by *graph* distance, so travel times stay exact. Nothing moves, there
 are no zones (no danger crossings), no perception.
 
-Only arrivals count as visits: a UAV passing through a node on the way to another is not counted
-(SimPatrol would count it). Strategies that pick far goals (``hpcc``) are judged a little harder
-here than in SimPatrol; the tour strategies, whose every leg ends at the next stop, are not.
+A node flown over on the way to another counts as a visit (SimPatrol's rule, ``passes_nodes``; the
+engine logs it at the time the UAV passes). Plans judged in closed form ignore these visits, which
+favour some plans more than others; the ``planned`` learner's trials measure them
+(:class:`~colmas_app.policies.team_learner.PlanTrials`).
 """
 
 from __future__ import annotations

@@ -65,6 +65,7 @@ from colmas_app.policies.base import PatrolContext
 from colmas_app.policies.exploration import Explorer
 from colmas_app.policies.qlearning import BUSY_PENALTY, COLMAS_TEMPERATURE_UNIT, shared_tour
 from colmas_app.policies.scales import TERRITORY_WEIGHT, TRAVEL_WEIGHT, reward_scales
+from colmas_app.policies.team_learner import TRIAL_LAPS, PlanTrials
 from colmas_app.policies.team_plans import TeamPlan
 from colmas_app.policies.team_policy import Priority, TeamPolicy
 from colmas_app.scenario.model import LearningSettings
@@ -108,7 +109,8 @@ class PlanLearner(TeamPolicy):
     def __init__(self, settings: LearningSettings | None = None, priority: Priority | None = None, *,
                  plan_source: PlanSource | None = None, prior_weight: float = PRIOR_WEIGHT,
                  open_weight: float = OPEN_WEIGHT,
-                 learn: bool = True, update: bool = True, reheat: float = 0.3) -> None:
+                 learn: bool = True, update: bool = True, reheat: float = 0.3,
+                 trial_laps: float = TRIAL_LAPS) -> None:
         self.settings = settings if settings is not None else LearningSettings()
         super().__init__(self.settings.objective, priority)
         self.name = "qlearning-planned"
@@ -117,6 +119,10 @@ class PlanLearner(TeamPolicy):
         self._bound_source: PlanSource | None = None
         self._targets_move: Callable[[], bool] | None = None
         """The bound space's ``moving``: while targets move, the team planner gives each UAV its own tour."""
+        self._flyovers = False
+        """The bound space counts fly-overs as visits (graphs): the closed form misjudges plans, trials decide."""
+        self.trials = PlanTrials(self.settings.objective, lambda: self.priority, laps=trial_laps)
+        """The plan-level learning: candidate plans flown and measured (where fly-overs count)."""
         self.prior_weight = float(prior_weight)
         self.open_weight = float(open_weight) if prior_weight > 0 else 0.0
         """B for the open set (an unpaced team's choice among the plan's next stop and the k nearest)."""
@@ -151,6 +157,7 @@ class PlanLearner(TeamPolicy):
         :func:`~colmas_app.preferences.plan_source.preference_plan_source`)."""
         self._bound_source = None
         self._targets_move = space.moving
+        self._flyovers = bool(space.passes_nodes)
         if self.plan_source is None and not settings.preferences.is_default and space.scenario is not None:
             from colmas_app.preferences.plan_source import preference_plan_source
 
@@ -170,6 +177,7 @@ class PlanLearner(TeamPolicy):
             agent.prev = None
 
     def _plan(self, ctx: PatrolContext, *, keep: bool) -> None:
+        self.trials.stop()
         if not self.planned:
             tour = shared_tour(np.asarray(ctx.cost_m, dtype=float))
             self._tour_next = {a: b for a, b in zip(tour, tour[1:] + tour[:1], strict=True)}
@@ -178,8 +186,17 @@ class PlanLearner(TeamPolicy):
             self.plan = source(ctx)
         else:  # moving targets: a shared tour goes stale and its members bunch up, so one tour per UAV
             moving = self._targets_move is not None and self._targets_move()
-            own = [max(1, min(len(ctx.uav_ids), len(ctx.target_ids)))] if moving else None
-            self.plan = self._candidates(ctx, keep=keep, group_counts=own)[0]
+            n = max(1, min(len(ctx.uav_ids), len(ctx.target_ids)))
+            if moving:
+                self.plan = self._candidates(ctx, keep=keep, group_counts=[n])[0]
+            elif self._flyovers and self.learn and not keep:
+                # the closed form ignores fly-overs: fly its best plans and both extreme shapes (one shared
+                # tour, a tour each), keep the best measured
+                plans = [*self._candidates(ctx, keep=False), *self._candidates(ctx, keep=False, group_counts=[1])[:1],
+                         *self._candidates(ctx, keep=False, group_counts=[n])[:1]]
+                self.plan = self.trials.begin(plans, ctx)
+            else:
+                self.plan = self._candidates(ctx, keep=keep)[0]
         self._boarding(ctx)
 
     # ---------------------------------------------------------------- deciding
@@ -193,6 +210,9 @@ class PlanLearner(TeamPolicy):
             rng = np.random.default_rng(self._seed_seq.spawn(1)[0])
             agent = self.agents[uav] = _Agent(Explorer(self.settings.exploration, rng))
         i = ctx.index.get(at) if at is not None else None
+        if (trial_plan := self.trials.observe(ctx)) is not None:
+            self.plan = trial_plan
+            self._boarding(ctx)
         if self.planned:
             plan_id = super().choose(uav, at, ctx)
             if i is None or at is None:

@@ -1,24 +1,30 @@
-"""The ``teams_learned`` strategy: try the planner's best few team plans in flight, keep the one that measures best.
+"""Team plans chosen by trial in flight: :class:`PlanTrials`, and the ``teams_learned`` strategy built on it.
 
-The closed form of :mod:`colmas_app.policies.team_plans` is exact only for the plain case; it is an
+The closed form of :mod:`colmas_app.policies.team_plans` is exact only for the plain case: it is an
 upper bound for teams flying unpaced at mixed speeds, ignores detours forced by desired and no-flight
-paths, and knows nothing of what the flight itself adds (joining, holds). So the learner treats the
-planner as a *prior*: it flies its ``candidates`` best plans (distinct group counts, best model value
-first) for a trial of ``trial_laps`` laps each, measures the chosen objective on what was really
-flown (the exact idleness integral of every target over the trial's second half, from the visits it
-observed at its own decisions), and then flies the best measured plan. This is learning by
-experiment over a handful of structured options (a bandit with one pull per arm: the world is
-deterministic while nothing changes), not Q-learning.
+paths, knows nothing of what the flight itself adds (joining, holds), and on a graph it ignores the
+visits a UAV makes to the nodes it flies over on the way (SimPatrol's rule, ``Space.passes_nodes``),
+which favour some plans far more than others (DIAG_labs, 4 agents: the best plan by the closed form
+flies 1.17 × the plan of one tour per UAV). So the planner is treated as a *prior*: a
+:class:`PlanTrials` flies candidate plans one after the other for ``laps`` laps each, measures the
+chosen objective on what was really flown (the exact idleness integral of every target over the
+trial's second half, from every visit, fly-overs included, read back from the context's last-visit
+times at each decision), and then flies the best measured plan. This is learning by experiment over
+a handful of structured options (a bandit with one pull per arm: the world is deterministic while
+nothing changes).
 
-After a change the plan being flown, less what disappeared and with what is new, seeds the search
-(warm start, :func:`~colmas_app.policies.team_plans.candidate_plans` ``start``). What the trials
-taught is kept: when the closed form was within :data:`TRUST` of the measured value, the learner flies
-the new best plan at once; otherwise it runs the trials again on the new situation.
+``teams_learned`` runs trials over the planner's ``candidates`` best plans (distinct group counts, best
+model value first) at the start and after each change. After a change the plan being flown, less what
+disappeared and with what is new, seeds the search (warm start,
+:func:`~colmas_app.policies.team_plans.candidate_plans` ``start``). What the trials taught is kept: when
+the closed form was within :data:`TRUST` of the measured value, the learner flies the new best plan at
+once; otherwise it runs the trials again on the new situation. The ``planned`` learner
+(:mod:`colmas_app.policies.plan_learner`) runs the same trials where fly-overs count.
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
 
@@ -26,11 +32,14 @@ from colmas_app.policies.base import PatrolContext
 from colmas_app.policies.team_plans import TeamPlan, plan_value
 from colmas_app.policies.team_policy import Priority, TeamPolicy
 
-__all__ = ["TRUST", "TeamLearner", "window_objective"]
+__all__ = ["TRIAL_LAPS", "TRUST", "PlanTrials", "TeamLearner", "distinct_plans", "window_objective"]
 
 TRUST = 0.02
 """After a change the learner skips its trials when its last trials found the closed form within this
 fraction of what was measured (it re-plans from the current plan and flies the model's best)."""
+
+TRIAL_LAPS = 4.0
+"""Laps of a plan measured in a trial (its longest group's lap; one more lap is flown first to board)."""
 
 
 def window_objective(visits: Mapping[str, list[float]], before: Mapping[str, float], a: float, b: float,
@@ -63,73 +72,137 @@ def window_objective(visits: Mapping[str, list[float]], before: Mapping[str, flo
     return num / den if den > 0 else 0.0
 
 
+def distinct_plans(plans: Sequence[TeamPlan]) -> list[TeamPlan]:
+    """``plans`` in order, without the ones that group the same targets with the same UAVs as an earlier one."""
+    out: list[TeamPlan] = []
+    seen: set[tuple[tuple[tuple[int, ...], tuple[str, ...]], ...]] = set()
+    for p in plans:
+        shape = tuple(sorted((tuple(sorted(g.order)), tuple(sorted(g.uavs))) for g in p.groups))
+        if shape not in seen:
+            seen.add(shape)
+            out.append(p)
+    return out
+
+
+class PlanTrials:
+    """Candidate plans flown one after the other and measured on what was flown (the module docstring).
+
+    :meth:`begin` takes the candidates and returns the first to fly; :meth:`observe`, called at every
+    decision, returns the plan to fly from now on when a trial ends (the next candidate, or at the end the
+    best measured one when it is not the one flying), else None.
+    """
+
+    def __init__(self, objective: str, priority: Callable[[], Mapping[str, float]], *,
+                 laps: float = TRIAL_LAPS) -> None:
+        self.objective = objective
+        self.priority = priority
+        self.laps = laps
+        self.candidates: list[TeamPlan] = []
+        self.measured: list[float] = []
+        """The objective measured in each finished trial [s], in the candidates' order."""
+        self.trial = -1
+        """Index of the candidate on trial; -1 when none is (before any, or once the best one is chosen)."""
+        self.best = -1
+        """Index of the best measured candidate once the trials are over (-1 before)."""
+        self.start_s = 0.0
+        self.end_s = 0.0
+        self._visits: dict[str, list[float]] = {}
+        self._before: dict[str, float] = {}
+        self._seen = np.zeros(0)
+
+    @property
+    def running(self) -> bool:
+        return self.trial >= 0
+
+    def begin(self, plans: Sequence[TeamPlan], ctx: PatrolContext) -> TeamPlan:
+        """Start the trials of ``plans`` (duplicates dropped); a single candidate is chosen without one."""
+        self.candidates = distinct_plans(plans) or [TeamPlan(())]
+        self.measured = []
+        self.best = -1
+        if len(self.candidates) == 1:
+            self.trial = -1
+            self.best = 0
+            return self.candidates[0]
+        return self._start(0, ctx)
+
+    def stop(self) -> None:
+        """Forget the trials (a plan flown from now on is not on trial)."""
+        self.trial = -1
+
+    def _start(self, k: int, ctx: PatrolContext) -> TeamPlan:
+        self.trial = k
+        plan = self.candidates[k]
+        lap = max((g.length_m / g.pace_mps for g in plan.groups if g.pace_mps > 0), default=0.0)
+        self.start_s = ctx.time_s
+        self.end_s = ctx.time_s + (self.laps + 1.0) * lap
+        self._visits = {t: [] for t in ctx.target_ids}
+        self._before = {t: float(v) for t, v in zip(ctx.target_ids, ctx.last_visit_s, strict=True)}
+        self._seen = np.array(ctx.last_visit_s, dtype=float)
+        return plan
+
+    def observe(self, ctx: PatrolContext) -> TeamPlan | None:
+        if self.trial < 0:
+            return None
+        last = np.asarray(ctx.last_visit_s, dtype=float)
+        if last.shape == self._seen.shape:
+            # every visit since the last decision, fly-overs included (two of one target between two
+            # decisions of the team count as its last: a gap longer than flown, never shorter)
+            for j in np.flatnonzero(last > self._seen):
+                self._visits[ctx.target_ids[j]].append(float(last[j]))
+        self._seen = last.copy()
+        if ctx.time_s < self.end_s:
+            return None
+        a = 0.5 * (self.start_s + self.end_s)
+        self.measured.append(window_objective(self._visits, self._before, a, ctx.time_s, self.objective,
+                                              self.priority()))
+        if self.trial + 1 < len(self.candidates):
+            return self._start(self.trial + 1, ctx)
+        self.best = int(np.argmin(self.measured))
+        last_flown = self.trial
+        self.trial = -1
+        return self.candidates[self.best] if self.best != last_flown else None
+
+
 class TeamLearner(TeamPolicy):
     """Team plans chosen by trial (see the module docstring)."""
 
     def __init__(self, objective: str = "average", priority: Priority | None = None, *,
-                 candidates: int = 3, trial_laps: float = 4.0, polish: bool = True) -> None:
+                 candidates: int = 3, trial_laps: float = TRIAL_LAPS, polish: bool = True) -> None:
         super().__init__(objective, priority, polish=polish)
         self.name = "teams_learned"
         self.count = candidates
-        self.trial_laps = trial_laps
-        self.candidates: list[TeamPlan] = []
-        self.measured: list[float] = []
-        self.trial = -1
-        """Index of the candidate on trial; -1 once the best one is chosen."""
-        self.trial_start_s = 0.0
-        self.trial_end_s = 0.0
-        self.visits: dict[str, list[float]] = {}
-        self.before: dict[str, float] = {}
+        self.trials = PlanTrials(objective, lambda: self.priority, laps=trial_laps)
         self.model_error: float | None = None
         """Measured ÷ closed-form value of the plan chosen by the last trials (None before any)."""
 
+    @property
+    def candidates(self) -> list[TeamPlan]:
+        return self.trials.candidates
+
+    @property
+    def measured(self) -> list[float]:
+        return self.trials.measured
+
+    @property
+    def trial(self) -> int:
+        return self.trials.trial
+
     def _plan(self, ctx: PatrolContext, *, keep: bool) -> None:
-        plans = self._candidates(ctx, keep=keep, refined=self.count)
-        unique: list[TeamPlan] = []
-        for p in plans:
-            if all(_shape(p) != _shape(q) for q in unique):
-                unique.append(p)
-        self.candidates = unique[:self.count]
+        plans = distinct_plans(self._candidates(ctx, keep=keep, refined=self.count))[:self.count]
         if keep and self.model_error is not None and abs(self.model_error - 1.0) <= TRUST:
             # what it learned: the closed form was right here, so after a change fly its best without trials
-            self.candidates = self.candidates[:1]
-        self.measured = []
-        self._start_trial(0, ctx)
-
-    def _start_trial(self, k: int, ctx: PatrolContext) -> None:
-        self.trial = k
-        self._fly(self.candidates[k], ctx)
-        lap = max((g.length_m / g.pace_mps for g in self.candidates[k].groups), default=0.0)
-        self.trial_start_s = ctx.time_s
-        self.trial_end_s = ctx.time_s + (self.trial_laps + 1.0) * lap
-        self.visits = {t: [] for t in ctx.target_ids}
-        self.before = {t: float(v) for t, v in zip(ctx.target_ids, ctx.last_visit_s, strict=True)}
-        if len(self.candidates) == 1:
-            self.trial = -1
-
-    def _fly(self, plan: TeamPlan, ctx: PatrolContext) -> None:
-        """Fly ``plan`` from here: every UAV boards its group's tour afresh."""
-        self.plan = plan
+            plans = plans[:1]
+        self.plan = self.trials.begin(plans, ctx)
         self._boarding(ctx)
 
     def choose(self, uav: str, at: str | None, ctx: PatrolContext) -> str:
-        if at is not None and at in self.visits:
-            self.visits[at].append(ctx.time_s)
-        if self.trial >= 0 and ctx.time_s >= self.trial_end_s:
-            a = 0.5 * (self.trial_start_s + self.trial_end_s)
-            self.measured.append(window_objective(self.visits, self.before, a, ctx.time_s, self.objective,
-                                                  self.priority))
-            if self.trial + 1 < len(self.candidates):
-                self._start_trial(self.trial + 1, ctx)
-            else:
-                best = int(np.argmin(self.measured))
-                model = plan_value(self.candidates[best], self.weights(ctx), self.objective)[0]
-                self.model_error = self.measured[best] / model if model > 0 else None
-                self.trial = -1
-                if best != len(self.candidates) - 1:
-                    self._fly(self.candidates[best], ctx)
+        running = self.trials.running
+        plan = self.trials.observe(ctx)
+        if plan is not None:
+            self.plan = plan
+            self._boarding(ctx)
+        if running and not self.trials.running:
+            best = self.trials.candidates[self.trials.best]
+            model = plan_value(best, self.weights(ctx), self.objective)[0]
+            self.model_error = self.trials.measured[self.trials.best] / model if model > 0 else None
         return super().choose(uav, at, ctx)
-
-
-def _shape(plan: TeamPlan) -> tuple[tuple[tuple[int, ...], tuple[str, ...]], ...]:
-    return tuple(sorted((tuple(sorted(g.order)), tuple(sorted(g.uavs))) for g in plan.groups))

@@ -11,6 +11,7 @@ import pytest
 
 from colmas_app.engine.engine import Engine
 from colmas_app.engine.legs import Visit
+from colmas_app.engine.space import EngineSettings
 from colmas_app.policies.base import PatrolContext
 from colmas_app.policies.plan_learner import PlanLearner
 from colmas_app.policies.registry import make_policy
@@ -141,7 +142,6 @@ def test_on_a_stale_shared_tour_the_learned_part_beats_the_plan_it_starts_from()
     # There the plan's bonus lapses and the open set (the plan's stop and the k nearest) is ranked by h + Q̃.
     # Measured at seed 0: the plan 336.9 s, Q̃ frozen at 0 (h alone) 280.0 s, both 260.9 s: the learned Q̃
     # adds beyond h. (The default asks for one tour per UAV while targets move: 268.2 s, converged.)
-    from colmas_app.engine.space import EngineSettings
     from colmas_app.world.load import open_scenario
 
     def steady(**options: bool) -> tuple[float, int]:
@@ -219,3 +219,45 @@ def test_on_a_graph_a_skip_that_flies_over_the_stop_anyway_is_not_offered() -> N
     theirs = plan.ledger.summary(plan.time_s, steady_from_s=half).steady
     assert mine is not None and theirs is not None
     assert mine.average_idleness_s == pytest.approx(theirs.average_idleness_s, rel=1e-9)
+
+
+def test_where_fly_overs_count_the_trials_pick_the_plan_that_flies_best() -> None:
+    # DIAG_labs, 4 agents: the closed form (which ignores fly-over visits) ranks a plan with a shared tour best,
+    # and that plan flies at 15.5 s; one tour per UAV, ranked lower, flies at 13.3 s because its legs pass over
+    # more nodes. The learner flies each candidate (the planner's best three and both extreme shapes), measures
+    # each on what was flown (fly-overs included), keeps the best; the prior alone (learn=False) never learns it
+    from colmas_app.graphs.maps import load_map
+    from colmas_app.graphs.space import graph_settings, graph_space
+
+    graph = load_map("DIAG_labs")
+    settings = graph_settings(graph)
+    runs = {}
+    for learn in (False, True):
+        learner = PlanLearner(settings.learning, learn=learn)
+        engine = Engine(graph_space(graph, 4, seed=0), learner, settings=settings, seed=0)
+        engine.run(settings.horizon_s)
+        steady = engine.ledger.summary(engine.time_s, steady_from_s=0.5 * settings.horizon_s).steady
+        assert steady is not None and engine.converged()
+        runs[learn] = (learner, steady.average_idleness_s)
+    prior, prior_avg = runs[False]
+    learned, learned_avg = runs[True]
+    assert prior.trials.candidates == [] and len(prior.plan.groups) < 4
+    trials = learned.trials
+    assert not trials.running and len(trials.measured) == len(trials.candidates) >= 3
+    assert trials.best == int(np.argmin(trials.measured)) and learned.plan is trials.candidates[trials.best]
+    assert len(learned.plan.groups) == 4 and learned_avg < 0.9 * prior_avg
+    # what the trial measured is what is flown from then on (counting only arrivals it measured 15.4 s)
+    assert min(trials.measured) == pytest.approx(learned_avg, rel=0.01)
+
+
+def test_without_fly_overs_the_planned_learner_runs_no_trials() -> None:
+    # on a geographic space the closed form is exact for paced teams (trials on 6 generated layouts, 3 seeds
+    # each, kept the planner's best every time and only delayed convergence): the plan is flown at once
+    from colmas_app.world.load import open_scenario
+
+    scenario, world = open_scenario(Path(__file__).resolve().parents[2] / "scenarios" / "paper_25targets_5uavs.geojson")
+    learner = make_policy("qlearning", scenario.settings.learning)
+    assert isinstance(learner, PlanLearner) and not world.passes_nodes
+    engine = Engine(world, learner, settings=EngineSettings.from_scenario(scenario))
+    engine.run(3000)
+    assert learner.trials.candidates == [] and not learner.trials.running
