@@ -3,12 +3,14 @@
 Arms, all :class:`colmas_app.policies.plan_learner.PlanLearner` flown through the Engine (plus the
 ``colmas`` learner, the design the project had before, for reference):
 
-* ``prior only``     ``learn=False``: the team plan flown as ``teams`` flies it;
+* ``prior only``     ``learn=False``: the team plan flown as ``teams`` flies it (no trials of other plans either);
 * ``learning only``  ``prior_weight=0``: no plan, h + Q̃ over the k nearest targets and a shared tour's next stop
   (h: the ``colmas`` idleness prior);
 * ``both``           the default: the plan as prior, Q̃ (and, for unpaced teams, h + Q̃ over the open set)
-  deciding where the plan's model does not hold;
-* ``Q̃ frozen``       ``update=False``: as ``both`` with Q̃ kept at 0, so what ``both`` gains beyond it is learned;
+  deciding where the plan's model does not hold; where fly-overs count (graphs), the plan itself is the best
+  of the candidate plans flown and measured (:class:`~colmas_app.policies.team_learner.PlanTrials`);
+* ``Q̃ frozen``       ``update=False``: as ``both`` with Q̃ kept at 0 (trials included), so what ``both`` gains beyond
+  it is Q̃'s and what it gains over ``prior only`` is the trials';
 * ``colmas``         the previous default learner (its own prior heuristic and Q̃, no plan).
 
 Cases: generated layouts (:mod:`layouts`, ``--seeds`` each; ``moving``: targets drive random waypoints), the shipped ``moving_targets`` scenario
@@ -55,7 +57,8 @@ ARMS: dict[str, Callable[[LearningSettings], Policy]] = {
     "colmas": lambda s: QLearningPolicy(replace(s, learner="colmas")),
 }
 LAYOUT_CASES = ("uniform_25x5", "clusters", "mixed", "wall", "moving")
-GRAPH_CASES = (("DIAG_floor1", 4), ("DIAG_floor1", 2), ("map_a", 4))
+GRAPH_CASES = (("DIAG_floor1", 4), ("DIAG_floor1", 2), ("map_a", 4), ("DIAG_labs", 4), ("map_islands", 8),
+               ("cumberland", 8), ("map_corridor", 8))
 
 
 def fly(space: Space, settings: EngineSettings, arm: str, seed: int, horizon_s: float) -> tuple[float, float, int]:

@@ -191,10 +191,11 @@ class PlanLearner(TeamPolicy):
                 self.plan = self._candidates(ctx, keep=keep, group_counts=[n])[0]
             elif self._flyovers and self.learn and not keep:
                 # the closed form ignores fly-overs: fly its best plans and both extreme shapes (one shared
-                # tour, a tour each), keep the best measured
+                # tour, a tour each), keep the best measured. Its best is flown last: where it wins (most
+                # often) the team goes on flying it without boarding again
                 plans = [*self._candidates(ctx, keep=False), *self._candidates(ctx, keep=False, group_counts=[1])[:1],
                          *self._candidates(ctx, keep=False, group_counts=[n])[:1]]
-                self.plan = self.trials.begin(plans, ctx)
+                self.plan = self.trials.begin(plans, ctx, best_last=True)
             else:
                 self.plan = self._candidates(ctx, keep=keep)[0]
         self._boarding(ctx)

@@ -32,14 +32,21 @@ from colmas_app.policies.base import PatrolContext
 from colmas_app.policies.team_plans import TeamPlan, plan_value
 from colmas_app.policies.team_policy import Priority, TeamPolicy
 
-__all__ = ["TRIAL_LAPS", "TRUST", "PlanTrials", "TeamLearner", "distinct_plans", "window_objective"]
+__all__ = ["SETTLED", "TRIAL_LAPS", "TRIAL_SHARE", "TRUST", "PlanTrials", "TeamLearner", "distinct_plans", "window_objective"]
 
 TRUST = 0.02
 """After a change the learner skips its trials when its last trials found the closed form within this
 fraction of what was measured (it re-plans from the current plan and flies the model's best)."""
 
-TRIAL_LAPS = 4.0
-"""Laps of a plan measured in a trial (its longest group's lap; one more lap is flown first to board)."""
+SETTLED = 0.02
+"""A trial ends when the objective over its latest lap is within this fraction of the lap before."""
+
+TRIAL_LAPS = 12.0
+"""At most this many laps of a plan (its longest group's lap) are flown in its trial."""
+
+TRIAL_SHARE = 0.25
+"""All trials together take at most this fraction of the run's horizon (``PatrolContext.horizon_s``), but each
+at least three laps."""
 
 
 def window_objective(visits: Mapping[str, list[float]], before: Mapping[str, float], a: float, b: float,
@@ -109,14 +116,23 @@ class PlanTrials:
         self._visits: dict[str, list[float]] = {}
         self._before: dict[str, float] = {}
         self._seen = np.zeros(0)
+        self._lap_s = 0.0
+        self._checks: list[float] = []
+        """When each lap of the trial was closed [s] (its start first)."""
+        self._laps: list[float] = []
+        """The objective over each closed lap [s]."""
 
     @property
     def running(self) -> bool:
         return self.trial >= 0
 
-    def begin(self, plans: Sequence[TeamPlan], ctx: PatrolContext) -> TeamPlan:
-        """Start the trials of ``plans`` (duplicates dropped); a single candidate is chosen without one."""
+    def begin(self, plans: Sequence[TeamPlan], ctx: PatrolContext, *, best_last: bool = False) -> TeamPlan:
+        """Start the trials of ``plans`` (best first by the closed form; duplicates dropped), in that order or,
+        ``best_last``, the other way round; a single candidate is chosen without one. ``candidates`` are in
+        the order flown."""
         self.candidates = distinct_plans(plans) or [TeamPlan(())]
+        if best_last:
+            self.candidates.reverse()
         self.measured = []
         self.best = -1
         if len(self.candidates) == 1:
@@ -132,13 +148,19 @@ class PlanTrials:
     def _start(self, k: int, ctx: PatrolContext) -> TeamPlan:
         self.trial = k
         plan = self.candidates[k]
-        lap = max((g.length_m / g.pace_mps for g in plan.groups if g.pace_mps > 0), default=0.0)
+        self._lap_s = max((g.length_m / g.pace_mps for g in plan.groups if g.pace_mps > 0), default=0.0)
         self.start_s = ctx.time_s
-        self.end_s = ctx.time_s + (self.laps + 1.0) * lap
+        budget_s = TRIAL_SHARE * float(ctx.horizon_s) / len(self.candidates)
+        self.end_s = ctx.time_s + max(3.0 * self._lap_s, min(self.laps * self._lap_s, budget_s))
+        self._checks = [ctx.time_s]
+        self._laps = []
         self._visits = {t: [] for t in ctx.target_ids}
         self._before = {t: float(v) for t, v in zip(ctx.target_ids, ctx.last_visit_s, strict=True)}
         self._seen = np.array(ctx.last_visit_s, dtype=float)
         return plan
+
+    def _objective(self, a: float, b: float) -> float:
+        return window_objective(self._visits, self._before, a, b, self.objective, self.priority())
 
     def observe(self, ctx: PatrolContext) -> TeamPlan | None:
         if self.trial < 0:
@@ -150,11 +172,15 @@ class PlanTrials:
             for j in np.flatnonzero(last > self._seen):
                 self._visits[ctx.target_ids[j]].append(float(last[j]))
         self._seen = last.copy()
-        if ctx.time_s < self.end_s:
+        now = ctx.time_s
+        if now < self._checks[-1] + self._lap_s and now < self.end_s:
             return None
-        a = 0.5 * (self.start_s + self.end_s)
-        self.measured.append(window_objective(self._visits, self._before, a, ctx.time_s, self.objective,
-                                              self.priority()))
+        self._laps.append(self._objective(self._checks[-1], now))
+        self._checks.append(now)
+        settled = len(self._laps) >= 3 and abs(self._laps[-1] - self._laps[-2]) <= SETTLED * max(self._laps[-1], 1e-9)
+        if not settled and now < self.end_s:
+            return None
+        self.measured.append(self._objective(self._checks[-3] if len(self._checks) >= 3 else self.start_s, now))
         if self.trial + 1 < len(self.candidates):
             return self._start(self.trial + 1, ctx)
         self.best = int(np.argmin(self.measured))
