@@ -4,7 +4,8 @@ Runs the generated layouts of :mod:`layouts` (uniform 100 × 10, 200 × 20 and 2
 8 × 60, a wall of zones with a gap, mixed speeds 15/25/40 m/s, mixed priorities; one layout per seed,
 horizon 10⁵ s × ``--horizon-scale``, ``learning.objective`` from ``--objective``), ``scenarios/*.geojson``
 and the classic maps shipped in ``colmas_app/data/maps`` (SimPatrol ``simpatrol/*.xml``, ROS
-``patrolling_sim/*.graph``; ``--maps DIR`` for others) for each strategy and seed, writes a
+``patrolling_sim/*.graph``; ``--maps DIR`` for others; ``learning.objective`` from ``--objective`` too)
+for each strategy and seed, writes a
 Markdown table of each strategy's steady-state idleness divided by the best strategy's (per-target
 time-averaged idleness, P/2, and the worst idleness) and prints the headline: the learner before
 (``qlearning:colmas``, the plan-free ``colmas`` learner, last round's default) and after (``qlearning``
@@ -65,6 +66,8 @@ class Case:
     errors: dict[str, str] = field(default_factory=dict)
     probe: Callable[[], Space] | None = None
     """A space to read the settings from without taking one from ``factory`` (None: ``factory``)."""
+    objective: str | None = None
+    """``learning.objective`` for a space without a scenario (a classic map); None: the settings' own."""
 
 
 def scenario_cases(scale: float, only: str | None) -> list[Case]:
@@ -115,7 +118,8 @@ def layout_cases(seeds: list[int], objective: str, scale: float, only: str | Non
     return out
 
 
-def graph_cases(team_sizes: list[int], scale: float, only: str | None, maps: Path = BENCHMARKS) -> list[Case]:
+def graph_cases(team_sizes: list[int], scale: float, only: str | None, maps: Path = BENCHMARKS,
+                objective: str = "average") -> list[Case]:
     files = sorted(maps.glob("simpatrol/*.xml")) + sorted(maps.glob("patrolling_sim/*.graph"))
     if not files:
         print(f"no benchmark maps under {maps}: skipping them (--maps DIR)", file=sys.stderr)
@@ -135,7 +139,7 @@ def graph_cases(team_sizes: list[int], scale: float, only: str | None, maps: Pat
             def factory(graph: Any = graph, n: int = n) -> Space:
                 return graph_space(graph, n, seed=0)
 
-            out.append(Case(f"{label} ×{n}", factory, horizon, probe.warmup_fraction))
+            out.append(Case(f"{label} ×{n}", factory, horizon, probe.warmup_fraction, objective=objective))
     return out
 
 
@@ -144,6 +148,8 @@ def run_case(case: Case, strategies: list[str], seeds: list[int], learner: str |
     ``learner`` overrides ``learning.learner`` (the design ``qlearning`` runs) of every case."""
     merged: CompareResult | None = None
     base = EngineSettings.for_space((case.probe or case.factory)())
+    if case.objective is not None:
+        base = replace(base, learning=replace(base.learning, objective=case.objective))
     for name in strategies:
         strategy, _, design = name.partition(":")
         design = design or learner or base.learning.learner
@@ -256,7 +262,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--uavs", default="1,2,4,8", help="team sizes on the benchmark graphs (default 1,2,4,8)")
     p.add_argument("--horizon-scale", type=float, default=1.0, help="multiply every horizon (default 1)")
     p.add_argument("--only", help="run only the cases whose name contains this")
-    p.add_argument("--objective", default="average", help="learning.objective of the generated layouts")
+    p.add_argument("--objective", default="average", help="learning.objective of the generated layouts and the classic maps")
     p.add_argument("--learner", choices=("planned", "colmas", "paper"),
                    help="learning.learner of qlearning in every case (default: each case's own)")
     p.add_argument("--seed-base", type=int, default=0, help="seeds are seed-base .. seed-base + seeds - 1")
@@ -277,7 +283,7 @@ def main(argv: list[str] | None = None) -> int:
     if not args.no_files:
         if not args.no_scenarios:
             cases += scenario_cases(args.horizon_scale, args.only)
-        cases += graph_cases(team, args.horizon_scale, args.only, Path(args.maps))
+        cases += graph_cases(team, args.horizon_scale, args.only, Path(args.maps), args.objective)
     t0 = time.perf_counter()
     for case in cases:
         print(f"{case.name} (horizon {case.horizon_s:,.0f} s)", file=sys.stderr)
