@@ -7,7 +7,9 @@ layout per seed), the change at ``--at`` simulated seconds:
 * ``add 5 targets`` five new targets appear;
 * ``zone appears``  a no-flight zone of 1.2 km radius appears in the middle of the area;
 * ``add a UAV``     a sixth UAV (same speed) joins in the middle (``--situations "add a UAV,..."``);
-* ``remove 5 targets`` five targets (seeded) disappear.
+* ``remove 5 targets`` five targets (seeded) disappear;
+* ``priorities change`` under ``learning.objective: weighted``, five neighbouring targets (a seeded one and its
+  four nearest) rise from priority 1 to :data:`RAISED` (one event per target, ``{"at_s": t, "add": <the target with its new priority>}``).
 
 Arms: ``qlearning`` is the learner with ``learner: planned`` (it re-plans from its current plan and keeps its
 learned values), ``cyclic`` re-plans its tour, ``reactive`` just goes on (``teams``, ``teams_learned``,
@@ -17,7 +19,9 @@ Measurement. The ledger's exact ∫I dt is sampled every ``--step`` s; the avera
 convention) *at* time t is its mean over the window of ``--window`` s centred on t (the resolution of a
 recovery time is ± half a window; at 500 s a steady plan's windowed figure stays within 2.8 % of its mean
 on these layouts, inside the 5 % band). Per run: *before* (the mean over the window before the change),
-*during* (the worst window after it), *after* (the mean over the last quarter of the run). The reference
+*during* (the worst window after it), *after* (the mean over the last quarter of the run). Under
+``objective: weighted`` every figure is the weighted one instead, Σ_m w_m ∫I_m dt / Σ_m w_m per second, with
+the priorities in force at each time (:class:`WeightedArea`). The reference
 "best plan for the new situation" is the lowest of: every plan arm's steady figure (mean over the second
 half) flown *fresh* on the changed world (the events applied at t = 0: ``qlearning``, ``teams``, ``cyclic``)
 and every arm's *after* figure. *Recovery*: simulated seconds from the change until the windowed average
@@ -52,7 +56,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from layouts import layout  # noqa: E402
 
-from colmas_app.engine.engine import Engine  # noqa: E402
+from colmas_app.engine.engine import Engine, Visit  # noqa: E402
 from colmas_app.policies.registry import make_policy  # noqa: E402
 from colmas_app.scenario.model import Event, Scenario, Target, Uav, Zone  # noqa: E402
 from colmas_app.terrain import default_terrain  # noqa: E402
@@ -63,8 +67,10 @@ FRESH = ("qlearning", "teams", "cyclic")
 """The plan arms flown fresh on the changed world for the reference."""
 SITUATIONS = ("lose a UAV", "add 5 targets", "zone appears")
 """The issue's three situations (the default); ``--situations`` also takes those of :data:`MORE`."""
-MORE = ("add a UAV", "remove 5 targets")
+MORE = ("add a UAV", "remove 5 targets", "priorities change")
 TOLERANCE = 1.05
+RAISED = 10.0
+"""The priority the ``priorities change`` situation gives its five targets."""
 
 
 def situation(name: str, seed: int, at_s: float, horizon_s: float, kind: str = "uniform_25x5") -> Scenario:
@@ -87,6 +93,11 @@ def situation(name: str, seed: int, at_s: float, horizon_s: float, kind: str = "
     elif name == "zone appears":
         centre = (float(np.mean(lon)), float(np.mean(lat)))
         events = (Event(at_s=at_s, add=Zone("nfz-new", "no_flight_zone", centre=centre, radius_m=1200.0)),)
+    elif name == "priorities change":
+        xy = np.array([lon, lat]).T * [85_000, 111_000]
+        first = int(rng.integers(len(base.targets)))
+        raised = np.argsort(np.hypot(*(xy - xy[first]).T))[:5]
+        events = tuple(Event(at_s=at_s, add=replace(base.targets[int(k)], priority=RAISED)) for k in sorted(raised))
     else:
         raise SystemExit(f"unknown situation {name!r}: choose among {', '.join(SITUATIONS + MORE)}")
     # targets inside the new zone's radius would be unreachable: keep them out of the way
@@ -94,8 +105,9 @@ def situation(name: str, seed: int, at_s: float, horizon_s: float, kind: str = "
     if name == "zone appears":
         c = np.array([np.mean(lon), np.mean(lat)])
         targets = tuple(t for t in targets if np.hypot(*((np.array(t.position) - c) * [85_000, 111_000])) > 1500)
+    objective = "weighted" if name == "priorities change" else base.settings.learning.objective
     settings = replace(base.settings, events=events,
-                       learning=replace(base.settings.learning, learner="planned"))
+                       learning=replace(base.settings.learning, learner="planned", objective=objective))
     return replace(base, targets=targets, settings=settings)
 
 
@@ -154,6 +166,43 @@ def settled_s(visits: list[tuple[float, str, str]], since_s: float) -> float:
     return out
 
 
+class WeightedArea:
+    """The exact ∫ Σ_m w_m(t) I_m(t) / Σ_m w_m(t) dt of a run (the weighted objective's running area), from its
+    visits (:meth:`visit`, the engine's ``on_visit``) and the priorities read at each sample (:meth:`sample`).
+
+    The priorities (and the set of targets) read at a sample hold until the next one, so every timed event
+    must fall on a sample time (``run`` samples at the change); a target first seen at a sample appeared then."""
+
+    def __init__(self) -> None:
+        self.last: dict[str, float] = {}
+        self.area: dict[str, float] = {}
+        """Each target's ∫I dt up to its latest visit."""
+        self.weights: dict[str, float] = {}
+        self.total = 0.0
+        self.prev: dict[str, float] = {}
+
+    def visit(self, time_s: float, target: str) -> None:
+        if target in self.last:
+            self.area[target] += (time_s - self.last[target]) ** 2 / 2
+            self.last[target] = time_s
+
+    def _to(self, t_s: float, target: str) -> float:
+        return self.area[target] + (t_s - self.last[target]) ** 2 / 2
+
+    def sample(self, t_s: float, priority: dict[str, float]) -> float:
+        """The running area at ``t_s`` (the weights since the previous sample applied), then the priorities
+        from now on."""
+        if self.weights:
+            now = {m: self._to(t_s, m) for m in self.weights}
+            self.total += sum(w * (now[m] - self.prev[m]) for m, w in self.weights.items()) / sum(self.weights.values())
+        for m in priority:
+            if m not in self.last:
+                self.last[m], self.area[m] = t_s, 0.0
+        self.weights = dict(priority)
+        self.prev = {m: self._to(t_s, m) for m in priority}
+        return self.total
+
+
 @dataclass
 class Run:
     samples: list[tuple[float, float, int]]
@@ -166,13 +215,25 @@ class Run:
     decisions made since then (inf: never)."""
 
 
+def _priorities(engine: Engine) -> dict[str, float]:
+    """The priority of every target that exists now (1 when it has none)."""
+    return {m: engine.ctx.priority.get(m, 1.0) for m in engine.ctx.target_ids}
+
+
 def run(scenario: Scenario, strategy: str, seed: int, horizon_s: float, step_s: float, since_s: float = 0.0) -> Run:
     """Fly ``strategy`` to ``horizon_s``, sampling the ledger every ``step_s`` (and at ``since_s``)."""
-    priority = {t.id: t.priority for t in scenario.targets}
     visits: list[tuple[float, str, str]] = []
+    weighted = WeightedArea() if scenario.settings.learning.objective == "weighted" else None
+
+    def on_visit(v: Visit) -> None:
+        visits.append((v.time_s, v.uav, v.target))
+        if weighted is not None:
+            weighted.visit(v.time_s, v.target)
+
     engine = Engine(build_world(scenario, default_terrain(), check=False),
-                    make_policy(strategy, scenario.settings.learning, priority), seed=seed,
-                    on_visit=lambda v: visits.append((v.time_s, v.uav, v.target)))
+                    make_policy(strategy, scenario.settings.learning), seed=seed, on_visit=on_visit)
+    if weighted is not None:
+        weighted.sample(0.0, _priorities(engine))
     need = scenario.settings.learning.stable_decisions
     times = sorted({*np.arange(step_s, horizon_s + step_s / 2, step_s).tolist(), since_s} - {0.0})
     samples = []
@@ -180,7 +241,10 @@ def run(scenario: Scenario, strategy: str, seed: int, horizon_s: float, step_s: 
     counted: dict[str, int] = {}
     for t in times:
         engine.run(t)
-        samples.append((t, engine.ledger.integral(t), len(engine.space.target_ids)))
+        if weighted is not None:  # ∫ weighted mean idleness: per second already (one "target")
+            samples.append((t, weighted.sample(t, _priorities(engine)), 1))
+        else:
+            samples.append((t, engine.ledger.integral(t), len(engine.space.target_ids)))
         if t == since_s:
             counted = {u: engine.tracker.decisions(u) for u in engine.space.uavs}
         if t > since_s and not math.isfinite(converged_s) and engine.converged():
