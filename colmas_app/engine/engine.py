@@ -17,6 +17,7 @@ the space it was given (:meth:`~colmas_app.engine.space.Space.fork`), which it n
 from __future__ import annotations
 
 import heapq
+import itertools
 import math
 from collections import deque
 from collections.abc import Callable, Generator
@@ -121,7 +122,8 @@ class Engine:
         self.visit_count = 0
         """Visits made so far."""
         self.events: list[Event] = list(self.settings.events)
-        self._decisions_at_change: dict[str, int] = {}
+        self._visits_at_change = 0
+        """:attr:`visit_count` when the world last changed (the coverage check reads only visits since)."""
         self.watchdog = Watchdog()
         self.reward: Reward = make_reward(self.settings.reward_name, space=space, settings=self.settings)
         self.ctx = self._make_context()
@@ -405,7 +407,8 @@ class Engine:
             self.ledger.add_target(t, self.time_s)
         self.heap.clear()
         self.passes.clear()
-        self._decisions_at_change = {u: self.tracker.decisions(u) for u in self.space.uavs}
+        self.tracker.restart(self.space.uavs)  # patterns prove themselves anew, on decisions in the new world
+        self._visits_at_change = self.visit_count
         old_legs = dict(self.legs)
         old_ids = self.ctx.target_ids
         self.ctx = self._make_context()
@@ -460,13 +463,11 @@ class Engine:
                 for u in self.space.uavs}
 
     def converged(self) -> bool:
-        """Every UAV's pattern is stable, no timed event is pending, every UAV has made ``stable_decisions``
-        decisions since the world last changed (a pattern must prove itself anew), and those decisions visited
-        every target some UAV may visit (stable patterns that abandon a target are not a solution)."""
-        if self.events or not self.tracker.converged():
-            return False
-        need = self.settings.learning.stable_decisions
-        if not all(self.tracker.decisions(u) - self._decisions_at_change.get(u, 0) >= need for u in self.space.uavs):
+        """No timed event is pending, every UAV of the team has a stable pattern (found and held for
+        ``stable_decisions`` of its decisions since the world last changed: the tracker forgets the actions
+        before a change, :meth:`PatternTracker.restart`), and the latest visits since then reach every target
+        some UAV may visit (stable patterns that abandon a target are not a solution)."""
+        if self.events or not all(self.tracker.stable(u) for u in self.space.uavs):
             return False
         return self._recent_visits_cover(self._cover_visits())
 
@@ -477,13 +478,14 @@ class Engine:
         return max(self.settings.learning.stable_decisions, self.tracker.window)
 
     def _recent_visits_cover(self, per_uav: int) -> bool:
-        """Whether each UAV's latest ``per_uav`` visits (pass-through visits included) together reach every
-        target that some UAV may visit (read from the end of the visit log: O(UAVs × per_uav))."""
+        """Whether each UAV's latest ``per_uav`` visits since the world last changed (pass-through visits included)
+        together reach every target that some UAV may visit (read from the end of the visit log: O(UAVs × per_uav))."""
         ctx = self.ctx
         visitable = {t for t in ctx.target_ids if any(t not in ctx.constraints[u].no_targets for u in ctx.uav_ids)}
         left = dict.fromkeys(self.space.uavs, per_uav)
         seen: set[str] = set()
-        for v in reversed(self.visits):
+        since = self.visit_count - self._visits_at_change
+        for v in itertools.islice(reversed(self.visits), since):
             n = left.get(v.uav, 0)
             if n > 0:
                 seen.add(v.target)

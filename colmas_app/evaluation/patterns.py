@@ -359,6 +359,21 @@ class PatternTracker:
         """Every UAV seen so far has a stable pattern (False before any decision)."""
         return bool(self.tracks) and all(self.stable(uav_id) for uav_id in self.tracks)
 
+    def restart(self, uav_ids: Iterable[str]) -> None:
+        """The world changed: the tracks of ``uav_ids`` (the UAVs still in the team) start their histories
+        anew, and those of every other UAV (removed) are dropped. Actions from before a change are not a
+        pattern of the new world: a pattern must now be found, then held for ``stable_decisions``, on
+        decisions made since, exactly as in a run that starts in the changed world (a history still full of
+        the old cycle would hide the new one until it had flushed it out). Decision counts go on."""
+        keep = set(uav_ids)
+        for uav_id in [u for u in self.tracks if u not in keep]:
+            del self.tracks[uav_id]
+        for track in self.tracks.values():
+            track.history.clear()
+            track.checked_at = track.since = track.decisions
+            track.current = track.fallback = None
+            track.fallback_at = -1
+
     def to_arrays(self, uav_ids: Sequence[str], target_ids: Sequence[str]) -> TrackerArrays:
         """The tracks of ``uav_ids`` as arrays (:meth:`from_arrays` takes them back); ``target_ids`` get the
         first codes, in their order."""

@@ -165,3 +165,28 @@ def test_the_array_form_gives_back_the_same_tracks() -> None:
     tracker.from_arrays(arrays, ["u1", "u2", "u3"], [1, 0])
     after = {u: (list(t.history), t.decisions, t.checked_at, t.current, t.since) for u, t in tracker.tracks.items()}
     assert after == before and list(tracker.tracks) == ["u2", "u1"]
+
+
+def test_a_restarted_track_finds_its_new_cycle_on_the_actions_since() -> None:
+    """The same change as above, with a restart at it: the new cycle A E F is found at its 6th action (two
+    laps) instead of after ≥ 90 of them, and is stable 200 actions later. A UAV the restart leaves out is
+    dropped; decision counts go on."""
+    tracker = PatternTracker(window=100, stable_decisions=200, check_every=10)
+    old, new = list("ABCD"), list("AEF")
+    for i in range(400):
+        tracker.record("u1", old[i % 4])
+        tracker.record("u2", old[i % 4])
+    tracker.restart(["u1", "u3"])
+    assert tracker.uav_ids == ("u1",) and tracker.decisions("u1") == 400
+    assert tracker.history("u1") == () and tracker.pattern("u1") is None and not tracker.converged()
+    for i in range(5):
+        tracker.record("u1", new[i % 3])
+        assert not tracker.stable("u1") and tracker.tracks["u1"].current is None  # under two laps: no cycle yet
+    tracker.record("u1", new[5 % 3])
+    pattern = tracker.pattern("u1")
+    assert pattern is not None and pattern.targets == ("A", "E", "F") and pattern.kind == "periodic"
+    for i in range(6, 6 + 199):
+        tracker.record("u1", new[i % 3])
+        assert not tracker.stable("u1")
+    tracker.record("u1", new[205 % 3])
+    assert tracker.stable("u1") and tracker.converged() and tracker.decisions("u1") == 400 + 206
