@@ -35,11 +35,13 @@ faster than ``reactive``.
 Re-convergence of ``qlearning``, in simulated seconds after the change, against a fresh run on the changed
 world from its start: *settled*, from when every UAV repeats its final cycle of targets to the end (read
 from the visits: :func:`settled_s`); *converged*, when :meth:`Engine.converged` holds again (the pattern
-tracker's proof: a periodic cycle found in its window of ``pattern_window`` decisions, then held for
-``stable_decisions`` decisions made after the change); *all UAVs stable*, every UAV's ``tracker.stable``.
+tracker's proof, which at a change starts anew as in a fresh run: a periodic cycle found among the decisions
+made since, then held for ``stable_decisions`` of them); *all UAVs stable*, every UAV's ``tracker.stable``. The
+last line counts the runs whose *converged* comes later after the change than in the fresh run.
 
     python benchmarks/bench_dynamics.py [--seeds 3] [--at 40000] [--horizon 100000] [--window 500] [--step 50]
         [--layout uniform_25x5] [--strategies qlearning,cyclic,reactive]
+        [--situations "lose a UAV,add 5 targets,zone appears,add a UAV,remove 5 targets,priorities change"]
 """
 
 from __future__ import annotations
@@ -287,12 +289,15 @@ def main() -> None:
             strategies.insert(0, need)
     at, step, window = args.at, args.step, args.window
     print(f"{args.layout}, change at {at:,.0f} s, horizon {args.horizon:,.0f} s, window {window:,.0f} s centred, "
-          f"step {step:,.0f} s; average idleness per target [s]; recovery [s] to within 5 % of the reference")
+          f"step {step:,.0f} s; average idleness per target [s] (priorities change: weighted by priority); "
+          "recovery [s] to within 5 % of the reference")
     print("| situation | seed | reference | strategy | before | during (worst) | after | recovery [s] | ÷ cyclic "
           "| settles [s] |")
     print("|---|---:|---:|---|---:|---:|---:|---:|---:|---:|")
     tally: dict[str, list[tuple[bool, bool]]] = {}
     notes = []
+    proofs: list[tuple[float, float]] = []
+    """Per run: (converged after the change [s after it], converged in the fresh run [s])."""
     for name in [s.strip() for s in args.situations.split(",") if s.strip()]:
         for seed in range(args.seeds):
             sc = situation(name, seed, at, args.horizon, args.layout)
@@ -318,6 +323,7 @@ def main() -> None:
             beats = "reactive" not in rec or q < rec["reactive"]
             tally.setdefault(name, []).append((within, beats))
             ql, qf = runs["qlearning"], fresh["qlearning"]
+            proofs.append((ql.converged_s - at, qf.converged_s))
             notes.append(f"| {name} | {seed} | {_s(ql.settled_s - at)} | {_s(ql.converged_s - at)} | "
                          f"{_s(ql.stable_s - at)} | {_s(qf.settled_s)} | {_s(qf.converged_s)} | {_s(qf.stable_s)} | "
                          + " | ".join(f"{steady[s]:,.1f}" for s in FRESH) + " |")
@@ -332,6 +338,20 @@ def main() -> None:
     print("|---|---:|---:|---:|---:|---:|---:|---:|" + "---:|" * len(FRESH))
     for line in notes:
         print(line)
+    print("\n" + converged_tally(proofs))
+
+
+def converged_tally(proofs: list[tuple[float, float]]) -> str:
+    """One line: in how many runs :meth:`Engine.converged` came later after the change than in the fresh run,
+    the largest lateness, and the ratios (after ÷ fresh)."""
+    done = [(a, f) for a, f in proofs if math.isfinite(a) and math.isfinite(f)]
+    late = [a - f for a, f in done if a > f]
+    ratios = sorted(a / f for a, f in done if f > 0)
+    if not ratios:
+        return f"converged: {len(done)} of {len(proofs)} runs converged both after the change and fresh"
+    return (f"converged after the change later than the fresh run in {len(late)} of {len(proofs)} runs"
+            f"{f', by at most {max(late):,.0f} s' if late else ''}; after ÷ fresh: median {np.median(ratios):.2f}, "
+            f"range {ratios[0]:.2f}–{ratios[-1]:.2f}; never converged: {len(proofs) - len(done)}")
 
 
 if __name__ == "__main__":

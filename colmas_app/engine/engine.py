@@ -407,7 +407,7 @@ class Engine:
             self.ledger.add_target(t, self.time_s)
         self.heap.clear()
         self.passes.clear()
-        self.tracker.restart(self.space.uavs)  # patterns prove themselves anew, on decisions in the new world
+        self.tracker.restart()  # patterns prove themselves anew, on decisions in the new world
         self._visits_at_change = self.visit_count
         old_legs = dict(self.legs)
         old_ids = self.ctx.target_ids

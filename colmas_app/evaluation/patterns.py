@@ -328,7 +328,7 @@ class PatternTracker:
         return tuple(track.history) if track else ()
 
     def decisions(self, uav_id: str) -> int:
-        """How many decisions the UAV has recorded."""
+        """How many decisions the UAV has recorded (since the latest :meth:`restart`)."""
         track = self.tracks.get(uav_id)
         return track.decisions if track else 0
 
@@ -359,20 +359,12 @@ class PatternTracker:
         """Every UAV seen so far has a stable pattern (False before any decision)."""
         return bool(self.tracks) and all(self.stable(uav_id) for uav_id in self.tracks)
 
-    def restart(self, uav_ids: Iterable[str]) -> None:
-        """The world changed: the tracks of ``uav_ids`` (the UAVs still in the team) start their histories
-        anew, and those of every other UAV (removed) are dropped. Actions from before a change are not a
-        pattern of the new world: a pattern must now be found, then held for ``stable_decisions``, on
-        decisions made since, exactly as in a run that starts in the changed world (a history still full of
-        the old cycle would hide the new one until it had flushed it out). Decision counts go on."""
-        keep = set(uav_ids)
-        for uav_id in [u for u in self.tracks if u not in keep]:
-            del self.tracks[uav_id]
-        for track in self.tracks.values():
-            track.history.clear()
-            track.checked_at = track.since = track.decisions
-            track.current = track.fallback = None
-            track.fallback_at = -1
+    def restart(self) -> None:
+        """The world changed: every track is forgotten, and each UAV of the team starts a new one at its next
+        decision, as in a run that starts in the changed world (its actions, counts and pattern checks from
+        there). Actions from before a change are not a pattern of the new world: a history still full of the
+        old cycle would hide the new one until it had flushed it out. A removed UAV's track is gone with them."""
+        self.tracks.clear()
 
     def to_arrays(self, uav_ids: Sequence[str], target_ids: Sequence[str]) -> TrackerArrays:
         """The tracks of ``uav_ids`` as arrays (:meth:`from_arrays` takes them back); ``target_ids`` get the

@@ -80,7 +80,8 @@ class RingPolicy:
 
 
 def decisions_to_converge(engine: Engine, uav: str, limit_s: float) -> int:
-    """Run until :meth:`Engine.converged` (asked after every decision); the UAV's decisions by then."""
+    """Run until :meth:`Engine.converged` (asked after every decision); the UAV's decisions by then (since the
+    world last changed: the tracker's count starts anew at a change)."""
     engine.run(limit_s, stop=engine.converged)
     assert engine.converged(), f"not converged by {limit_s} s"
     return engine.tracker.decisions(uav)
@@ -101,11 +102,11 @@ def test_after_targets_are_removed_the_new_cycle_converges_as_soon_as_in_a_fresh
     assert decisions_to_converge(fresh, "u-1", 1e5) == 2 * 4 + STABLE
 
     engine = Engine(build_world(scenario(targets, [uav], removed), default_terrain()), RingPolicy(order))
+    engine.run(6999.0)
+    assert engine.tracker.decisions("u-1") > 100 and engine.tracker.stable("u-1")  # (an event is pending)
     engine.run(7000.0)
-    at_change = engine.tracker.decisions("u-1")
-    assert at_change > 100 and engine.tracker.history("u-1") == ()  # the 8-cycle's actions are forgotten
-    assert not engine.converged()
-    assert decisions_to_converge(engine, "u-1", 1e5) - at_change == 2 * 4 + STABLE
+    assert engine.tracker.uav_ids == () and not engine.converged()  # the 8-cycle's actions are forgotten
+    assert decisions_to_converge(engine, "u-1", 1e5) == 2 * 4 + STABLE
 
 
 def test_a_uav_lost_before_its_pattern_settled_does_not_hold_back_convergence() -> None:
@@ -117,10 +118,10 @@ def test_a_uav_lost_before_its_pattern_settled_does_not_hold_back_convergence() 
     order = [t.id for t in targets]
     lost = [Event(at_s=500.0, remove="u-2")]
     engine = Engine(build_world(scenario(targets, uavs, lost), default_terrain()), RingPolicy(order))
-    engine.run(500.0)
-    at_change = engine.tracker.decisions("u-1")
-    assert 0 < at_change < 2 * 8 and engine.tracker.uav_ids == ("u-1",)
-    assert decisions_to_converge(engine, "u-1", 1e5) - at_change == 2 * 8 + STABLE
+    engine.run(499.0)
+    assert 0 < engine.tracker.decisions("u-2") < 2 * 8 and not engine.tracker.stable("u-2")
+    assert decisions_to_converge(engine, "u-1", 1e5) == 2 * 8 + STABLE
+    assert engine.tracker.uav_ids == ("u-1",)
 
 
 def test_visits_before_a_change_do_not_count_towards_covering_every_target() -> None:
@@ -133,10 +134,7 @@ def test_visits_before_a_change_do_not_count_towards_covering_every_target() -> 
     zone = Zone("nfz-far", "no_flight_zone", centre=_lonlat(9000.0, 9000.0), radius_m=300.0)
     sc = scenario(targets, [Uav("u-1", _lonlat(2000.0, -300.0))], [Event(at_s=7000.0, add=zone)], stable=20)
     engine = Engine(build_world(sc, default_terrain()), RingPolicy(ids, skip=["t-4"]))
-    engine.run(7000.0)
-    at_change = engine.tracker.decisions("u-1")
     engine.run(7000.0 + 40 * 200.0)
-    assert engine.tracker.decisions("u-1") - at_change >= 2 * 4 + 20 and engine.tracker.stable("u-1")
-    assert engine.tracker.decisions("u-1") - at_change < 100  # t-4's last visit is among the latest 100
+    assert 2 * 4 + 20 <= engine.tracker.decisions("u-1") < 100 and engine.tracker.stable("u-1")
     assert "t-4" in [v.target for v in list(engine.visits)[-100:]]
     assert not engine.converged()

@@ -144,22 +144,22 @@ def test_same_through_a_timed_event_and_a_live_edit() -> None:
 
 
 def test_same_tracks_and_convergence_after_a_uav_is_lost() -> None:
-    """A live edit removes a UAV: its track is dropped, the others restart (``PatternTracker.restart``), and the
-    compiled path goes on from those tracks exactly as the plain loop does, convergence flags included."""
+    """A live edit removes a UAV: every track starts anew (``PatternTracker.restart``), and the compiled path
+    records the new tracks exactly as the plain loop does, convergence flags included."""
     pair = []
     for flag in (False, True):
         e = engine_for(STATIC["exp2"], fast=flag)
         e.run(3e4)
         lost = list(e.space.uavs)[-1]
         e.apply_scenario(e.space.scenario.without(lost))
-        assert lost not in e.tracker.uav_ids and all(not e.tracker.history(u) for u in e.space.uavs)
+        assert e.tracker.uav_ids == ()
         flags = []
         for k in range(1, 7):
             e.run(3e4 + k * 1e4)
             flags.append(e.converged())
         pair.append((state_of(e), flags, fast_decisions(e) > 0))
     assert pair[1][2] and not pair[0][2]
-    assert pair[0][1] == [False, False, False, True, True, True]  # the lone UAV's pattern proves itself anew
+    assert not pair[0][1][0] and pair[0][1][-1]  # the lone UAV's pattern proves itself anew, then holds
     assert pair[0][:2] == pair[1][:2]
 
 

@@ -167,18 +167,18 @@ def test_the_array_form_gives_back_the_same_tracks() -> None:
     assert after == before and list(tracker.tracks) == ["u2", "u1"]
 
 
-def test_a_restarted_track_finds_its_new_cycle_on_the_actions_since() -> None:
-    """The same change as above, with a restart at it: the new cycle A E F is found at its 6th action (two
-    laps) instead of after ≥ 90 of them, and is stable 200 actions later. A UAV the restart leaves out is
-    dropped; decision counts go on."""
+def test_after_a_restart_the_new_cycle_is_found_on_the_actions_since() -> None:
+    """The same change as above, with a restart at it: every track is forgotten (u2, which records nothing
+    after it, is gone), and the new cycle A E F is found at u1's 6th action (two laps) instead of after ≥ 90
+    of them, then is stable 200 actions later, at its 206th, as in a tracker that starts with it."""
     tracker = PatternTracker(window=100, stable_decisions=200, check_every=10)
     old, new = list("ABCD"), list("AEF")
     for i in range(400):
         tracker.record("u1", old[i % 4])
         tracker.record("u2", old[i % 4])
-    tracker.restart(["u1", "u3"])
-    assert tracker.uav_ids == ("u1",) and tracker.decisions("u1") == 400
-    assert tracker.history("u1") == () and tracker.pattern("u1") is None and not tracker.converged()
+    assert tracker.converged()
+    tracker.restart()
+    assert tracker.uav_ids == () and tracker.decisions("u1") == 0 and not tracker.converged()
     for i in range(5):
         tracker.record("u1", new[i % 3])
         assert not tracker.stable("u1") and tracker.tracks["u1"].current is None  # under two laps: no cycle yet
@@ -189,4 +189,5 @@ def test_a_restarted_track_finds_its_new_cycle_on_the_actions_since() -> None:
         tracker.record("u1", new[i % 3])
         assert not tracker.stable("u1")
     tracker.record("u1", new[205 % 3])
-    assert tracker.stable("u1") and tracker.converged() and tracker.decisions("u1") == 400 + 206
+    assert tracker.stable("u1") and tracker.converged() and tracker.decisions("u1") == 206
+    assert tracker.uav_ids == ("u1",) and tracker.history("u1") == tuple(new[i % 3] for i in range(206))[-100:]
