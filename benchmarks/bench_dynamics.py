@@ -297,9 +297,10 @@ def main() -> None:
     tally: dict[str, list[tuple[bool, bool]]] = {}
     notes = []
     proofs: list[tuple[float, float]] = []
-    swing = 1.0
-    """The largest window of a fresh plan's steady half ÷ its mean: above the 5 % band, the window is too short to
-    tell recovery from the plan's own swing (e.g. weighted idleness where a few heavy targets dominate)."""
+    swings: list[str] = []
+    """Fresh plans at the reference (within 5 % of it) whose steady half has a window above the 5 % band around its
+    mean: there the window is too short to tell recovery from the plan's own swing (e.g. weighted idleness where a
+    few heavy targets dominate)."""
     """Per run: (converged after the change [s after it], converged in the fresh run [s])."""
     for name in [s.strip() for s in args.situations.split(",") if s.strip()]:
         for seed in range(args.seeds):
@@ -313,8 +314,9 @@ def main() -> None:
             halves = {s: v[v[:, 0] >= span / 2, 1]
                       for s, v in ((s, windowed(r.samples, window, centred=True)) for s, r in fresh.items())}
             steady = {s: float(y.mean()) for s, y in halves.items()}
-            swing = max(swing, max(float(y.max() / y.mean()) for y in halves.values()))
             reference = min([*steady.values(), *after.values()])
+            swings += [f"{name} seed {seed} fresh {s} {float(y.max() / y.mean()):.3f} ×" for s, y in halves.items()
+                       if y.max() > TOLERANCE * y.mean() and steady[s] <= TOLERANCE * reference]
             rec = {s: recovery_s(v, at, reference) for s, v in series.items()}
             for s, v in series.items():
                 t, y = v[:, 0], v[:, 1]
@@ -344,9 +346,9 @@ def main() -> None:
     for line in notes:
         print(line)
     print("\n" + converged_tally(proofs))
-    if swing > TOLERANCE:
-        print(f"WARNING: a steady fresh plan's {window:,.0f} s windows reach {swing:.3f} × its mean, beyond the 5 % band: "
-              "recovery times mix in the plan's own swing; measure with a longer --window")
+    if swings:
+        print(f"WARNING: steady fresh plans whose {window:,.0f} s windows leave the 5 % band (largest ÷ mean): "
+              f"{'; '.join(swings)}. Recovery against them mixes in the plan's own swing: measure with a longer --window")
 
 
 def converged_tally(proofs: list[tuple[float, float]]) -> str:
