@@ -6,10 +6,11 @@ layout per seed), the change at ``--at`` simulated seconds:
 * ``lose a UAV``    u-5 leaves the team (``{"at_s": t, "remove": "u-5"}``);
 * ``add 5 targets`` five new targets appear;
 * ``zone appears``  a no-flight zone of 1.2 km radius appears in the middle of the area;
-* ``add a UAV``     a sixth UAV (same speed) joins in the middle (``--situations "add a UAV,..."``);
+* ``add a UAV``     a sixth UAV (same speed) joins in the middle;
 * ``remove 5 targets`` five targets (seeded) disappear;
 * ``priorities change`` under ``learning.objective: weighted``, five neighbouring targets (a seeded one and its
-  four nearest) rise from priority 1 to :data:`RAISED` (one event per target, ``{"at_s": t, "add": <the target with its new priority>}``).
+  four nearest) rise from priority 1 to :data:`RAISED` (one event per target, ``{"at_s": t, "add": <the target
+  with its new priority>}``).
 
 Arms: ``qlearning`` is the learner with ``learner: planned`` (it re-plans from its current plan and keeps its
 learned values), ``cyclic`` re-plans its tour, ``reactive`` just goes on (``teams``, ``teams_learned``,
@@ -41,7 +42,7 @@ last line counts the runs whose *converged* comes later after the change than in
 
     python benchmarks/bench_dynamics.py [--seeds 3] [--at 40000] [--horizon 100000] [--window 500] [--step 50]
         [--layout uniform_25x5] [--strategies qlearning,cyclic,reactive]
-        [--situations "lose a UAV,add 5 targets,zone appears,add a UAV,remove 5 targets,priorities change"]
+        [--situations "lose a UAV,priorities change"]
 """
 
 from __future__ import annotations
@@ -67,9 +68,8 @@ from colmas_app.world.load import build_world  # noqa: E402
 STRATEGIES = ("qlearning", "cyclic", "reactive")
 FRESH = ("qlearning", "teams", "cyclic")
 """The plan arms flown fresh on the changed world for the reference."""
-SITUATIONS = ("lose a UAV", "add 5 targets", "zone appears")
-"""The issue's three situations (the default); ``--situations`` also takes those of :data:`MORE`."""
-MORE = ("add a UAV", "remove 5 targets", "priorities change")
+SITUATIONS = ("lose a UAV", "add 5 targets", "zone appears", "add a UAV", "remove 5 targets", "priorities change")
+"""Every change the issue names (the default; ``--situations`` picks some)."""
 TOLERANCE = 1.05
 RAISED = 10.0
 """The priority the ``priorities change`` situation gives its five targets."""
@@ -101,7 +101,7 @@ def situation(name: str, seed: int, at_s: float, horizon_s: float, kind: str = "
         raised = np.argsort(np.hypot(*(xy - xy[first]).T))[:5]
         events = tuple(Event(at_s=at_s, add=replace(base.targets[int(k)], priority=RAISED)) for k in sorted(raised))
     else:
-        raise SystemExit(f"unknown situation {name!r}: choose among {', '.join(SITUATIONS + MORE)}")
+        raise SystemExit(f"unknown situation {name!r}: choose among {', '.join(SITUATIONS)}")
     # targets inside the new zone's radius would be unreachable: keep them out of the way
     targets = base.targets
     if name == "zone appears":
