@@ -356,7 +356,8 @@ class PatternTracker:
         return track.current is not None and track.decisions - track.since >= self.stable_decisions
 
     def converged(self) -> bool:
-        """Every UAV seen so far has a stable pattern (False before any decision)."""
+        """Every UAV seen since the start (or the latest :meth:`restart`) has a stable pattern (False before any
+        decision)."""
         return bool(self.tracks) and all(self.stable(uav_id) for uav_id in self.tracks)
 
     def restart(self) -> None:
