@@ -6,8 +6,11 @@ layout per seed), the change at ``--at`` simulated seconds:
 * ``lose a UAV``    u-5 leaves the team (``{"at_s": t, "remove": "u-5"}``);
 * ``add 5 targets`` five new targets appear;
 * ``zone appears``  a no-flight zone of 1.2 km radius appears in the middle of the area;
-* ``add a UAV``     a sixth UAV (same speed) joins in the middle (``--situations "add a UAV,..."``);
-* ``remove 5 targets`` five targets (seeded) disappear.
+* ``add a UAV``     a sixth UAV (same speed) joins in the middle;
+* ``remove 5 targets`` five targets (seeded) disappear;
+* ``priorities change`` under ``learning.objective: weighted``, five neighbouring targets (a seeded one and its
+  four nearest) rise from priority 1 to :data:`RAISED` (one event per target, ``{"at_s": t, "add": <the target
+  with its new priority>}``).
 
 Arms: ``qlearning`` is the learner with ``learner: planned`` (it re-plans from its current plan and keeps its
 learned values), ``cyclic`` re-plans its tour, ``reactive`` just goes on (``teams``, ``teams_learned``,
@@ -17,7 +20,9 @@ Measurement. The ledger's exact ∫I dt is sampled every ``--step`` s; the avera
 convention) *at* time t is its mean over the window of ``--window`` s centred on t (the resolution of a
 recovery time is ± half a window; at 500 s a steady plan's windowed figure stays within 2.8 % of its mean
 on these layouts, inside the 5 % band). Per run: *before* (the mean over the window before the change),
-*during* (the worst window after it), *after* (the mean over the last quarter of the run). The reference
+*during* (the worst window after it), *after* (the mean over the last quarter of the run). Under
+``objective: weighted`` every figure is the weighted one instead, Σ_m w_m ∫I_m dt / Σ_m w_m per second, with
+the priorities in force at each time (:class:`WeightedArea`). The reference
 "best plan for the new situation" is the lowest of: every plan arm's steady figure (mean over the second
 half) flown *fresh* on the changed world (the events applied at t = 0: ``qlearning``, ``teams``, ``cyclic``)
 and every arm's *after* figure. *Recovery*: simulated seconds from the change until the windowed average
@@ -31,11 +36,13 @@ faster than ``reactive``.
 Re-convergence of ``qlearning``, in simulated seconds after the change, against a fresh run on the changed
 world from its start: *settled*, from when every UAV repeats its final cycle of targets to the end (read
 from the visits: :func:`settled_s`); *converged*, when :meth:`Engine.converged` holds again (the pattern
-tracker's proof: a periodic cycle found in its window of ``pattern_window`` decisions, then held for
-``stable_decisions`` decisions made after the change); *all UAVs stable*, every UAV's ``tracker.stable``.
+tracker's proof, which at a change starts anew as in a fresh run: a periodic cycle found among the decisions
+made since, then held for ``stable_decisions`` of them); *all UAVs stable*, every UAV's ``tracker.stable``. The
+last line counts the runs whose *converged* comes later after the change than in the fresh run.
 
     python benchmarks/bench_dynamics.py [--seeds 3] [--at 40000] [--horizon 100000] [--window 500] [--step 50]
         [--layout uniform_25x5] [--strategies qlearning,cyclic,reactive]
+        [--situations "lose a UAV,priorities change"]
 """
 
 from __future__ import annotations
@@ -52,7 +59,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from layouts import layout  # noqa: E402
 
-from colmas_app.engine.engine import Engine  # noqa: E402
+from colmas_app.engine.engine import Engine, Visit  # noqa: E402
 from colmas_app.policies.registry import make_policy  # noqa: E402
 from colmas_app.scenario.model import Event, Scenario, Target, Uav, Zone  # noqa: E402
 from colmas_app.terrain import default_terrain  # noqa: E402
@@ -61,10 +68,11 @@ from colmas_app.world.load import build_world  # noqa: E402
 STRATEGIES = ("qlearning", "cyclic", "reactive")
 FRESH = ("qlearning", "teams", "cyclic")
 """The plan arms flown fresh on the changed world for the reference."""
-SITUATIONS = ("lose a UAV", "add 5 targets", "zone appears")
-"""The issue's three situations (the default); ``--situations`` also takes those of :data:`MORE`."""
-MORE = ("add a UAV", "remove 5 targets")
+SITUATIONS = ("lose a UAV", "add 5 targets", "zone appears", "add a UAV", "remove 5 targets", "priorities change")
+"""Every change the issue names (the default; ``--situations`` picks some)."""
 TOLERANCE = 1.05
+RAISED = 10.0
+"""The priority the ``priorities change`` situation gives its five targets."""
 
 
 def situation(name: str, seed: int, at_s: float, horizon_s: float, kind: str = "uniform_25x5") -> Scenario:
@@ -87,15 +95,21 @@ def situation(name: str, seed: int, at_s: float, horizon_s: float, kind: str = "
     elif name == "zone appears":
         centre = (float(np.mean(lon)), float(np.mean(lat)))
         events = (Event(at_s=at_s, add=Zone("nfz-new", "no_flight_zone", centre=centre, radius_m=1200.0)),)
+    elif name == "priorities change":
+        xy = np.array([lon, lat]).T * [85_000, 111_000]
+        first = int(rng.integers(len(base.targets)))
+        raised = np.argsort(np.hypot(*(xy - xy[first]).T))[:5]
+        events = tuple(Event(at_s=at_s, add=replace(base.targets[int(k)], priority=RAISED)) for k in sorted(raised))
     else:
-        raise SystemExit(f"unknown situation {name!r}: choose among {', '.join(SITUATIONS + MORE)}")
+        raise SystemExit(f"unknown situation {name!r}: choose among {', '.join(SITUATIONS)}")
     # targets inside the new zone's radius would be unreachable: keep them out of the way
     targets = base.targets
     if name == "zone appears":
         c = np.array([np.mean(lon), np.mean(lat)])
         targets = tuple(t for t in targets if np.hypot(*((np.array(t.position) - c) * [85_000, 111_000])) > 1500)
+    objective = "weighted" if name == "priorities change" else base.settings.learning.objective
     settings = replace(base.settings, events=events,
-                       learning=replace(base.settings.learning, learner="planned"))
+                       learning=replace(base.settings.learning, learner="planned", objective=objective))
     return replace(base, targets=targets, settings=settings)
 
 
@@ -154,6 +168,43 @@ def settled_s(visits: list[tuple[float, str, str]], since_s: float) -> float:
     return out
 
 
+class WeightedArea:
+    """The exact ∫ Σ_m w_m(t) I_m(t) / Σ_m w_m(t) dt of a run (the weighted objective's running area), from its
+    visits (:meth:`visit`, the engine's ``on_visit``) and the priorities read at each sample (:meth:`sample`).
+
+    The priorities (and the set of targets) read at a sample hold until the next one, so every timed event
+    must fall on a sample time (``run`` samples at the change); a target first seen at a sample appeared then."""
+
+    def __init__(self) -> None:
+        self.last: dict[str, float] = {}
+        self.area: dict[str, float] = {}
+        """Each target's ∫I dt up to its latest visit."""
+        self.weights: dict[str, float] = {}
+        self.total = 0.0
+        self.prev: dict[str, float] = {}
+
+    def visit(self, time_s: float, target: str) -> None:
+        if target in self.last:
+            self.area[target] += (time_s - self.last[target]) ** 2 / 2
+            self.last[target] = time_s
+
+    def _to(self, t_s: float, target: str) -> float:
+        return self.area[target] + (t_s - self.last[target]) ** 2 / 2
+
+    def sample(self, t_s: float, priority: dict[str, float]) -> float:
+        """The running area at ``t_s`` (the weights since the previous sample applied), then the priorities
+        from now on."""
+        if self.weights:
+            now = {m: self._to(t_s, m) for m in self.weights}
+            self.total += sum(w * (now[m] - self.prev[m]) for m, w in self.weights.items()) / sum(self.weights.values())
+        for m in priority:
+            if m not in self.last:
+                self.last[m], self.area[m] = t_s, 0.0
+        self.weights = dict(priority)
+        self.prev = {m: self._to(t_s, m) for m in priority}
+        return self.total
+
+
 @dataclass
 class Run:
     samples: list[tuple[float, float, int]]
@@ -166,13 +217,25 @@ class Run:
     decisions made since then (inf: never)."""
 
 
+def _priorities(engine: Engine) -> dict[str, float]:
+    """The priority of every target that exists now (1 when it has none)."""
+    return {m: engine.ctx.priority.get(m, 1.0) for m in engine.ctx.target_ids}
+
+
 def run(scenario: Scenario, strategy: str, seed: int, horizon_s: float, step_s: float, since_s: float = 0.0) -> Run:
     """Fly ``strategy`` to ``horizon_s``, sampling the ledger every ``step_s`` (and at ``since_s``)."""
-    priority = {t.id: t.priority for t in scenario.targets}
     visits: list[tuple[float, str, str]] = []
+    weighted = WeightedArea() if scenario.settings.learning.objective == "weighted" else None
+
+    def on_visit(v: Visit) -> None:
+        visits.append((v.time_s, v.uav, v.target))
+        if weighted is not None:
+            weighted.visit(v.time_s, v.target)
+
     engine = Engine(build_world(scenario, default_terrain(), check=False),
-                    make_policy(strategy, scenario.settings.learning, priority), seed=seed,
-                    on_visit=lambda v: visits.append((v.time_s, v.uav, v.target)))
+                    make_policy(strategy, scenario.settings.learning), seed=seed, on_visit=on_visit)
+    if weighted is not None:
+        weighted.sample(0.0, _priorities(engine))
     need = scenario.settings.learning.stable_decisions
     times = sorted({*np.arange(step_s, horizon_s + step_s / 2, step_s).tolist(), since_s} - {0.0})
     samples = []
@@ -180,7 +243,10 @@ def run(scenario: Scenario, strategy: str, seed: int, horizon_s: float, step_s: 
     counted: dict[str, int] = {}
     for t in times:
         engine.run(t)
-        samples.append((t, engine.ledger.integral(t), len(engine.space.target_ids)))
+        if weighted is not None:  # ∫ weighted mean idleness: per second already (one "target")
+            samples.append((t, weighted.sample(t, _priorities(engine)), 1))
+        else:
+            samples.append((t, engine.ledger.integral(t), len(engine.space.target_ids)))
         if t == since_s:
             counted = {u: engine.tracker.decisions(u) for u in engine.space.uavs}
         if t > since_s and not math.isfinite(converged_s) and engine.converged():
@@ -223,12 +289,19 @@ def main() -> None:
             strategies.insert(0, need)
     at, step, window = args.at, args.step, args.window
     print(f"{args.layout}, change at {at:,.0f} s, horizon {args.horizon:,.0f} s, window {window:,.0f} s centred, "
-          f"step {step:,.0f} s; average idleness per target [s]; recovery [s] to within 5 % of the reference")
+          f"step {step:,.0f} s; average idleness per target [s] (priorities change: weighted by priority); "
+          "recovery [s] to within 5 % of the reference")
     print("| situation | seed | reference | strategy | before | during (worst) | after | recovery [s] | ÷ cyclic "
           "| settles [s] |")
     print("|---|---:|---:|---|---:|---:|---:|---:|---:|---:|")
     tally: dict[str, list[tuple[bool, bool]]] = {}
     notes = []
+    proofs: list[tuple[float, float]] = []
+    swings: list[str] = []
+    """Fresh plans at the reference (within 5 % of it) whose steady half has a window above the 5 % band around its
+    mean: there the window is too short to tell recovery from the plan's own swing (e.g. weighted idleness where a
+    few heavy targets dominate)."""
+    """Per run: (converged after the change [s after it], converged in the fresh run [s])."""
     for name in [s.strip() for s in args.situations.split(",") if s.strip()]:
         for seed in range(args.seeds):
             sc = situation(name, seed, at, args.horizon, args.layout)
@@ -238,9 +311,12 @@ def main() -> None:
             new = changed(sc)
             span = args.horizon - at
             fresh = {s: run(new, s, seed, span, step) for s in FRESH}
-            steady = {s: float(v[v[:, 0] >= span / 2, 1].mean())
+            halves = {s: v[v[:, 0] >= span / 2, 1]
                       for s, v in ((s, windowed(r.samples, window, centred=True)) for s, r in fresh.items())}
+            steady = {s: float(y.mean()) for s, y in halves.items()}
             reference = min([*steady.values(), *after.values()])
+            swings += [f"{name} seed {seed} fresh {s} {float(y.max() / y.mean()):.3f} ×" for s, y in halves.items()
+                       if y.max() > TOLERANCE * y.mean() and steady[s] <= TOLERANCE * reference]
             rec = {s: recovery_s(v, at, reference) for s, v in series.items()}
             for s, v in series.items():
                 t, y = v[:, 0], v[:, 1]
@@ -254,6 +330,7 @@ def main() -> None:
             beats = "reactive" not in rec or q < rec["reactive"]
             tally.setdefault(name, []).append((within, beats))
             ql, qf = runs["qlearning"], fresh["qlearning"]
+            proofs.append((ql.converged_s - at, qf.converged_s))
             notes.append(f"| {name} | {seed} | {_s(ql.settled_s - at)} | {_s(ql.converged_s - at)} | "
                          f"{_s(ql.stable_s - at)} | {_s(qf.settled_s)} | {_s(qf.converged_s)} | {_s(qf.stable_s)} | "
                          + " | ".join(f"{steady[s]:,.1f}" for s in FRESH) + " |")
@@ -268,6 +345,23 @@ def main() -> None:
     print("|---|---:|---:|---:|---:|---:|---:|---:|" + "---:|" * len(FRESH))
     for line in notes:
         print(line)
+    print("\n" + converged_tally(proofs))
+    if swings:
+        print(f"WARNING: steady fresh plans whose {window:,.0f} s windows leave the 5 % band (largest ÷ mean): "
+              f"{'; '.join(swings)}. Recovery against them mixes in the plan's own swing: measure with a longer --window")
+
+
+def converged_tally(proofs: list[tuple[float, float]]) -> str:
+    """One line: in how many runs :meth:`Engine.converged` came later after the change than in the fresh run,
+    the largest lateness, and the ratios (after ÷ fresh)."""
+    done = [(a, f) for a, f in proofs if math.isfinite(a) and math.isfinite(f)]
+    late = [a - f for a, f in done if a > f]
+    ratios = sorted(a / f for a, f in done if f > 0)
+    if not ratios:
+        return f"converged: {len(done)} of {len(proofs)} runs converged both after the change and fresh"
+    return (f"converged after the change later than the fresh run in {len(late)} of {len(proofs)} runs"
+            f"{f', by at most {max(late):,.0f} s' if late else ''}; after ÷ fresh: median {np.median(ratios):.2f}, "
+            f"range {ratios[0]:.2f}–{ratios[-1]:.2f}; never converged: {len(proofs) - len(done)}")
 
 
 if __name__ == "__main__":

@@ -328,7 +328,7 @@ class PatternTracker:
         return tuple(track.history) if track else ()
 
     def decisions(self, uav_id: str) -> int:
-        """How many decisions the UAV has recorded."""
+        """How many decisions the UAV has recorded (since the latest :meth:`restart`)."""
         track = self.tracks.get(uav_id)
         return track.decisions if track else 0
 
@@ -356,8 +356,16 @@ class PatternTracker:
         return track.current is not None and track.decisions - track.since >= self.stable_decisions
 
     def converged(self) -> bool:
-        """Every UAV seen so far has a stable pattern (False before any decision)."""
+        """Every UAV seen since the start (or the latest :meth:`restart`) has a stable pattern (False before any
+        decision)."""
         return bool(self.tracks) and all(self.stable(uav_id) for uav_id in self.tracks)
+
+    def restart(self) -> None:
+        """The world changed: every track is forgotten, and each UAV of the team starts a new one at its next
+        decision, as in a run that starts in the changed world (its actions, counts and pattern checks from
+        there). Actions from before a change are not a pattern of the new world: a history still full of the
+        old cycle would hide the new one until it had flushed it out. A removed UAV's track is gone with them."""
+        self.tracks.clear()
 
     def to_arrays(self, uav_ids: Sequence[str], target_ids: Sequence[str]) -> TrackerArrays:
         """The tracks of ``uav_ids`` as arrays (:meth:`from_arrays` takes them back); ``target_ids`` get the

@@ -165,3 +165,29 @@ def test_the_array_form_gives_back_the_same_tracks() -> None:
     tracker.from_arrays(arrays, ["u1", "u2", "u3"], [1, 0])
     after = {u: (list(t.history), t.decisions, t.checked_at, t.current, t.since) for u, t in tracker.tracks.items()}
     assert after == before and list(tracker.tracks) == ["u2", "u1"]
+
+
+def test_after_a_restart_the_new_cycle_is_found_on_the_actions_since() -> None:
+    """The same change as above, with a restart at it: every track is forgotten (u2, which records nothing
+    after it, is gone), and the new cycle A E F is found at u1's 6th action (two laps) instead of after ≥ 90
+    of them, then is stable 200 actions later, at its 206th, as in a tracker that starts with it."""
+    tracker = PatternTracker(window=100, stable_decisions=200, check_every=10)
+    old, new = list("ABCD"), list("AEF")
+    for i in range(400):
+        tracker.record("u1", old[i % 4])
+        tracker.record("u2", old[i % 4])
+    assert tracker.converged()
+    tracker.restart()
+    assert tracker.uav_ids == () and tracker.decisions("u1") == 0 and not tracker.converged()
+    for i in range(5):
+        tracker.record("u1", new[i % 3])
+        assert not tracker.stable("u1") and tracker.tracks["u1"].current is None  # under two laps: no cycle yet
+    tracker.record("u1", new[5 % 3])
+    pattern = tracker.pattern("u1")
+    assert pattern is not None and pattern.targets == ("A", "E", "F") and pattern.kind == "periodic"
+    for i in range(6, 6 + 199):
+        tracker.record("u1", new[i % 3])
+        assert not tracker.stable("u1")
+    tracker.record("u1", new[205 % 3])
+    assert tracker.stable("u1") and tracker.converged() and tracker.decisions("u1") == 206
+    assert tracker.uav_ids == ("u1",) and tracker.history("u1") == tuple(new[i % 3] for i in range(206))[-100:]
