@@ -67,7 +67,9 @@ def test_an_engine_exception_becomes_an_error_status_and_reset_recovers(scenario
         policies.append(FailingPolicy(default_policy_factory(name, s), 30 if not policies else 10**9))
         return policies[-1]
 
-    runner = SimulationRunner(scenario, default_terrain(), policy_factory=factory)
+    # a horizon the run cannot reach while the test looks: at full speed the 20 000 s of the fixture's went by
+    # between two polls on a loaded machine, and the run was (rightly) paused at the horizon
+    runner = SimulationRunner(_with_horizon(scenario, 1e9), default_terrain(), policy_factory=factory)
     try:
         runner.start()
         _wait(lambda: runner.status == "error", "the error status")
