@@ -261,3 +261,24 @@ def test_without_fly_overs_the_planned_learner_runs_no_trials() -> None:
     engine = Engine(world, learner, settings=EngineSettings.from_scenario(scenario))
     engine.run(3000)
     assert learner.trials.candidates == [] and not learner.trials.running
+
+
+def test_a_trial_lasts_until_its_plan_has_settled() -> None:
+    # DIAG_labs, 8 agents: the closed form's best (a tour each, laps of 17 s) takes about 6 laps to board from
+    # the start. Judged after a fixed 5 laps it measured 9.3 s, lost to a plan that flies at 7.6 s, and the run
+    # flew that one; measured once two laps agree it is 4.5 s, as it flies
+    from colmas_app.graphs.maps import load_map
+    from colmas_app.graphs.space import graph_settings, graph_space
+
+    graph = load_map("DIAG_labs")
+    settings = graph_settings(graph)
+    learner = PlanLearner(settings.learning)
+    engine = Engine(graph_space(graph, 8, seed=0), learner, settings=settings, seed=0)
+    engine.run(settings.horizon_s)
+    steady = engine.ledger.summary(engine.time_s, steady_from_s=0.5 * settings.horizon_s).steady
+    assert steady is not None
+    trials = learner.trials
+    assert len(trials.candidates) >= 3 and trials.best == len(trials.candidates) - 1  # the closed form's best
+    assert len(learner.plan.groups) == 8
+    assert trials.measured[trials.best] == pytest.approx(steady.average_idleness_s, rel=0.02)
+    assert trials.end_s - trials.start_s < 0.25 * settings.horizon_s
