@@ -79,7 +79,9 @@ def run_headless(space: Space, policy: Any, *, strategy: str, settings: EngineSe
             cycles[u] = list(c.targets)
     plan = None
     if evaluate_plan and cycles:
-        from colmas_app.experiments.plans import evaluate_patterns
+        from colmas_app.experiments.plans import cycle_timing, evaluate_patterns
 
-        plan = evaluate_patterns(engine, cycles, cover=False)  # exactly the exported patterns: no target added
+        # exactly the exported patterns, with their timetables: no target added
+        timing = {u: t for u, c in cycles.items() if (t := cycle_timing(engine, u, c)) is not None}
+        plan = evaluate_patterns(engine, cycles, cover=False, timing=timing)
     return RunResult(engine, strategy, wall, engine.converged(), online, plan, cycles)

@@ -6,6 +6,12 @@ actions), so the solution it offers is the set of extracted cycles, flown as fix
 from the UAVs' start positions. :func:`evaluate_patterns` returns that run's idleness summary, its
 steady-state part in ``.steady``.
 
+A cycle is a route *and a timetable*: UAVs sharing one tour are worth their spacing, and flown from their
+starts without it they bunch up (the shipped 25 targets / 5 UAVs: 797 s average idleness against 166 s
+flown). So each pattern carries its :class:`CycleTiming`, read from the run (:func:`cycle_timing`: when the UAV
+last started the cycle, the period it flew it in, and when it reaches each stop), the one the solution file
+exports; the fixed plan keeps it, a UAV holding where it is until its stop's time comes.
+
 The *cyclic reference* (Chevaleyre 2004) is the figure learners are compared with: n UAVs at speed v
 evenly spread on one TSP tour of length L visit each target every L/(n·v), so the time-averaged
 idleness per target is L/(2·n·v) (:func:`cyclic_reference_s`).
@@ -13,8 +19,9 @@ idleness per target is L/(2·n·v) (:func:`cyclic_reference_s`).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -25,22 +32,85 @@ from colmas_app.evaluation.idleness import IdlenessSummary
 from colmas_app.policies.base import PatrolContext
 from colmas_app.policies.tsp import solve_tour, tour_length
 
-__all__ = ["FixedCyclePolicy", "cover_targets", "cyclic_reference_s", "evaluate_patterns"]
+__all__ = ["CycleTiming", "FixedCyclePolicy", "cover_targets", "cycle_timing", "cyclic_reference_s",
+           "evaluate_patterns"]
 
 PERIODS = 50
 """Default evaluation length in periods of the longest cycle (fixed plans settle within one period)."""
 
 
+LATE_FRACTION = 0.25
+"""A UAV on its cycle later than its stop's time by less than this fraction of its period leaves at once
+(else it holds for the next period's time)."""
+STEADY = 0.01
+"""A cycle has a timetable when its last two periods agree within this fraction."""
+ENTRY_LATE = 1e-9
+"""Entering its cycle a UAV takes a stop's time it can make (in periods, float noise allowed)."""
+
+
+@dataclass(frozen=True, slots=True)
+class CycleTiming:
+    """When a UAV flies its cycle: it started it (reached its first stop) at ``phase_s`` + k·``period_s`` for
+    every integer k, and reaches stop q ``offsets_s[q]`` after each start."""
+
+    phase_s: float
+    period_s: float
+    offsets_s: tuple[float, ...]
+
+    def due_s(self, position: int, earliest_s: float, late: float = LATE_FRACTION) -> float:
+        """The first time stop ``position`` is due at or after ``earliest_s`` less ``late`` periods (a UAV
+        that late leaves at once: it cannot catch up, but waiting a period would cost more)."""
+        base = self.phase_s + self.offsets_s[position]
+        k = math.ceil((earliest_s - base) / self.period_s - late)
+        return base + k * self.period_s
+
+
+def cycle_timing(engine: Engine, uav: str, targets: Sequence[str]) -> CycleTiming | None:
+    """The timing of ``uav``'s cycle ``targets`` as flown: the last time it reached the first stop, the
+    period since the start of the cycle before (at least 0.9 of the time its legs take to fly, so a pass
+    over the first stop inside a cycle on a graph is not taken for a start) and the stops' offsets along
+    the cycle's legs, stretched by that period (a paced team flies every leg at its pace). None unless
+    the visit log holds three starts and the last two periods agree within :data:`STEADY` (a reactive
+    learner's cycles vary: held to the timetable of one of them, ``colmas``'s patterns on 25 targets / 5 UAVs
+    flew at 241 s instead of 199 s untimed; flown at 200 s)."""
+    space = engine.space
+    if not targets or any(t not in space.target_ids for t in targets):
+        return None
+    speed = max(space.uavs[uav].speed_mps, 1e-9)
+    arcs, arc = [], 0.0
+    for a, b in zip(targets, (*targets[1:], targets[0]), strict=True):
+        arcs.append(arc)
+        if a != b:
+            arc += space.plan(uav, space.target_position(a), b, from_target=a).length_m / speed
+    starts = [v.time_s for v in engine.visits if v.uav == uav and v.target == targets[0]]
+    if arc <= 0:
+        return None
+    cycles: list[float] = []  # the starts of the last three cycles, latest first
+    for t in reversed(starts):
+        if not cycles or cycles[-1] - t >= 0.9 * arc:
+            cycles.append(t)
+        if len(cycles) == 3:
+            break
+    if len(cycles) < 3:
+        return None
+    period, before = cycles[0] - cycles[1], cycles[1] - cycles[2]
+    if abs(period - before) > STEADY * period:  # not flown to a timetable (a reactive learner's cycle)
+        return None
+    return CycleTiming(cycles[0], period, tuple(a * period / arc for a in arcs))
+
+
 class FixedCyclePolicy:
     """Each UAV flies its cycle forever: it joins at the cycle target nearest to where it is (among those
-    it may fly to), then follows the cycle order. A UAV without a usable cycle flies to the target
+    it may fly to), then follows the cycle order; with a :class:`CycleTiming` it holds where it is before
+    each leg until it arrives on its stop's time. A UAV without a usable cycle flies to the target
     unvisited for longest (nearest first on ties), as does a UAV whose next cycle target is not allowed
     from where it is; it re-joins its cycle at the next decision it can."""
 
     name = "fixed_cycles"
 
-    def __init__(self, cycles: Mapping[str, Sequence[str]]) -> None:
+    def __init__(self, cycles: Mapping[str, Sequence[str]], timing: Mapping[str, CycleTiming] | None = None) -> None:
         self.cycles = {u: list(c) for u, c in cycles.items()}
+        self.timing = dict(timing or {})
         self._place: dict[str, int | None] = {}
 
     def reset(self, ctx: PatrolContext, seed: np.random.SeedSequence) -> None:
@@ -55,16 +125,20 @@ class FixedCyclePolicy:
         if len(cycle) >= 2 and at is not None and place is not None and place < len(cycle) and cycle[place] == at:
             nxt = (place + 1) % len(cycle)
             if cycle[nxt] != at and ctx.allowed_next(uav, at)[ctx.index[cycle[nxt]]]:
-                self._place[uav] = nxt
-                return cycle[nxt]
+                return self._go(uav, at, cycle, nxt, ctx)
         allowed = ctx.allowed_next(uav, at)
         costs = ctx.costs_from(uav, at)
         if len(cycle) >= 2:
             entries = [p for p, t in enumerate(cycle) if allowed[ctx.index[t]]]
             if entries:
-                p = min(entries, key=lambda p: (costs[ctx.index[cycle[p]]], p))
-                self._place[uav] = p
-                return cycle[p]
+                timing = self._timing(uav, cycle)
+                if timing is None:
+                    p = min(entries, key=lambda p: (costs[ctx.index[cycle[p]]], p))
+                else:  # the entry whose time comes soonest once there, never late (it could not catch up)
+                    speed = max(ctx.speed_mps.get(uav, 1.0), 1e-9)
+                    p = min(entries, key=lambda p: (timing.due_s(p, ctx.time_s + costs[ctx.index[cycle[p]]] / speed,
+                                                                 ENTRY_LATE), p))
+                return self._go(uav, at, cycle, p, ctx, ENTRY_LATE)
         self._place[uav] = None
         ok = np.flatnonzero(allowed)
         if ok.size == 0:
@@ -72,10 +146,26 @@ class FixedCyclePolicy:
         best = ok[np.lexsort((costs[ok], ctx.last_visit_s[ok]))[0]]
         return ctx.target_ids[int(best)]
 
+    def _timing(self, uav: str, cycle: list[str]) -> CycleTiming | None:
+        """The UAV's timing, when its cycle is the one it was read for (no target of it gone)."""
+        timing = self.timing.get(uav)
+        return timing if timing is not None and len(timing.offsets_s) == len(cycle) else None
+
+    def _go(self, uav: str, at: str | None, cycle: list[str], p: int, ctx: PatrolContext,
+            late: float = LATE_FRACTION) -> str:
+        self._place[uav] = p
+        timing = self._timing(uav, cycle)
+        if timing is not None:
+            leg_s = float(ctx.costs_from(uav, at)[ctx.index[cycle[p]]]) / max(ctx.speed_mps.get(uav, 1.0), 1e-9)
+            hold = timing.due_s(p, ctx.time_s + leg_s, late) - (ctx.time_s + leg_s)
+            if hold > 0:
+                ctx.hold_s[uav] = hold
+        return cycle[p]
+
 
 def evaluate_patterns(source: Engine | Callable[[], Space], cycles: Mapping[str, Sequence[str]],
                       horizon_s: float | None = None, *, seed: int | None = None,
-                      cover: bool = True) -> IdlenessSummary:
+                      cover: bool = True, timing: Mapping[str, CycleTiming] | None = None) -> IdlenessSummary:
     """Idleness of the cycles flown as fixed plans from the UAVs' starts, steady state in ``.steady``.
 
     ``source`` is an engine (its space is reused as it is now, without its remaining timed events; the
@@ -83,6 +173,7 @@ def evaluate_patterns(source: Engine | Callable[[], Space], cycles: Mapping[str,
     scenario's horizon); the steady-state window skips the scenario's warm-up fraction. With ``cover``,
     targets no cycle visits (a 100-action window can miss a target a learner visits rarely) are first
     inserted where they lengthen a cycle least (:func:`cover_targets`); otherwise they stay unvisited.
+    ``timing`` gives cycles their timetables (:func:`cycle_timing`; dropped for a cycle ``cover`` changed).
     """
     if isinstance(source, Engine):
         space = source.space
@@ -94,9 +185,11 @@ def evaluate_patterns(source: Engine | Callable[[], Space], cycles: Mapping[str,
     if horizon_s is None:
         horizon_s = min(settings.horizon_s, PERIODS * max(_longest_period_s(space, cycles), 1.0))
     if cover:
-        cycles = cover_targets(cycles, space.cost_matrix(), space.target_ids, _banned(space))
+        covered = cover_targets(cycles, space.cost_matrix(), space.target_ids, _banned(space))
+        timing = {u: t for u, t in (timing or {}).items() if list(covered.get(u, ())) == list(cycles.get(u, ()))}
+        cycles = covered
     engine = Engine(space, settings=settings, seed=seed)
-    drive(engine, FixedCyclePolicy(cycles), horizon_s)
+    drive(engine, FixedCyclePolicy(cycles, timing), horizon_s)
     return engine.ledger.summary(engine.time_s, steady_from_s=settings.warmup_fraction * engine.time_s)
 
 

@@ -4,9 +4,10 @@ Every coordinate carries Z in metres above mean sea level: a pattern at its UAV'
 targets, UAV starts and zone outlines on the ground. Polygon exteriors run counter-clockwise (RFC 7946 §3.1.6).
 
 One closed LineString per UAV pattern along the path actually flown around the zones, with the UAV id,
-colour, ordered target ids, cycle length [m], period [s] and the visit schedule (target and time offset
-within the cycle, plus the phase: the simulated time at which the UAV last started the cycle), so
-anyone can recompute the steady-state idleness. Metrics come from the ledger and from the caller
+colour, ordered target ids, cycle length [m], period [s] as flown (holds included) and the visit schedule
+(target and time offset within the cycle, plus the phase: the simulated time at which the UAV last started
+the cycle; :func:`~colmas_app.experiments.plans.cycle_timing`), so anyone can recompute the steady-state
+idleness, and ``plan_metrics`` is that timetable flown. Metrics come from the ledger and from the caller
 (the extracted-plan evaluation); this module only lays them out.
 """
 
@@ -24,6 +25,7 @@ from colmas_app import __version__
 from colmas_app.engine.engine import Engine
 from colmas_app.engine.snapshot import pattern_view
 from colmas_app.evaluation.idleness import IdlenessSummary
+from colmas_app.experiments.plans import cycle_timing
 from colmas_app.scenario.geojson_io import write_json_atomic
 from colmas_app.terrain import Terrain
 from colmas_app.world.world import zone_geometry
@@ -68,12 +70,17 @@ def _pattern_features(engine: Engine, terrain: Terrain) -> list[dict[str, Any]]:
         if view is None:
             continue
         speed = space.uavs[uav].speed_mps
-        schedule, offset = [], 0.0
         targets = view.targets
-        for a, b in zip(targets, (*targets[1:], targets[0]), strict=True):
-            schedule.append({"target": a, "offset_s": _r(offset)})
-            if a != b:
-                offset += space.plan(uav, space.target_position(a), b).length_m / speed
+        timing = cycle_timing(engine, uav, targets)
+        if timing is not None:  # as flown: holds included (a paced team flies every leg at its pace)
+            offsets, period = list(timing.offsets_s), timing.period_s
+        else:
+            offsets, offset, period = [], 0.0, view.period_s
+            for a, b in zip(targets, (*targets[1:], targets[0]), strict=True):
+                offsets.append(offset)
+                if a != b:
+                    offset += space.plan(uav, space.target_position(a), b).length_m / speed
+        schedule = [{"target": t, "offset_s": _r(o)} for t, o in zip(targets, offsets, strict=True)]
         phase = next((v.time_s for v in reversed(engine.visits) if v.uav == uav and v.target == targets[0]), None)
         line = view.polyline
         if len(line) >= 2 and not np.allclose(line[0], line[-1]):
@@ -86,7 +93,7 @@ def _pattern_features(engine: Engine, terrain: Terrain) -> list[dict[str, Any]]:
             "properties": {"kind": "pattern", "uav": uav, "colour": space.uavs[uav].colour,
                            "altitude_m": _r(space.uavs[uav].altitude_m, 1),
                            "targets": list(targets), "cycle_length_m": _r(view.length_m),
-                           "period_s": _r(view.period_s), "schedule": schedule,
+                           "period_s": _r(period), "schedule": schedule,
                            "phase_s": _r(phase) if phase is not None else None, "stable": view.stable},
         })
     return feats

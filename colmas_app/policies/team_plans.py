@@ -43,6 +43,10 @@ _REFINED = 3
 """Group counts whose plans get the local search (the best after cutting and dealing)."""
 _ROUNDS = 3
 """Cut-and-deal rounds per group count."""
+_TIE = 1e-7
+"""Plans whose objective differs by less than this fraction are tied; the tie-break (the worst idleness, or
+the average under ``worst``) decides. exp2's two plans (a pair each, or one shared tour) differ by 3·10⁻⁶ s in
+181 s, float noise: the first came first and flew a worst idleness 1.11 × the other's."""
 
 
 @dataclass(frozen=True)
@@ -331,4 +335,14 @@ def candidate_plans(cost_m: np.ndarray, nodes: Sequence[int], uavs: Sequence[str
             pieces, teams = prob.improve(pieces, teams)
             pieces, teams = prob.improve(pieces, prob.deal(pieces, [group_length_m(cost, p) for p in pieces]))
         plans.append(prob.solve(_repair_banned(prob, pieces, teams), teams))
-    return sorted(plans, key=lambda p: plan_value(p, w, objective))
+    return _ranked(plans, w, objective)
+
+
+def _ranked(plans: list[TeamPlan], weights: np.ndarray, objective: str) -> list[TeamPlan]:
+    """``plans`` best first by the closed form; those tied with the best (within :data:`_TIE`) by the tie-break."""
+    values = [plan_value(p, weights, objective) for p in plans]
+    order = sorted(range(len(plans)), key=lambda k: values[k])
+    best = values[order[0]][0] if order else 0.0
+    tied = [k for k in order if values[k][0] <= best + _TIE * abs(best)]
+    tied.sort(key=lambda k: values[k][1])
+    return [plans[k] for k in tied] + [plans[k] for k in order if k not in tied]
