@@ -296,6 +296,7 @@ class ViewerApp:
     # ------------------------------------------------------------------ lifetime
     def stop(self) -> None:
         """Stop the stream, the simulation thread and the server (safe to call twice)."""
+        self.editor.close()
         self.pump.close()
         self.runner.close()
         self.server.stop()

@@ -12,12 +12,17 @@ click); shift+click on bare terrain moves the one selected feature there. The se
 feature also gets a drag handle. Delete removes every selected feature in one undoable step. The
 **inspect** and **measure** modes answer a click with the terrain under it
 (:mod:`colmas_app.viewer.measure`). Undo/redo are here too. Every edit goes through the session.
+
+A click on a pickable node reaches the server twice (a node report and a scene report, either may be
+late or missing): :class:`~colmas_app.viewer.clicks.ClickPairs` handles the first and skips its
+other report, and every callback of the editor runs on one
+:class:`~colmas_app.viewer.clicks.SerialQueue`, in the order the browsers sent them.
 """
 
 from __future__ import annotations
 
 import math
-import time
+from collections.abc import Callable
 from typing import Any, Literal, cast
 
 import numpy as np
@@ -36,6 +41,7 @@ from colmas_app.viewer.authoring import (
     move_feature,
     pick_feature,
 )
+from colmas_app.viewer.clicks import ClickPairs, ReportKind, SerialQueue, screen_tolerance
 from colmas_app.viewer.measure import MeasureTool, point_readout
 from colmas_app.viewer.messages import Notices, escape_md
 from colmas_app.viewer.picking import pick_ray
@@ -107,17 +113,29 @@ class Editor:
         """Local [m] corners of the polygon zone being drawn."""
         self._draft: viser.LineSegmentsHandle | None = None
 
-        self.mode.on_update(notices.guard(self._mode_changed))
-        self.undo_button.on_click(notices.guard(self._undo))
-        self.redo_button.on_click(notices.guard(self._redo))
-        self.delete_button.on_click(notices.guard(lambda _: self.delete_selected()))
-        self.deselect_button.on_click(notices.guard(lambda _: self.escape()))
-        self.finish_button.on_click(notices.guard(lambda _: self.finish_polygon()))
-        self._last_ray: tuple[Any, float] = (None, 0.0)
-        scene.on_node_click = notices.guard(self._on_click)
-        server.scene.on_click()(notices.guard(self._on_click))
-        server.scene.on_click(modifier="shift")(notices.guard(self._on_shift_click))
+        self.queue = SerialQueue("colmas-editor")
+        """The editor's callbacks, one at a time in the order the browsers sent them."""
+        self.pairs = ClickPairs()
+        """Which click reports are a node click's scene report (or the other way round)."""
+        serial = self.serial
+        self.mode.on_update(serial(self._mode_changed))
+        self.undo_button.on_click(serial(self._undo))
+        self.redo_button.on_click(serial(self._redo))
+        self.delete_button.on_click(serial(lambda _: self.delete_selected()))
+        self.deselect_button.on_click(serial(lambda _: self.escape()))
+        self.finish_button.on_click(serial(lambda _: self.finish_polygon()))
+        scene.on_node_click = serial(lambda e: self.click_report(e, "node"))
+        server.scene.on_click()(serial(lambda e: self.click_report(e, "scene")))
+        server.scene.on_click(modifier="shift")(serial(self._on_shift_click))
         self.refresh()
+
+    def serial(self, func: Callable[[Any], Any]) -> Any:
+        """``func`` as a viser callback run on the editor's queue, its errors shown as messages."""
+        return self.queue.wrap(self.notices.guard(func))
+
+    def close(self) -> None:
+        """Handle no more queued callbacks (the app is stopping)."""
+        self.queue.close()
 
     # ------------------------------------------------------------------ state shown
     def refresh(self) -> None:
@@ -171,7 +189,6 @@ class Editor:
         self._set_corners([])
         self.measure.clear()
         self.readout.content = ""
-        self._last_ray = (None, 0.0)  # a click after Esc is a new click, even at the same pixel within 1 s
         self.session.select(None)
         self.hint.content = _HINTS[self.mode.value]
 
@@ -217,13 +234,16 @@ class Editor:
         self.notices.show(f"Added polygon zone {fid} ({len(ring)} corners).")
 
     # ------------------------------------------------------------------ clicks
+    def click_report(self, event: Any, kind: ReportKind) -> None:
+        """A scene click or a click on a pickable node: the first report of a click is handled, its other one not."""
+        screen = (float(event.screen_pos[0]), float(event.screen_pos[1]))
+        origin = (float(event.ray_origin[0]), float(event.ray_origin[1]), float(event.ray_origin[2]))
+        if not self.pairs.is_second_report(kind, int(event.client_id), screen, origin,
+                                           screen_tolerance(event.client)):
+            self._on_click(event)
+
     def _on_click(self, event: Any) -> None:
-        """A scene click or a click on a pickable node (both may fire for one click: handled once)."""
-        key = (event.client_id, tuple(round(float(v), 6) for v in event.ray_direction))
-        now = time.monotonic()
-        if key == self._last_ray[0] and now - self._last_ray[1] < 1.0:
-            return
-        self._last_ray = (key, now)
+        """What a click (either report of it) does: a drawn feature under it first, else the terrain."""
         f = self.map.frame
         xy = f.pick(event.ray_origin, event.ray_direction)
         if self.mode.value in _TERRAIN_TOOLS:
@@ -388,7 +408,7 @@ class Editor:
                 "/drag_handle", scale=size, disable_rotations=True, active_axes=(True, True, False),
                 disable_sliders=True, depth_test=False, position=p,
                 translation_limits=((-1e7, 1e7), (-1e7, 1e7), (-1e7, 1e7)))
-            self._drag.on_update(self.notices.guard(self._dragged))
+            self._drag.on_update(self.serial(self._dragged))
         else:
             self._drag.position = p
 
