@@ -60,10 +60,13 @@ def test_measure_and_inspect_clicks_read_the_terrain(app, open_page) -> None:
         n = len(app.editor.measure.points)
         page.click_scene(_ground(app, dx, 1200.0 if n < 2 else -1200.0))
         try:
-            wait_for(lambda n=n: len(app.editor.measure.points) == n + 1, what=f"measure point {n + 1}")
-        except pytest.fail.Exception:  # say what the server saw: a missed click, a doubled one, or none
+            wait_for(lambda n=n: len(app.editor.measure.points) > n, what=f"measure point {n + 1}")
+        except pytest.fail.Exception:  # say what the server saw: a missed click or one that missed the map
             pytest.fail(f"measure point {n + 1} did not arrive: points {app.editor.measure.points}, "
                         f"hint {app.editor.hint.content!r}")
+        app.editor.queue.drain()  # a click's second report (on the zone) is handled by now, or skipped
+        assert len(app.editor.measure.points) == n + 1, f"click {n + 1} added more than one point: " \
+            f"{app.editor.measure.points}"
     segs = geodesic_segments_m(app.editor.measure.lonlats)
     assert segs[0] == pytest.approx(2000.0, rel=0.03) and segs[1] == pytest.approx(2400.0, rel=0.03)
     content = app.editor.readout.content

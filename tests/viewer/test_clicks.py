@@ -1,0 +1,205 @@
+"""One click handled once and in order: the pairing of viser's node and scene reports, and the editor's queue.
+
+The socket tests send what Debian's Chromium was seen sending for one click on the danger zone
+(``colmas_app/viewer/clicks.py``): a ``SceneNodeClickMessage`` and a ``ScenePointerMessage`` with the
+same screen position and camera origin but ray directions a pixel apart, in either order. They go
+through viser's real dispatch over a bare WebSocket, so they are deterministic where a browser is not.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Iterator
+from typing import Any
+
+import numpy as np
+import pytest
+
+from colmas_app.viewer.app import ViewerApp
+from colmas_app.viewer.clicks import PAIR_WINDOW_S, ClickPairs, SerialQueue, screen_tolerance
+from tests.viewer.conftest import wait_for
+from tests.viewer.raw_client import open_socket, register, send
+
+TOL = (0.005, 0.005)
+EYE = (0.0, 0.0, 1000.0)
+
+
+class Clock:
+    def __init__(self) -> None:
+        self.now_s = 100.0
+
+    def __call__(self) -> float:
+        return self.now_s
+
+
+def test_the_other_report_of_one_click_is_skipped_in_either_order() -> None:
+    pairs = ClickPairs(clock=Clock())
+    assert not pairs.is_second_report("node", 1, (0.5, 0.5), EYE, TOL)
+    assert pairs.is_second_report("scene", 1, (0.5, 0.5), EYE, TOL)
+    assert not pairs.is_second_report("scene", 1, (0.2, 0.3), EYE, TOL)
+    assert pairs.is_second_report("node", 1, (0.202, 0.301), EYE, TOL)  # pointerdown vs pointerup pixel
+
+
+def test_a_second_click_on_the_same_spot_is_a_new_click_however_soon() -> None:
+    pairs = ClickPairs(clock=Clock())
+    for _ in range(3):  # scene reports only (bare terrain): every one a click
+        assert not pairs.is_second_report("scene", 1, (0.5, 0.5), EYE, TOL)
+    pairs.forget()
+    # twice on a zone: node, scene, node, scene -- two clicks, each handled once
+    seen = [pairs.is_second_report(k, 1, (0.5, 0.5), EYE, TOL) for k in ("node", "scene", "node", "scene")]
+    assert seen == [False, True, False, True]
+    # twice on a zone, the first scene report late (the page's throttle timer starved): still two
+    pairs.forget()
+    seen = [pairs.is_second_report(k, 1, (0.5, 0.5), EYE, TOL) for k in ("node", "node", "scene", "scene")]
+    assert seen == [False, False, True, True]
+
+
+def test_reports_pair_only_within_one_client_camera_pixel_and_window() -> None:
+    clock = Clock()
+    pairs = ClickPairs(clock=clock)
+    assert not pairs.is_second_report("node", 1, (0.5, 0.5), EYE, TOL)
+    assert not pairs.is_second_report("scene", 2, (0.5, 0.5), EYE, TOL)  # another tab's click
+    assert not pairs.is_second_report("scene", 1, (0.5, 0.5), (0.0, 5.0, 1000.0), TOL)  # the camera moved
+    assert not pairs.is_second_report("scene", 1, (0.51, 0.5), EYE, TOL)  # 12 px away
+    clock.now_s += PAIR_WINDOW_S + 0.1
+    assert not pairs.is_second_report("scene", 1, (0.5, 0.5), EYE, TOL)  # the node report is too old
+    assert screen_tolerance(type("C", (), {"camera": type("K", (), {"image_width": 700, "image_height": 350})})) \
+        == (3.5 / 700, 3.5 / 350)
+
+
+def test_the_queue_runs_callbacks_one_at_a_time_in_arrival_order() -> None:
+    import asyncio
+
+    queue = SerialQueue("test-queue")
+    done: list[int] = []
+    running = [0, 0]  # now, most at once
+    lock = threading.Lock()
+
+    def work(i: int) -> None:
+        with lock:
+            running[0] += 1
+            running[1] = max(running)
+        time.sleep(0.002 * (i % 3))
+        done.append(i)
+        with lock:
+            running[0] -= 1
+
+    callback = queue.wrap(work)
+
+    async def arrive() -> None:
+        for i in range(40):
+            await callback(i)
+
+    asyncio.run(arrive())
+    queue.drain()
+    queue.close()
+    assert done == list(range(40)) and running[1] == 1
+
+
+# ---------------------------------------------------------------------------------------- over a socket
+@pytest.fixture
+def sockets(app: ViewerApp) -> Iterator[list[tuple[Any, int]]]:
+    """Two bare clients of the editor (a viser client id each)."""
+    opened = []
+    for _ in range(2):
+        ws = open_socket(app)
+        opened.append((ws, register(ws, app)))
+    yield opened
+    for ws, _ in opened:
+        ws.close()
+
+
+def _ray(app: ViewerApp, dx: float, dy: float, *, skew: float = 0.0) -> list[float]:
+    """A unit ray from EYE to the ground dx, dy metres from the map centre (``skew``: turned a little)."""
+    f = app.scene.frame
+    d = f.ground(f.centre_x_m + dx, f.centre_y_m + dy) - np.asarray(EYE)
+    d = d / np.linalg.norm(d) + np.array([skew, -skew, 0.0])
+    return [float(v) for v in d / np.linalg.norm(d)]
+
+
+def _scene_click(ws: Any, ray: list[float], screen: tuple[float, float]) -> None:
+    send(ws, "ScenePointerMessage", event_type="click", ray_origin=EYE, ray_direction=ray,
+         screen_pos=[list(screen)], modifier=None)
+
+
+def _node_click(ws: Any, name: str, ray: list[float], screen: tuple[float, float]) -> None:
+    send(ws, "SceneNodeClickMessage", name=name, instance_index=None, ray_origin=EYE, ray_direction=ray,
+         screen_pos=list(screen), modifier=None, owner="")
+
+
+def _settle(app: ViewerApp, ws: Any, client_id: int) -> None:
+    """Wait until the editor has handled every message ``ws`` sent so far.
+
+    viser dispatches one socket's messages in order and the editor's callbacks only queue their work,
+    so once a camera report sent last has arrived, everything before it is on the queue: drain it.
+    """
+    z = 1000.0 + 1e-3 * time.monotonic() % 1.0
+    send(ws, "ViewerCameraMessage", wxyz=(1.0, 0.0, 0.0, 0.0), position=(0.0, 0.0, z), fov=1.0, near=0.1,
+         far=1e5, image_height=600, image_width=800, look_at=(0.0, 0.0, 0.0), up_direction=(0.0, 0.0, 1.0))
+    client = app.server.get_clients()[client_id]
+    wait_for(lambda: float(client.camera.position[2]) == pytest.approx(z, abs=1e-9), what="the last message")
+    app.editor.queue.drain()
+
+
+def test_a_click_on_a_zone_in_measure_mode_adds_one_point_whichever_report_comes_first(app, sockets) -> None:
+    app.editor.mode.value = "measure"
+    ws, cid = sockets[0]
+    # the browser's order (node first), then the scene report first; rays a pixel apart as measured
+    _node_click(ws, "/layers/zones/dz-1", _ray(app, 0.0, -2000.0, skew=0.0009), (0.5, 0.5))
+    _scene_click(ws, _ray(app, 0.0, -2000.0), (0.5, 0.5))
+    _scene_click(ws, _ray(app, 100.0, -2000.0), (0.55, 0.5))
+    _node_click(ws, "/layers/zones/dz-1", _ray(app, 100.0, -2000.0, skew=0.0009), (0.55, 0.5))
+    _settle(app, ws, cid)
+    points = app.editor.measure.points
+    assert len(points) == 2, points  # two clicks on the zone: two points, not four
+    assert points[1][0] - points[0][0] == pytest.approx(100.0, abs=30.0)
+
+
+def test_two_clicks_on_the_same_spot_both_add_a_point(app, sockets) -> None:
+    app.editor.mode.value = "measure"
+    ws, cid = sockets[0]
+    ray = _ray(app, -1000.0, 1200.0)
+    _scene_click(ws, ray, (0.4, 0.4))
+    _scene_click(ws, ray, (0.4, 0.4))  # the same pixel at once: the user clicked twice
+    _settle(app, ws, cid)
+    points = app.editor.measure.points
+    assert len(points) == 2 and points[0] == points[1], points
+
+
+def test_clicks_are_handled_in_the_order_they_were_sent(app, sockets) -> None:
+    app.editor.mode.value = "measure"
+    ws, cid = sockets[0]
+    xs = [-1500.0 + 150.0 * i for i in range(12)]
+    for i, dx in enumerate(xs):
+        _scene_click(ws, _ray(app, dx, 1000.0), (0.1 + 0.05 * i, 0.3))
+    _settle(app, ws, cid)
+    got = [p[0] - app.scene.frame.centre_x_m for p in app.editor.measure.points]
+    assert got == pytest.approx(xs, abs=1.0)
+
+
+def test_one_tabs_node_report_does_not_swallow_another_tabs_click(app, sockets) -> None:
+    app.editor.mode.value = "draw danger polygon"
+    (a, ca), (b, cb) = sockets
+    _node_click(a, "/layers/zones/dz-1", _ray(app, 0.0, -2000.0, skew=0.0009), (0.5, 0.5))
+    _settle(app, a, ca)
+    _scene_click(b, _ray(app, 0.0, -2000.0), (0.5, 0.5))  # the same pixel in another tab: its own click
+    _settle(app, b, cb)
+    _scene_click(a, _ray(app, 0.0, -2000.0), (0.5, 0.5))  # tab a's own scene report: skipped
+    _settle(app, a, ca)
+    assert len(app.editor.corners) == 2, app.editor.corners
+
+
+def test_a_click_on_a_target_in_no_flight_target_mode_adds_the_constraint_once(app, sockets) -> None:
+    app.editor.mode.value = "no-flight target"
+    app.editor.uav.value = "u-1"
+    ws, cid = sockets[0]
+    p = app.scene.anchor_point("t-3", above_m=app.scene.frame.marker_m)
+    d = (p - np.asarray(EYE)) / np.linalg.norm(p - np.asarray(EYE))
+    skewed = d + np.array([2e-4, -2e-4, 0.0])  # still on the marker
+    _node_click(ws, "/layers/targets/markers", [float(v) for v in skewed / np.linalg.norm(skewed)], (0.7, 0.2))
+    _scene_click(ws, [float(v) for v in d], (0.7, 0.2))
+    _settle(app, ws, cid)
+    added = [c for c in app.session.scenario.constraints if c.kind == "no_flight_target" and c.uav == "u-1"]
+    assert len(added) == 1 and app.notices.last.startswith("Added no-flight target")
+    assert app.editor.hint.content != "That constraint exists already."  # the click was not tried twice
