@@ -86,10 +86,6 @@ class ClickPairs:
         self._unpaired.append(_Report(kind, client_id, screen_xy, origin, now))
         return False
 
-    def forget(self) -> None:
-        """Drop every unpaired report (the editor's state they would act on is gone)."""
-        self._unpaired = []
-
 
 def _same_origin(a: tuple[float, float, float], b: tuple[float, float, float]) -> bool:
     scale = max(1.0, *(abs(v) for v in a))

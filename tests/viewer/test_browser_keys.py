@@ -38,9 +38,18 @@ def test_keyboard_delete_undo_redo_and_escape(app, open_page) -> None:
     wait_for(lambda: app.session.selected == "t-2", what="t-2 selected again")
     box = page.page.locator("xpath=//*[normalize-space(text())='Name']/following::input[1]")  # viser's label has no for=
     box.click()
+    box.press("End")
     box.press("Delete")
-    page.page.wait_for_timeout(300)
-    assert app.session.scenario.get("t-2") is not None
+    page.page.keyboard.type("Z")  # into the focused box (gone if the feature was deleted)
+    # The page sends in order: once the server has the typed letter, a Delete taken as the shortcut would
+    # have reached the editor's queue before it (drained here), so the check below waits on no clock.
+    def typed_or_deleted() -> bool:
+        name = app.properties.widgets.get("name")
+        return app.session.scenario.get("t-2") is None or (name is not None and str(name.value).endswith("Z"))
+
+    wait_for(typed_or_deleted, what="the letter typed after Delete")
+    app.editor.queue.drain()
+    assert app.session.scenario.get("t-2") is not None, "Delete in the Name box deleted the feature"
 
 
 def test_a_geotiff_given_to_load_scenario_is_named_for_what_it_is(app, open_page, tmp_path: Path) -> None:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import time
 from dataclasses import replace
 
 import pytest
@@ -22,12 +23,22 @@ def test_start_is_refused_without_a_uav(scenario, make_app, open_page) -> None:
     wait_for(lambda: "no UAV" in app.notices.last, what="the refusal")
     assert "add UAV" in app.notices.last
     page.page.get_by_text("Nothing to simulate").first.wait_for(timeout=20_000)
+    shown_at = time.monotonic()
     assert app.runner.status == "idle" and app.runner.snapshot().time_s == 0.0
     # A second refusal replaces the toast instead of piling another one up.
+    cid = page.client.client_id
+    first = app.notices._toasts.get(cid)
     page.page.get_by_role("button", name="Start").click()
-    page.page.wait_for_timeout(1500)
+    wait_for(lambda: (t := app.notices._toasts.get(cid)) is not None and t is not first,
+             what="the second refusal's toast")
+    # this tab's messages reach it in order: once this one shows, the old toast's removal has arrived
+    page.client.add_notification("sync", "all sent before this", auto_close_seconds=30.0)
+    page.page.get_by_text("all sent before this").first.wait_for(timeout=20_000)
     toasts = page.page.locator(".mantine-Notification-root", has_text="Nothing to simulate")
-    assert toasts.count() == 1
+    # the old toast leaves at once (its exit transition); a piled-up one would stay until it closes by
+    # itself 8 s after it showed, so the wait ends before then
+    wait_for(lambda: toasts.count() == 1, timeout_s=max(2.0, 7.0 - (time.monotonic() - shown_at)),
+             what="one refusal toast (the old one removed, not left to close by itself)")
 
 
 def test_the_run_stops_at_its_horizon(scenario, make_app, open_page) -> None:

@@ -122,7 +122,10 @@ def test_plot_hover_shows_time_and_idleness_and_the_profile_shows_clearance(app,
              and len(app.run_panel.plot.data[0]) > 20, timeout_s=60, what="u-1's pattern and a plot")
     app.runner.pause()
     wait_for(lambda: app.runner.status == "paused", what="the pause")
-    page.page.wait_for_timeout(800)
+    chart = """() => { const c = Object.values(window.__viserTestpoints.uplots).map(p => p.chart)
+        .find(u => u.root.textContent.includes("Average idleness")); return c ? c.data[0].length : -1; }"""
+    wait_for(lambda: page.page.evaluate(chart) == len(app.run_panel.plot.data[0]) > 20,
+             what="the page's plot holding the server's last points")
     plot = page.page.locator(".uplot", has_text="Average idleness").first
     box = plot.locator(".u-over").bounding_box()
     page.page.mouse.move(box["x"] + 0.6 * box["width"], box["y"] + 0.5 * box["height"])

@@ -45,12 +45,12 @@ def test_a_second_click_on_the_same_spot_is_a_new_click_however_soon() -> None:
     pairs = ClickPairs(clock=Clock())
     for _ in range(3):  # scene reports only (bare terrain): every one a click
         assert not pairs.is_second_report("scene", 1, (0.5, 0.5), EYE, TOL)
-    pairs.forget()
+    pairs = ClickPairs(clock=Clock())
     # twice on a zone: node, scene, node, scene -- two clicks, each handled once
     seen = [pairs.is_second_report(k, 1, (0.5, 0.5), EYE, TOL) for k in ("node", "scene", "node", "scene")]
     assert seen == [False, True, False, True]
     # twice on a zone, the first scene report late (the page's throttle timer starved): still two
-    pairs.forget()
+    pairs = ClickPairs(clock=Clock())
     seen = [pairs.is_second_report(k, 1, (0.5, 0.5), EYE, TOL) for k in ("node", "node", "scene", "scene")]
     assert seen == [False, False, True, True]
 
