@@ -116,7 +116,8 @@ class ViewerApp:
         with tabs.add_tab("Preferences", viser.Icon.ADJUSTMENTS):
             self.preferences = PreferencesPanel(self.server, self.session, self.scene, self.notices,
                                                 before_drawing=lambda: setattr(self.editor.mode, "value", "select"),
-                                                tolerance_m=self.editor._tolerance_m, run_patterns=self._run_patterns)
+                                                tolerance_m=self.editor._tolerance_m, run_patterns=self._run_patterns,
+                                                on_click=self.editor.click_listeners.append)
         # every upload button has a limit: the guard refuses uploads to buttons it does not know
         self.uploads.limit(self.scenario_panel.import_file, MAX_IMPORT_BYTES, "points file")
         self.uploads.limit(self.preferences.upload, MAX_SCENARIO_UPLOAD_BYTES, "expert solution")

@@ -117,6 +117,8 @@ class Editor:
         """The editor's callbacks, one at a time in the order the browsers sent them."""
         self.pairs = ClickPairs()
         """Which click reports are a node click's scene report (or the other way round)."""
+        self.click_listeners: list[Callable[[Any], None]] = []
+        """Also told of every click (its first report) after the editor, on the editor's queue."""
         serial = self.serial
         self.mode.on_update(serial(self._mode_changed))
         self.undo_button.on_click(serial(self._undo))
@@ -238,9 +240,11 @@ class Editor:
         """A scene click or a click on a pickable node: the first report of a click is handled, its other one not."""
         screen = (float(event.screen_pos[0]), float(event.screen_pos[1]))
         origin = (float(event.ray_origin[0]), float(event.ray_origin[1]), float(event.ray_origin[2]))
-        if not self.pairs.is_second_report(kind, int(event.client_id), screen, origin,
-                                           screen_tolerance(event.client)):
-            self._on_click(event)
+        if self.pairs.is_second_report(kind, int(event.client_id), screen, origin, screen_tolerance(event.client)):
+            return
+        self._on_click(event)
+        for listener in self.click_listeners:
+            listener(event)
 
     def _on_click(self, event: Any) -> None:
         """What a click (either report of it) does: a drawn feature under it first, else the terrain."""

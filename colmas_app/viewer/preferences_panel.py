@@ -22,6 +22,7 @@ import json
 import threading
 from collections.abc import Callable
 from dataclasses import replace
+from typing import Any
 
 import numpy as np
 import viser
@@ -57,7 +58,9 @@ class PreferencesPanel:
     def __init__(self, server: viser.ViserServer, session: EditSession, scene: MapScene, notices: Notices,
                  *, before_drawing: Callable[[], None] = lambda: None,
                  tolerance_m: Callable[[viser.SceneClickEvent, tuple[float, float]], float] | None = None,
-                 run_patterns: Patterns = lambda: None) -> None:
+                 run_patterns: Patterns = lambda: None,
+                 on_click: Callable[[Callable[[Any], None]], None]) -> None:
+        """``on_click`` subscribes a handler to map clicks (the editor's: each click once, in order)."""
         self.server = server
         self.session = session
         self.map = scene
@@ -112,7 +115,7 @@ class PreferencesPanel:
         self.plan_button.on_click(notices.guard(lambda _: self.plan()))
         self.rerun_button.on_click(notices.guard(lambda _: self.rerun()))
         self.save_button.on_click(notices.guard(lambda _: self.save()))
-        server.scene.on_click()(notices.guard(self._on_click))
+        on_click(notices.guard(self._on_click))
         session.on_change(lambda _change: self.refresh())
         session.on_select(self.editing.select)
         self.refresh()
@@ -145,7 +148,8 @@ class PreferencesPanel:
         self.status.content = f"Drawing **{uav}**: click its targets in order, then **Close cycle**."
         self._show_drawn()
 
-    def _on_click(self, event: viser.SceneClickEvent) -> None:
+    def _on_click(self, event: Any) -> None:
+        """A click on the map (a scene or node click event: both carry the ray)."""
         if self.drawing is None:
             return
         xy = self.map.frame.pick(event.ray_origin, event.ray_direction)

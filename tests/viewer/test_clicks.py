@@ -69,8 +69,6 @@ def test_reports_pair_only_within_one_client_camera_pixel_and_window() -> None:
 
 
 def test_the_queue_runs_callbacks_one_at_a_time_in_arrival_order() -> None:
-    import asyncio
-
     queue = SerialQueue("test-queue")
     done: list[int] = []
     running = [0, 0]  # now, most at once
@@ -86,12 +84,10 @@ def test_the_queue_runs_callbacks_one_at_a_time_in_arrival_order() -> None:
             running[0] -= 1
 
     callback = queue.wrap(work)
-
-    async def arrive() -> None:
-        for i in range(40):
-            await callback(i)
-
-    asyncio.run(arrive())
+    for i in range(40):  # as viser's event loop awaits them, one message after the other
+        coro = callback(i)
+        with pytest.raises(StopIteration):
+            coro.send(None)  # it finishes without suspending: nothing else runs on the loop meanwhile
     queue.drain()
     queue.close()
     assert done == list(range(40)) and running[1] == 1
@@ -118,13 +114,13 @@ def _ray(app: ViewerApp, dx: float, dy: float, *, skew: float = 0.0) -> list[flo
     return [float(v) for v in d / np.linalg.norm(d)]
 
 
-def _scene_click(ws: Any, ray: list[float], screen: tuple[float, float]) -> None:
-    send(ws, "ScenePointerMessage", event_type="click", ray_origin=EYE, ray_direction=ray,
+def _scene_click(ws: Any, ray: list[float], screen: tuple[float, float], eye: Any = EYE) -> None:
+    send(ws, "ScenePointerMessage", event_type="click", ray_origin=tuple(eye), ray_direction=ray,
          screen_pos=[list(screen)], modifier=None)
 
 
-def _node_click(ws: Any, name: str, ray: list[float], screen: tuple[float, float]) -> None:
-    send(ws, "SceneNodeClickMessage", name=name, instance_index=None, ray_origin=EYE, ray_direction=ray,
+def _node_click(ws: Any, name: str, ray: list[float], screen: tuple[float, float], eye: Any = EYE) -> None:
+    send(ws, "SceneNodeClickMessage", name=name, instance_index=None, ray_origin=tuple(eye), ray_direction=ray,
          screen_pos=list(screen), modifier=None, owner="")
 
 
@@ -203,3 +199,21 @@ def test_a_click_on_a_target_in_no_flight_target_mode_adds_the_constraint_once(a
     added = [c for c in app.session.scenario.constraints if c.kind == "no_flight_target" and c.uav == "u-1"]
     assert len(added) == 1 and app.notices.last.startswith("Added no-flight target")
     assert app.editor.hint.content != "That constraint exists already."  # the click was not tried twice
+
+
+def _above(app: ViewerApp, fid: str) -> list[float]:
+    """A camera origin 3 km straight above the feature's marker (a ray from it is (0, 0, -1))."""
+    p = app.scene.anchor_point(fid, above_m=0.0)
+    return [float(p[0]), float(p[1]), float(p[2]) + 3000.0]
+
+
+def test_a_patrol_drawn_in_quick_clicks_keeps_a_target_whose_scene_report_never_came(app, sockets) -> None:
+    app.preferences.start_drawing("u-1")
+    ws, cid = sockets[0]
+    down = [0.0, 0.0, -1.0]
+    # t-1's scene report was replaced in the page's throttle by t-2's: only its node report arrives
+    _node_click(ws, "/layers/targets/markers", down, (0.5, 0.5), eye=_above(app, "t-1"))
+    _node_click(ws, "/layers/targets/markers", down, (0.5, 0.5), eye=_above(app, "t-2"))
+    _scene_click(ws, down, (0.5, 0.5), eye=_above(app, "t-2"))
+    _settle(app, ws, cid)
+    assert app.preferences.drawn["u-1"] == ["t-1", "t-2"], app.preferences.status.content
