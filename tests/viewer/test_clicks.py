@@ -201,6 +201,10 @@ def test_a_click_on_a_target_in_no_flight_target_mode_adds_the_constraint_once(a
     assert app.editor.hint.content != "That constraint exists already."  # the click was not tried twice
 
 
+NODE_DOWN = [float(v) for v in np.array([3e-4, -3e-4, -1.0]) / np.linalg.norm([3e-4, -3e-4, -1.0])]
+"""Straight down as a node report has it: a pixel off the scene report's ray."""
+
+
 def _above(app: ViewerApp, fid: str) -> list[float]:
     """A camera origin 3 km straight above the feature's marker (a ray from it is (0, 0, -1))."""
     p = app.scene.anchor_point(fid, above_m=0.0)
@@ -210,10 +214,24 @@ def _above(app: ViewerApp, fid: str) -> list[float]:
 def test_a_patrol_drawn_in_quick_clicks_keeps_a_target_whose_scene_report_never_came(app, sockets) -> None:
     app.preferences.start_drawing("u-1")
     ws, cid = sockets[0]
-    down = [0.0, 0.0, -1.0]
+    down, node = [0.0, 0.0, -1.0], NODE_DOWN
     # t-1's scene report was replaced in the page's throttle by t-2's: only its node report arrives
-    _node_click(ws, "/layers/targets/markers", down, (0.5, 0.5), eye=_above(app, "t-1"))
-    _node_click(ws, "/layers/targets/markers", down, (0.5, 0.5), eye=_above(app, "t-2"))
+    _node_click(ws, "/layers/targets/markers", node, (0.5, 0.5), eye=_above(app, "t-1"))
+    _node_click(ws, "/layers/targets/markers", node, (0.5, 0.5), eye=_above(app, "t-2"))
     _scene_click(ws, down, (0.5, 0.5), eye=_above(app, "t-2"))
     _settle(app, ws, cid)
     assert app.preferences.drawn["u-1"] == ["t-1", "t-2"], app.preferences.status.content
+
+
+def test_a_path_constraint_from_two_target_clicks_leaves_nothing_half_drawn(app, sockets) -> None:
+    app.editor.mode.value = "no-flight path"
+    app.editor.uav.value = "u-1"
+    ws, cid = sockets[0]
+    down, node = [0.0, 0.0, -1.0], NODE_DOWN
+    for fid in ("t-3", "t-4"):  # each click: the node report, then the scene report
+        _node_click(ws, "/layers/targets/markers", node, (0.5, 0.5), eye=_above(app, fid))
+        _scene_click(ws, down, (0.5, 0.5), eye=_above(app, fid))
+    _settle(app, ws, cid)
+    made = [c for c in app.session.scenario.constraints if c.kind == "no_flight_path" and c.uav == "u-1"]
+    assert [(c.from_target, c.to_target) for c in made] == [("t-3", "t-4")]
+    assert app.editor.pending is None, app.editor.hint.content  # not a new path begun at t-4
