@@ -20,19 +20,22 @@ camera origin, screen positions within viser's 3 px motion threshold, at most :d
 apart, and at most one report of each kind per click. A second report of the same kind is always a
 new click, however soon and wherever it comes. :class:`SerialQueue` makes callbacks coroutines, which
 viser awaits on its event loop in arrival order; each only hands the work to one worker thread, so the
-editor's callbacks run one at a time in the order the user acted, and no slow one holds up the
-messages of another tab.
+editor's callbacks run one at a time in the order the user acted, and no slow one holds up viser's
+messages. The tabs take turns on the worker, so one tab sending a flood of clicks does not hold up
+another's.
 """
 
 from __future__ import annotations
 
+import threading
 import time
+import traceback
+from collections import deque
 from collections.abc import Callable, Coroutine
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from typing import Any, Literal
 
-__all__ = ["PAIR_WINDOW_S", "ClickPairs", "ReportKind", "SerialQueue", "screen_tolerance"]
+__all__ = ["MAX_WAITING", "PAIR_WINDOW_S", "ClickPairs", "ReportKind", "SerialQueue", "screen_tolerance"]
 
 ReportKind = Literal["scene", "node"]
 PAIR_WINDOW_S = 5.0
@@ -42,6 +45,8 @@ MOTION_PX = 3.0
 ORIGIN_TOLERANCE = 1e-6
 """Relative difference of camera origins still taken as one camera pose (both reports copy the same camera)."""
 _MAX_UNPAIRED = 64
+MAX_WAITING = 200
+"""Callbacks one tab may have waiting on the editor's queue (a person clicks a few a second)."""
 
 
 @dataclass(frozen=True)
@@ -62,7 +67,7 @@ def screen_tolerance(client: Any) -> tuple[float, float]:
 
 
 class ClickPairs:
-    """Which click reports are the second report of a click already handled."""
+    """Which click reports are the second report of a click already handled (not locked: the editor's queue uses it)."""
 
     def __init__(self, *, window_s: float = PAIR_WINDOW_S, clock: Callable[[], float] = time.monotonic) -> None:
         self.window_s = window_s
@@ -93,23 +98,78 @@ def _same_origin(a: tuple[float, float, float], b: tuple[float, float, float]) -
 
 
 class SerialQueue:
-    """Callbacks run one at a time on one worker thread, in the order viser received their messages."""
+    """Callbacks run one at a time on one worker thread: each tab's in the order it sent them, the tabs
+    taking turns (a tab flooding the editor with clicks holds another tab's next callback up by one
+    callback, not by the whole flood), and at most :data:`MAX_WAITING` of one tab's waiting (more are
+    dropped and counted in :attr:`dropped`)."""
 
     def __init__(self, name: str) -> None:
-        self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix=name)
+        self._cv = threading.Condition()
+        self._waiting: dict[Any, deque[tuple[Callable[[Any], Any], Any]]] = {}
+        """Tab (client id) -> its callbacks waiting; dict order is the turn order."""
+        self._busy = False
+        self._closed = False
+        self.dropped = 0
+        """Callbacks refused because their tab had MAX_WAITING waiting already."""
+        self._thread = threading.Thread(target=self._work, name=name, daemon=True)
+        self._thread.start()
 
     def wrap(self, func: Callable[[Any], Any]) -> Callable[[Any], Coroutine[Any, Any, None]]:
-        """A coroutine callback for viser that queues ``func(event)`` (which must catch its own errors)."""
+        """A coroutine callback for viser that queues ``func(event)`` (which should catch its own errors)."""
 
         async def queue(event: Any) -> None:
-            self._pool.submit(func, event)
+            self.put(func, event)
 
         return queue
 
+    def put(self, func: Callable[[Any], Any], event: Any) -> None:
+        """Queue ``func(event)`` behind the earlier callbacks of the event's tab."""
+        tab = getattr(event, "client_id", None)
+        with self._cv:
+            if self._closed:
+                return
+            waiting = self._waiting.setdefault(tab, deque())
+            if len(waiting) >= MAX_WAITING:
+                self.dropped += 1
+                return
+            waiting.append((func, event))
+            self._cv.notify_all()
+
+    def _work(self) -> None:
+        while True:
+            with self._cv:
+                while not self._waiting and not self._closed:
+                    self._cv.wait()
+                if self._closed:
+                    return
+                tab, waiting = next(iter(self._waiting.items()))
+                func, event = waiting.popleft()
+                del self._waiting[tab]
+                if waiting:
+                    self._waiting[tab] = waiting  # to the back of the turn order
+                self._busy = True
+            try:
+                func(event)
+            except Exception:  # the editor's callbacks show their errors; anything else must not end the worker
+                traceback.print_exc()
+            finally:
+                with self._cv:
+                    self._busy = False
+                    self._cv.notify_all()
+
     def drain(self, timeout_s: float = 10.0) -> None:
-        """Wait until everything queued so far has run (tests)."""
-        self._pool.submit(lambda: None).result(timeout=timeout_s)
+        """Wait until nothing is waiting or running (tests); TimeoutError after ``timeout_s``."""
+        deadline = time.monotonic() + timeout_s
+        with self._cv:
+            while self._waiting or self._busy:
+                left = deadline - time.monotonic()
+                if left <= 0:
+                    raise TimeoutError(f"the queue still had work after {timeout_s:.0f} s")
+                self._cv.wait(left)
 
     def close(self) -> None:
-        """Run nothing more that is queued; the worker ends after the callback it is in."""
-        self._pool.shutdown(wait=False, cancel_futures=True)
+        """Drop what is waiting; the worker ends after the callback it is in."""
+        with self._cv:
+            self._closed = True
+            self._waiting.clear()
+            self._cv.notify_all()

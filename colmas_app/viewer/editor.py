@@ -22,6 +22,7 @@ other report, and every callback of the editor runs on one
 from __future__ import annotations
 
 import math
+import threading
 from collections.abc import Callable
 from typing import Any, Literal, cast
 
@@ -113,6 +114,9 @@ class Editor:
         """Local [m] corners of the polygon zone being drawn."""
         self._draft: viser.LineSegmentsHandle | None = None
 
+        self._mode_seen: str = self.mode.value
+        """The mode whose draft (pending, corners, measure points) the editor holds."""
+        self._mode_lock = threading.Lock()
         self.queue = SerialQueue("colmas-editor")
         """The editor's callbacks, one at a time in the order the browsers sent them."""
         self.pairs = ClickPairs()
@@ -120,7 +124,7 @@ class Editor:
         self.click_listeners: list[Callable[[Any], None]] = []
         """Also told of every click (its first report) after the editor, on the editor's queue."""
         serial = self.serial
-        self.mode.on_update(serial(self._mode_changed))
+        self.mode.on_update(serial(lambda _: self.follow_mode()))
         self.undo_button.on_click(serial(self._undo))
         self.redo_button.on_click(serial(self._redo))
         self.delete_button.on_click(serial(lambda _: self.delete_selected()))
@@ -194,13 +198,24 @@ class Editor:
         self.session.select(None)
         self.hint.content = _HINTS[self.mode.value]
 
-    def _mode_changed(self, _: object) -> None:
-        self.pending = None
-        self._set_corners([])
-        self.measure.clear()
-        self.readout.content = ""
-        self.readout.visible = self.mode.value in _TERRAIN_TOOLS
-        self.hint.content = _HINTS[self.mode.value]
+    def follow_mode(self) -> None:
+        """A new mode drops what the last one had half-drawn (a path's first target, corners, measure points).
+
+        Called on a mode change and before every click, so a click in the new mode never lands in the
+        old mode's draft, and a late mode callback never wipes the new mode's first click, whichever of
+        the two runs first (a mode set by the server runs its callback later, on the queue).
+        """
+        with self._mode_lock:
+            mode = self.mode.value
+            if mode == self._mode_seen:
+                return
+            self._mode_seen = mode
+            self.pending = None
+            self._set_corners([])
+            self.measure.clear()
+            self.readout.content = ""
+            self.readout.visible = mode in _TERRAIN_TOOLS
+            self.hint.content = _HINTS[mode]
 
     # ------------------------------------------------------------------ polygon zones
     def _set_corners(self, corners: list[tuple[float, float]]) -> None:
@@ -221,6 +236,7 @@ class Editor:
 
     def finish_polygon(self) -> None:
         """Turn the corners clicked so far into a polygon zone of the mode's kind."""
+        self.follow_mode()
         kind = _POLYGON_KIND.get(self.mode.value)
         if kind is None or len(self.corners) < 3:
             self.hint.content = "Click at least three corners first."
@@ -248,6 +264,7 @@ class Editor:
 
     def _on_click(self, event: Any) -> None:
         """What a click (either report of it) does: a drawn feature under it first, else the terrain."""
+        self.follow_mode()
         f = self.map.frame
         xy = f.pick(event.ray_origin, event.ray_direction)
         if self.mode.value in _TERRAIN_TOOLS:
@@ -277,6 +294,7 @@ class Editor:
 
     def click_feature(self, fid: str) -> None:
         """A click on a drawn feature: the target of a constraint being drawn, else select it."""
+        self.follow_mode()
         mode = self.mode.value
         if mode in _CONSTRAINT_OF and isinstance(self.session.scenario.get(fid), Target):
             self._constraint_click(_CONSTRAINT_OF[mode], None, 0.0, target=fid)
@@ -316,6 +334,7 @@ class Editor:
 
     def click_at(self, xy: tuple[float, float], *, tolerance_m: float) -> None:
         """What a click at local ``xy`` [m] does in the current mode."""
+        self.follow_mode()
         mode = self.mode.value
         s = self.session.scenario
         at = self.map.frame.terrain.to_lonlat(xy[0], xy[1])

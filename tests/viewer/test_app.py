@@ -249,5 +249,5 @@ def test_drawing_a_polygon_zone(app: ViewerApp) -> None:
     ed.click_at(centre_xy(app, -3000, -4000), tolerance_m=100.0)
     ed.finish_polygon()
     assert len(app.session.scenario.zones) == n + 1
-    ed.mode.value = "select"
-    assert ed.corners == []
+    ed.mode.value = "select"  # its callback runs on the editor's queue
+    wait_for(lambda: ed.corners == [], what="the draft dropped by the mode change")

@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 from colmas_app.viewer.app import ViewerApp
-from colmas_app.viewer.clicks import PAIR_WINDOW_S, ClickPairs, SerialQueue, screen_tolerance
+from colmas_app.viewer.clicks import MAX_WAITING, PAIR_WINDOW_S, ClickPairs, SerialQueue, screen_tolerance
 from tests.viewer.conftest import wait_for
 from tests.viewer.raw_client import open_socket, register, send
 
@@ -91,6 +91,33 @@ def test_the_queue_runs_callbacks_one_at_a_time_in_arrival_order() -> None:
     queue.drain()
     queue.close()
     assert done == list(range(40)) and running[1] == 1
+
+
+def test_a_tab_flooding_the_queue_holds_another_tab_up_by_one_callback_and_is_bounded() -> None:
+    queue = SerialQueue("test-fair")
+    started, gate = threading.Event(), threading.Event()
+    ran: list[tuple[int, int]] = []
+
+    def work(event: Any) -> None:
+        started.set()
+        gate.wait(10.0)
+        ran.append((event.client_id, event.n))
+
+    def event(tab: int, n: int) -> Any:
+        return type("E", (), {"client_id": tab, "n": n})()
+
+    queue.put(work, event(1, 0))
+    assert started.wait(10.0)  # tab 1's first callback runs (held at the gate) ...
+    for n in range(1, MAX_WAITING + 50):  # ... and it floods
+        queue.put(work, event(1, n))
+    queue.put(work, event(2, 0))
+    queue.put(work, event(2, 1))
+    gate.set()
+    queue.drain()
+    queue.close()
+    assert queue.dropped == 49  # one ran at once, MAX_WAITING waited, the rest were refused
+    assert ran[:5] == [(1, 0), (1, 1), (2, 0), (1, 2), (2, 1)]  # the tabs take turns
+    assert [n for tab, n in ran if tab == 1] == list(range(MAX_WAITING + 1))  # each tab's in its order
 
 
 # ---------------------------------------------------------------------------------------- over a socket
@@ -235,3 +262,17 @@ def test_a_path_constraint_from_two_target_clicks_leaves_nothing_half_drawn(app,
     made = [c for c in app.session.scenario.constraints if c.kind == "no_flight_path" and c.uav == "u-1"]
     assert [(c.from_target, c.to_target) for c in made] == [("t-3", "t-4")]
     assert app.editor.pending is None, app.editor.hint.content  # not a new path begun at t-4
+
+
+def test_a_mode_callback_that_runs_late_keeps_the_new_modes_first_click(app) -> None:
+    ed = app.editor
+    started, gate = threading.Event(), threading.Event()
+    ed.queue.put(lambda _: (started.set(), gate.wait(10.0)), None)  # the worker is busy ...
+    assert started.wait(10.0)
+    ed.mode.value = "draw danger polygon"  # ... so the mode's callback waits behind it
+    wait_for(lambda: ed.queue._waiting, what="the mode callback queued")
+    f = app.scene.frame
+    ed.click_at((f.centre_x_m + 3000.0, f.centre_y_m + 3000.0), tolerance_m=100.0)  # the first corner
+    gate.set()
+    ed.queue.drain()
+    assert len(ed.corners) == 1 and "corner" in ed.hint.content
