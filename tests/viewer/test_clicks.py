@@ -8,6 +8,7 @@ through viser's real dispatch over a bare WebSocket, so they are deterministic w
 
 from __future__ import annotations
 
+import itertools
 import threading
 import time
 from collections.abc import Iterator
@@ -151,13 +152,16 @@ def _node_click(ws: Any, name: str, ray: list[float], screen: tuple[float, float
          screen_pos=list(screen), modifier=None, owner="")
 
 
+_BARRIERS = itertools.count(1)
+
+
 def _settle(app: ViewerApp, ws: Any, client_id: int) -> None:
     """Wait until the editor has handled every message ``ws`` sent so far.
 
     viser dispatches one socket's messages in order and the editor's callbacks only queue their work,
     so once a camera report sent last has arrived, everything before it is on the queue: drain it.
     """
-    z = 1000.0 + 1e-3 * time.monotonic() % 1.0
+    z = 1000.0 + next(_BARRIERS)  # a height no earlier report had
     send(ws, "ViewerCameraMessage", wxyz=(1.0, 0.0, 0.0, 0.0), position=(0.0, 0.0, z), fov=1.0, near=0.1,
          far=1e5, image_height=600, image_width=800, look_at=(0.0, 0.0, 0.0), up_direction=(0.0, 0.0, 1.0))
     client = app.server.get_clients()[client_id]
