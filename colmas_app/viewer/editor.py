@@ -12,12 +12,18 @@ click); shift+click on bare terrain moves the one selected feature there. The se
 feature also gets a drag handle. Delete removes every selected feature in one undoable step. The
 **inspect** and **measure** modes answer a click with the terrain under it
 (:mod:`colmas_app.viewer.measure`). Undo/redo are here too. Every edit goes through the session.
+
+A click on a pickable node reaches the server twice (a node report and a scene report, either may be
+late or missing): :class:`~colmas_app.viewer.clicks.ClickPairs` handles the first and skips its
+other report, and every callback of the editor runs on one
+:class:`~colmas_app.viewer.clicks.SerialQueue`, in the order the browsers sent them.
 """
 
 from __future__ import annotations
 
 import math
-import time
+import threading
+from collections.abc import Callable
 from typing import Any, Literal, cast
 
 import numpy as np
@@ -36,6 +42,7 @@ from colmas_app.viewer.authoring import (
     move_feature,
     pick_feature,
 )
+from colmas_app.viewer.clicks import ClickPairs, ReportKind, SerialQueue, screen_tolerance
 from colmas_app.viewer.measure import MeasureTool, point_readout
 from colmas_app.viewer.messages import Notices, escape_md
 from colmas_app.viewer.picking import pick_ray
@@ -107,17 +114,34 @@ class Editor:
         """Local [m] corners of the polygon zone being drawn."""
         self._draft: viser.LineSegmentsHandle | None = None
 
-        self.mode.on_update(notices.guard(self._mode_changed))
-        self.undo_button.on_click(notices.guard(self._undo))
-        self.redo_button.on_click(notices.guard(self._redo))
-        self.delete_button.on_click(notices.guard(lambda _: self.delete_selected()))
-        self.deselect_button.on_click(notices.guard(lambda _: self.escape()))
-        self.finish_button.on_click(notices.guard(lambda _: self.finish_polygon()))
-        self._last_ray: tuple[Any, float] = (None, 0.0)
-        scene.on_node_click = notices.guard(self._on_click)
-        server.scene.on_click()(notices.guard(self._on_click))
-        server.scene.on_click(modifier="shift")(notices.guard(self._on_shift_click))
+        self._mode_seen: str = self.mode.value
+        """The mode whose draft (pending, corners, measure points) the editor holds."""
+        self._mode_lock = threading.Lock()
+        self.queue = SerialQueue("colmas-editor")
+        """The editor's callbacks, one at a time in the order the browsers sent them."""
+        self.pairs = ClickPairs()
+        """Which click reports are a node click's scene report (or the other way round)."""
+        self.click_listeners: list[Callable[[Any], None]] = []
+        """Also told of every click (its first report) after the editor, on the editor's queue."""
+        serial = self.serial
+        self.mode.on_update(serial(lambda _: self.follow_mode()))
+        self.undo_button.on_click(serial(self._undo))
+        self.redo_button.on_click(serial(self._redo))
+        self.delete_button.on_click(serial(lambda _: self.delete_selected()))
+        self.deselect_button.on_click(serial(lambda _: self.escape()))
+        self.finish_button.on_click(serial(lambda _: self.finish_polygon()))
+        scene.on_node_click = serial(lambda e: self.click_report(e, "node"))
+        server.scene.on_click()(serial(lambda e: self.click_report(e, "scene")))
+        server.scene.on_click(modifier="shift")(serial(self._on_shift_click))
         self.refresh()
+
+    def serial(self, func: Callable[[Any], Any]) -> Any:
+        """``func`` as a viser callback run on the editor's queue, its errors shown as messages."""
+        return self.queue.wrap(self.notices.guard(func))
+
+    def close(self) -> None:
+        """Handle no more queued callbacks (the app is stopping)."""
+        self.queue.close()
 
     # ------------------------------------------------------------------ state shown
     def refresh(self) -> None:
@@ -171,17 +195,27 @@ class Editor:
         self._set_corners([])
         self.measure.clear()
         self.readout.content = ""
-        self._last_ray = (None, 0.0)  # a click after Esc is a new click, even at the same pixel within 1 s
         self.session.select(None)
         self.hint.content = _HINTS[self.mode.value]
 
-    def _mode_changed(self, _: object) -> None:
-        self.pending = None
-        self._set_corners([])
-        self.measure.clear()
-        self.readout.content = ""
-        self.readout.visible = self.mode.value in _TERRAIN_TOOLS
-        self.hint.content = _HINTS[self.mode.value]
+    def follow_mode(self) -> None:
+        """A new mode drops what the last one had half-drawn (a path's first target, corners, measure points).
+
+        Called on a mode change and before every click, so a click in the new mode never lands in the
+        old mode's draft, and a late mode callback never wipes the new mode's first click, whichever of
+        the two runs first (a mode set by the server runs its callback later, on the queue).
+        """
+        with self._mode_lock:
+            mode = self.mode.value
+            if mode == self._mode_seen:
+                return
+            self._mode_seen = mode
+            self.pending = None
+            self._set_corners([])
+            self.measure.clear()
+            self.readout.content = ""
+            self.readout.visible = mode in _TERRAIN_TOOLS
+            self.hint.content = _HINTS[mode]
 
     # ------------------------------------------------------------------ polygon zones
     def _set_corners(self, corners: list[tuple[float, float]]) -> None:
@@ -202,6 +236,7 @@ class Editor:
 
     def finish_polygon(self) -> None:
         """Turn the corners clicked so far into a polygon zone of the mode's kind."""
+        self.follow_mode()
         kind = _POLYGON_KIND.get(self.mode.value)
         if kind is None or len(self.corners) < 3:
             self.hint.content = "Click at least three corners first."
@@ -217,13 +252,19 @@ class Editor:
         self.notices.show(f"Added polygon zone {fid} ({len(ring)} corners).")
 
     # ------------------------------------------------------------------ clicks
-    def _on_click(self, event: Any) -> None:
-        """A scene click or a click on a pickable node (both may fire for one click: handled once)."""
-        key = (event.client_id, tuple(round(float(v), 6) for v in event.ray_direction))
-        now = time.monotonic()
-        if key == self._last_ray[0] and now - self._last_ray[1] < 1.0:
+    def click_report(self, event: Any, kind: ReportKind) -> None:
+        """A scene click or a click on a pickable node: the first report of a click is handled, its other one not."""
+        screen = (float(event.screen_pos[0]), float(event.screen_pos[1]))
+        origin = (float(event.ray_origin[0]), float(event.ray_origin[1]), float(event.ray_origin[2]))
+        if self.pairs.is_second_report(kind, int(event.client_id), screen, origin, screen_tolerance(event.client)):
             return
-        self._last_ray = (key, now)
+        self._on_click(event)
+        for listener in self.click_listeners:
+            listener(event)
+
+    def _on_click(self, event: Any) -> None:
+        """What a click (either report of it) does: a drawn feature under it first, else the terrain."""
+        self.follow_mode()
         f = self.map.frame
         xy = f.pick(event.ray_origin, event.ray_direction)
         if self.mode.value in _TERRAIN_TOOLS:
@@ -253,6 +294,7 @@ class Editor:
 
     def click_feature(self, fid: str) -> None:
         """A click on a drawn feature: the target of a constraint being drawn, else select it."""
+        self.follow_mode()
         mode = self.mode.value
         if mode in _CONSTRAINT_OF and isinstance(self.session.scenario.get(fid), Target):
             self._constraint_click(_CONSTRAINT_OF[mode], None, 0.0, target=fid)
@@ -292,6 +334,7 @@ class Editor:
 
     def click_at(self, xy: tuple[float, float], *, tolerance_m: float) -> None:
         """What a click at local ``xy`` [m] does in the current mode."""
+        self.follow_mode()
         mode = self.mode.value
         s = self.session.scenario
         at = self.map.frame.terrain.to_lonlat(xy[0], xy[1])
@@ -388,7 +431,7 @@ class Editor:
                 "/drag_handle", scale=size, disable_rotations=True, active_axes=(True, True, False),
                 disable_sliders=True, depth_test=False, position=p,
                 translation_limits=((-1e7, 1e7), (-1e7, 1e7), (-1e7, 1e7)))
-            self._drag.on_update(self.notices.guard(self._dragged))
+            self._drag.on_update(self.serial(self._dragged))
         else:
             self._drag.position = p
 

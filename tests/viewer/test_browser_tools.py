@@ -60,10 +60,13 @@ def test_measure_and_inspect_clicks_read_the_terrain(app, open_page) -> None:
         n = len(app.editor.measure.points)
         page.click_scene(_ground(app, dx, 1200.0 if n < 2 else -1200.0))
         try:
-            wait_for(lambda n=n: len(app.editor.measure.points) == n + 1, what=f"measure point {n + 1}")
-        except pytest.fail.Exception:  # say what the server saw: a missed click, a doubled one, or none
+            wait_for(lambda n=n: len(app.editor.measure.points) > n, what=f"measure point {n + 1}")
+        except pytest.fail.Exception:  # say what the server saw: a missed click or one that missed the map
             pytest.fail(f"measure point {n + 1} did not arrive: points {app.editor.measure.points}, "
                         f"hint {app.editor.hint.content!r}")
+        app.editor.queue.drain()  # a click's second report (on the zone) is handled by now, or skipped
+        assert len(app.editor.measure.points) == n + 1, f"click {n + 1} added more than one point: " \
+            f"{app.editor.measure.points}"
     segs = geodesic_segments_m(app.editor.measure.lonlats)
     assert segs[0] == pytest.approx(2000.0, rel=0.03) and segs[1] == pytest.approx(2400.0, rel=0.03)
     content = app.editor.readout.content
@@ -119,7 +122,10 @@ def test_plot_hover_shows_time_and_idleness_and_the_profile_shows_clearance(app,
              and len(app.run_panel.plot.data[0]) > 20, timeout_s=60, what="u-1's pattern and a plot")
     app.runner.pause()
     wait_for(lambda: app.runner.status == "paused", what="the pause")
-    page.page.wait_for_timeout(800)
+    chart = """() => { const c = Object.values(window.__viserTestpoints.uplots).map(p => p.chart)
+        .find(u => u.root.textContent.includes("Average idleness")); return c ? c.data[0].length : -1; }"""
+    wait_for(lambda: page.page.evaluate(chart) == len(app.run_panel.plot.data[0]) > 20,
+             what="the page's plot holding the server's last points")
     plot = page.page.locator(".uplot", has_text="Average idleness").first
     box = plot.locator(".u-over").bounding_box()
     page.page.mouse.move(box["x"] + 0.6 * box["width"], box["y"] + 0.5 * box["height"])
