@@ -12,7 +12,7 @@ from colmas_app.engine.engine import Engine
 from colmas_app.graphs import build_graph
 from colmas_app.graphs.space import GraphSpace
 from colmas_app.policies.registry import make_policy
-from colmas_app.policies.team_plans import plan_teams, plan_value
+from colmas_app.policies.team_plans import candidate_plans, plan_teams, plan_value
 from colmas_app.scenario.model import (
     Event,
     LearningSettings,
@@ -198,3 +198,21 @@ def test_a_priority_change_event_moves_the_spare_uav() -> None:
     assert team_on_a() == 1
     engine.run(9000)
     assert team_on_a() == 2
+
+
+def test_plans_tied_on_the_objective_are_ranked_by_the_tie_break() -> None:
+    # exp2 (2 UAVs, 4 targets): a pair each, or the four shared, give the same average idleness, 181.12 s, up to
+    # 3e-6 s of float noise; the first in the list used to be flown, with a worst idleness of 402 s. Tied within
+    # 1e-7 the worst idleness decides: the shared tour, 362 s
+    from pathlib import Path
+
+    from colmas_app.world.load import open_scenario
+
+    _, world = open_scenario(Path(__file__).resolve().parents[2] / "scenarios" / "exp2_2uavs_4targets.geojson")
+    cost = world.cost_matrix()
+    speeds = {u: s.speed_mps for u, s in world.uavs.items()}
+    plans = candidate_plans(cost, range(len(world.target_ids)), list(world.uavs), speeds)
+    values = [plan_value(p, np.ones(4), "average") for p in plans]
+    assert len(plans) == 2 and values[0][0] == pytest.approx(values[1][0], rel=1e-7)
+    assert len(plans[0].groups) == 1 and values[0][1] == pytest.approx(362.2, abs=0.1)
+    assert values[1][1] == pytest.approx(402.0, abs=0.1)
