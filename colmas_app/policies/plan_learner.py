@@ -32,6 +32,14 @@ B' = ``open_weight``, v = 0 when another member heads to ``p`` already (it will 
 targets some UAV heads to are avoided, and the TD error is taken on h + Q̃ (the ``colmas`` reward is
 what h predicts, as it turned out). Here the learned part decides which next target pays.
 
+Where the space counts fly-overs as visits (the classic maps, ``Space.passes_nodes``) the closed form
+misjudges plans: it knows nothing of the nodes a leg passes over. There the plan itself is learned by
+experiment at the start (:class:`~colmas_app.policies.team_learner.PlanTrials`): the planner's three best
+plans and both extreme shapes (one shared tour, a tour each) are flown one after the other, the closed
+form's best last, each measured on what was flown until it has settled, and the best measured is kept
+(DIAG_labs, 4 agents: 13.3 s against the closed form's choice, 15.5 s). On geographic spaces no trials run:
+the closed form is exact for paced teams, and trials there kept its best every time.
+
 After a change (a UAV lost or added, targets added or removed, a zone appearing) the plan source
 re-plans from the plan being flown, Q̃ keeps every value whose targets still exist, and exploration is
 reheated to ``reheat`` of its start level: re-converging from what it knew, not from scratch. A group
@@ -41,7 +49,7 @@ every member whose next decision is known, for the least idleness meanwhile). Me
 (``benchmarks/bench_dynamics.py``): ``docs/learning.md``.
 
 Ablations (``benchmarks/learning_ablation.py``): ``learn=False`` is the prior only (the plan flown as
-``teams`` flies it); ``prior_weight=0`` is learning only: no plan at all, h + Q̃ over the k nearest
+``teams`` flies it, no trials); ``prior_weight=0`` is learning only: no plan at all, h + Q̃ over the k nearest
 targets (``learning.actions``) and the next stop on one shared TSP tour; ``update=False`` keeps Q̃ at 0
 (what the learning adds beyond h). What each part adds, measured: ``docs/learning.md``.
 
@@ -184,10 +192,10 @@ class PlanLearner(TeamPolicy):
             self.plan = TeamPlan(())
         elif (source := self.plan_source or self._bound_source) is not None:
             self.plan = source(ctx)
-        else:  # moving targets: a shared tour goes stale and its members bunch up, so one tour per UAV
+        else:
             moving = self._targets_move is not None and self._targets_move()
             n = max(1, min(len(ctx.uav_ids), len(ctx.target_ids)))
-            if moving:
+            if moving:  # a shared tour goes stale as targets drift and its members bunch up: one tour per UAV
                 self.plan = self._candidates(ctx, keep=keep, group_counts=[n])[0]
             elif self._flyovers and self.learn and not keep:
                 # the closed form ignores fly-overs: fly its best plans and both extreme shapes (one shared
