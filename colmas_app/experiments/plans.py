@@ -33,7 +33,7 @@ from colmas_app.policies.base import PatrolContext
 from colmas_app.policies.tsp import solve_tour, tour_length
 
 __all__ = ["CycleTiming", "FixedCyclePolicy", "cover_targets", "cycle_timing", "cyclic_reference_s",
-           "evaluate_patterns"]
+           "evaluate_patterns", "leg_offsets_s"]
 
 PERIODS = 50
 """Default evaluation length in periods of the longest cycle (fixed plans settle within one period)."""
@@ -65,6 +65,18 @@ class CycleTiming:
         return base + k * self.period_s
 
 
+def leg_offsets_s(space: Space, uav: str, targets: Sequence[str]) -> tuple[list[float], float]:
+    """When ``uav`` reaches each stop of its cycle ``targets`` flying its legs at full speed, from the first
+    stop, and the time to fly the whole cycle [s]."""
+    speed = max(space.uavs[uav].speed_mps, 1e-9)
+    offsets, total = [], 0.0
+    for a, b in zip(targets, (*targets[1:], targets[0]), strict=True):
+        offsets.append(total)
+        if a != b:
+            total += space.plan(uav, space.target_position(a), b, from_target=a).length_m / speed
+    return offsets, total
+
+
 def cycle_timing(engine: Engine, uav: str, targets: Sequence[str]) -> CycleTiming | None:
     """The timing of ``uav``'s cycle ``targets`` as flown: the last time it reached the first stop, the
     period since the start of the cycle before (at least 0.9 of the time its legs take to fly, so a pass
@@ -76,12 +88,7 @@ def cycle_timing(engine: Engine, uav: str, targets: Sequence[str]) -> CycleTimin
     space = engine.space
     if not targets or any(t not in space.target_ids for t in targets):
         return None
-    speed = max(space.uavs[uav].speed_mps, 1e-9)
-    arcs, arc = [], 0.0
-    for a, b in zip(targets, (*targets[1:], targets[0]), strict=True):
-        arcs.append(arc)
-        if a != b:
-            arc += space.plan(uav, space.target_position(a), b, from_target=a).length_m / speed
+    arcs, arc = leg_offsets_s(space, uav, targets)
     starts = [v.time_s for v in engine.visits if v.uav == uav and v.target == targets[0]]
     if arc <= 0:
         return None

@@ -25,7 +25,7 @@ from colmas_app import __version__
 from colmas_app.engine.engine import Engine
 from colmas_app.engine.snapshot import pattern_view
 from colmas_app.evaluation.idleness import IdlenessSummary
-from colmas_app.experiments.plans import cycle_timing
+from colmas_app.experiments.plans import cycle_timing, leg_offsets_s
 from colmas_app.scenario.geojson_io import write_json_atomic
 from colmas_app.terrain import Terrain
 from colmas_app.world.world import zone_geometry
@@ -69,17 +69,12 @@ def _pattern_features(engine: Engine, terrain: Terrain) -> list[dict[str, Any]]:
         view = pattern_view(engine, uav)
         if view is None:
             continue
-        speed = space.uavs[uav].speed_mps
         targets = view.targets
         timing = cycle_timing(engine, uav, targets)
         if timing is not None:  # as flown: holds included (a paced team flies every leg at its pace)
             offsets, period = list(timing.offsets_s), timing.period_s
         else:
-            offsets, offset, period = [], 0.0, view.period_s
-            for a, b in zip(targets, (*targets[1:], targets[0]), strict=True):
-                offsets.append(offset)
-                if a != b:
-                    offset += space.plan(uav, space.target_position(a), b).length_m / speed
+            offsets, period = leg_offsets_s(space, uav, targets)[0], view.period_s
         schedule = [{"target": t, "offset_s": _r(o)} for t, o in zip(targets, offsets, strict=True)]
         phase = next((v.time_s for v in reversed(engine.visits) if v.uav == uav and v.target == targets[0]), None)
         line = view.polyline
