@@ -93,6 +93,13 @@ class PatrolGraph:
         """Metric closure: shortest-path length from row node to column node (read-only array)."""
         return self._closure[0]
 
+    def predecessors(self) -> NDArray[np.int32]:
+        """(M, M) the node before the column node on the shortest path from the row node, the one
+        :meth:`shortest_path` returns (read-only array)."""
+        pred = self._closure[1]
+        pred.setflags(write=False)
+        return pred
+
     def shortest_path(self, u: str, v: str) -> list[str]:
         """Node ids of a shortest path from ``u`` to ``v``, both included."""
         src, dst = self.index(u), self.index(v)

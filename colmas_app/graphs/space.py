@@ -26,6 +26,7 @@ from numpy.typing import NDArray
 from colmas_app.engine.space import EngineSettings, UavSpec
 from colmas_app.errors import ColmasError
 from colmas_app.graphs.graph import PatrolGraph
+from colmas_app.policies.flyover import FlyoverModel
 from colmas_app.scenario.model import PALETTE, Constraint, LearningSettings, Scenario
 from colmas_app.world.geometry import Path
 
@@ -123,6 +124,11 @@ class GraphSpace:
 
     def advance_targets(self, dt_s: float) -> None:
         """Nodes never move."""
+
+    def flyover_model(self) -> FlyoverModel:
+        """The shortest paths as legs fly them, for judging tours with their fly-overs
+        (:mod:`colmas_app.policies.flyover`); indexed as ``target_ids``."""
+        return FlyoverModel(self._dist, self.graph.predecessors())
 
     def nodes_on(self, path: Path) -> tuple[str, ...]:
         return path.via if isinstance(path, GraphPath) else ()

@@ -71,6 +71,7 @@ import numpy as np
 
 from colmas_app.policies.base import PatrolContext
 from colmas_app.policies.exploration import Explorer
+from colmas_app.policies.flyover import FlyoverModel, polish_plan
 from colmas_app.policies.qlearning import BUSY_PENALTY, COLMAS_TEMPERATURE_UNIT, shared_tour
 from colmas_app.policies.scales import TERRITORY_WEIGHT, TRAVEL_WEIGHT, reward_scales
 from colmas_app.policies.team_learner import TRIAL_LAPS, PlanTrials
@@ -129,6 +130,8 @@ class PlanLearner(TeamPolicy):
         """The bound space's ``moving``: while targets move, the team planner gives each UAV its own tour."""
         self._flyovers = False
         """The bound space counts fly-overs as visits (graphs): the closed form misjudges plans, trials decide."""
+        self._flyover_model: FlyoverModel | None = None
+        """The bound graph's shortest paths, to reorder the candidates' tours with their fly-overs counted."""
         self.trials = PlanTrials(self.settings.objective, lambda: self.priority, laps=trial_laps)
         """The plan-level learning: candidate plans flown and measured (where fly-overs count)."""
         self.prior_weight = float(prior_weight)
@@ -166,6 +169,8 @@ class PlanLearner(TeamPolicy):
         self._bound_source = None
         self._targets_move = space.moving
         self._flyovers = bool(space.passes_nodes)
+        model = getattr(space, "flyover_model", None)  # graph spaces: their legs' shortest paths
+        self._flyover_model = model() if self._flyovers and callable(model) else None
         if self.plan_source is None and not settings.preferences.is_default and space.scenario is not None:
             from colmas_app.preferences.plan_source import preference_plan_source
 
@@ -203,6 +208,12 @@ class PlanLearner(TeamPolicy):
                 # often) the team goes on flying it without boarding again
                 plans = [*self._candidates(ctx, keep=False), *self._candidates(ctx, keep=False, group_counts=[1])[:1],
                          *self._candidates(ctx, keep=False, group_counts=[n])[:1]]
+                model = self._flyover_model
+                if (model is not None and model.dist.shape[0] == len(ctx.target_ids)
+                        and not any(_constrained(ctx, u) for u in ctx.uav_ids)):
+                    # each tour reordered for its fly-overs (a better model); constraints pin the order
+                    w = self.weights(ctx)
+                    plans = [polish_plan(p, model, w, self.objective) for p in plans]
                 self.plan = self.trials.begin(plans, ctx, best_last=True)
             else:
                 self.plan = self._candidates(ctx, keep=keep)[0]

@@ -1,0 +1,197 @@
+"""Tours judged with the visits a UAV makes to the nodes it flies over, and reordered on that judgement.
+
+On a graph (the classic maps) a leg follows a shortest path, and every node passed on the way is a visit
+(SimPatrol's rule, ``Space.passes_nodes``). The team planner's closed form counts only the stops, each
+revisited once per period, so the tour it is given is the shortest one. With fly-overs a slightly longer
+tour can be better: one whose legs pass the same nodes at well-spread times (cumberland, one agent: the
+shortest tour, 387.1 long, flies an average idleness of 172.9 s; reordered here, 390.4 long, 167.6 s, where
+the reactive baseline flies 169.2 s).
+
+:func:`tour_value` is the exact steady value of one group: k UAVs evenly spaced on the closed walk that
+the tour's shortest paths make, each node's visits being every time the walk reaches it, stops and
+fly-overs alike; only the group's own targets count (visits to other groups' nodes are not credited,
+so a plan of several groups is judged group by group). :func:`polish_plan` reorders each paced group of a
+plan by first-improvement local search (2-opt and moving one stop, deterministic, within an evaluation
+budget) on that value. The ``planned`` learner gives the polished plans to its trials
+(:class:`~colmas_app.policies.team_learner.PlanTrials`), which measure what is really flown.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numba
+import numpy as np
+from numpy.typing import NDArray
+
+from colmas_app.policies.team_plans import TeamPlan, group_length_m
+
+__all__ = ["MAX_EVALUATIONS", "FlyoverModel", "polish_plan", "tour_value"]
+
+MAX_EVALUATIONS = 100_000
+"""Tour evaluations the local search may spend per group (a budget in work, not time: deterministic).
+One pass over every move on broughton's 163 nodes is about 40 000."""
+
+_CODES = {"average": 0, "weighted": 0, "worst": 1}
+
+
+@dataclass(frozen=True, eq=False)
+class FlyoverModel:
+    """A graph's shortest paths as its space flies them: the metric closure and its predecessor matrix."""
+
+    dist: NDArray[np.float64]
+    """(M, M) shortest-path length from row node to column node [m; graph units]."""
+    pred: NDArray[np.int32]
+    """(M, M) the node before the column node on the shortest path from the row node (the space's paths)."""
+
+
+@numba.njit(cache=True, nogil=True)
+def _value(order: np.ndarray, k: int, pred: np.ndarray, dist: np.ndarray, weights: np.ndarray,
+           worst_first: bool) -> tuple[float, float]:
+    """(objective, tie-break) of the walk through ``order``: Σ over the group's own targets of w·Σ g²/(2Q)
+    (their weighted idleness integral per second), and the largest gap; the other way round ``worst_first``."""
+    n = order.size
+    m = dist.shape[0]
+    own = np.zeros(m, dtype=np.bool_)
+    for i in range(n):
+        own[order[i]] = True
+    count = 0
+    for i in range(n):
+        a, x = order[i], order[(i + 1) % n]
+        while x != a:
+            count += 1
+            x = pred[a, x]
+    node = np.empty(count, dtype=np.int64)
+    when = np.empty(count, dtype=np.float64)
+    c = 0
+    t = 0.0
+    for i in range(n):
+        a, b = order[i], order[(i + 1) % n]
+        x = b
+        while x != a:
+            node[c] = x
+            when[c] = t + dist[a, x]
+            c += 1
+            x = pred[a, x]
+        t += dist[a, b]
+    q = t / k
+    if not q > 0.0:
+        return np.inf, np.inf
+    key = np.empty(count, dtype=np.float64)
+    for c in range(count):
+        frac = (when[c] % q) / q
+        key[c] = node[c] + min(frac, 1.0 - 1e-12)
+        when[c] = frac * q
+    idx = np.argsort(key)
+    area = 0.0
+    worst = 0.0
+    c = 0
+    while c < count:
+        x = node[idx[c]]
+        first = when[idx[c]]
+        prev = first
+        s = 0.0
+        peak = 0.0
+        c += 1
+        while c < count and node[idx[c]] == x:
+            g = when[idx[c]] - prev
+            s += g * g
+            peak = max(peak, g)
+            prev = when[idx[c]]
+            c += 1
+        g = first + q - prev
+        s += g * g
+        peak = max(peak, g)
+        if own[x]:
+            area += weights[x] * s / (2.0 * q)
+            worst = max(worst, peak)
+    if worst_first:
+        return worst, area
+    return area, worst
+
+
+@numba.njit(cache=True, nogil=True)
+def _polish(order: np.ndarray, k: int, pred: np.ndarray, dist: np.ndarray, weights: np.ndarray,
+            worst_first: bool, budget: int) -> np.ndarray:
+    """First-improvement 2-opt and single-stop moves on :func:`_value`, until none improves or the budget ends."""
+    best = order.copy()
+    n = best.size
+    v0, v1 = _value(best, k, pred, dist, weights, worst_first)
+    spent = 1
+    improved = True
+    while improved and spent < budget:
+        improved = False
+        for i in range(n - 1):
+            for j in range(i + 2, n if i > 0 else n - 1):
+                cand = best.copy()
+                cand[i + 1:j + 1] = best[i + 1:j + 1][::-1]
+                w0, w1 = _value(cand, k, pred, dist, weights, worst_first)
+                spent += 1
+                if w0 < v0 - 1e-9 * abs(v0) or (w0 <= v0 + 1e-9 * abs(v0) and w1 < v1 - 1e-9 * abs(v1)):
+                    best, v0, v1, improved = cand, w0, w1, True
+                if spent >= budget:
+                    return best
+        for i in range(n):
+            for j in range(n - 1):
+                if j == i:
+                    continue
+                rest = np.concatenate((best[:i], best[i + 1:]))
+                cand = np.concatenate((rest[:j], best[i:i + 1], rest[j:]))
+                w0, w1 = _value(cand, k, pred, dist, weights, worst_first)
+                spent += 1
+                if w0 < v0 - 1e-9 * abs(v0) or (w0 <= v0 + 1e-9 * abs(v0) and w1 < v1 - 1e-9 * abs(v1)):
+                    best, v0, v1, improved = cand, w0, w1, True
+                    break
+                if spent >= budget:
+                    return best
+    return best
+
+
+def tour_value(model: FlyoverModel, order: tuple[int, ...] | list[int], uavs: int, weights: np.ndarray,
+               objective: str) -> tuple[float, float]:
+    """(objective, tie-break) of ``uavs`` UAVs evenly spaced on the closed walk through ``order``.
+
+    The objective is the group's weighted idleness integral per second, Σ w·Σ g²/(2Q) over its targets
+    (divide by the total weight for the average), or under ``worst`` its largest revisit gap [s at unit speed].
+
+    >>> ring = FlyoverModel(np.array([[0., 1., 2., 1.], [1., 0., 1., 2.], [2., 1., 0., 1.], [1., 2., 1., 0.]]),
+    ...                     np.array([[0, 0, 1, 0], [1, 1, 1, 2], [3, 2, 2, 2], [3, 0, 3, 3]], dtype=np.int32))
+    >>> tour_value(ring, [0, 1, 2, 3], 1, np.ones(4), "average")    # 4 nodes, each once per lap of 4: 4 · 4²/8
+    (8.0, 4.0)
+    >>> tour_value(ring, [0, 2], 1, np.ones(4), "average")   # the same walk; only its stops 0 and 2 count
+    (4.0, 4.0)
+    >>> tour_value(ring, [0, 1, 2, 3], 2, np.ones(4), "worst")      # two UAVs half a lap apart
+    (2.0, 4.0)
+    """
+    if objective not in _CODES:
+        raise ValueError(f"objective must be one of {sorted(_CODES)}, got {objective!r}")
+    if len(order) < 2:
+        return 0.0, 0.0
+    v0, v1 = _value(np.asarray(order, dtype=np.int64), int(uavs), model.pred, model.dist,
+                    np.asarray(weights, dtype=np.float64), objective == "worst")
+    return float(v0), float(v1)
+
+
+def polish_plan(plan: TeamPlan, model: FlyoverModel, weights: np.ndarray, objective: str, *,
+                budget: int = MAX_EVALUATIONS) -> TeamPlan:
+    """``plan`` with each paced group's tour reordered for the least :func:`tour_value` (fly-overs counted).
+
+    A group whose members fly unpaced (the model's even spacing does not hold) or with fewer than four
+    stops is left as it is, as is one the search could not improve.
+    """
+    if objective not in _CODES:
+        raise ValueError(f"objective must be one of {sorted(_CODES)}, got {objective!r}")
+    w = np.asarray(weights, dtype=np.float64)
+    groups = []
+    for g in plan.groups:
+        if len(g.order) < 4 or not g.uavs or (len(g.uavs) > 1 and not g.paced):
+            groups.append(g)
+            continue
+        before = np.asarray(g.order, dtype=np.int64)
+        after = _polish(before, len(g.uavs), model.pred, model.dist, w, objective == "worst", int(budget))
+        if np.array_equal(after, before):
+            groups.append(g)
+            continue
+        order = tuple(int(i) for i in after)
+        groups.append(replace(g, order=order, length_m=group_length_m(model.dist, order)))
+    return TeamPlan(tuple(groups))

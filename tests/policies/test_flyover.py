@@ -1,0 +1,84 @@
+"""Tours judged with their fly-over visits (:mod:`colmas_app.policies.flyover`), and the learner flying them."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+
+from colmas_app.engine.engine import Engine
+from colmas_app.graphs.graph import PatrolGraph, build_graph
+from colmas_app.graphs.space import graph_settings, graph_space
+from colmas_app.policies.flyover import FlyoverModel, polish_plan, tour_value
+from colmas_app.policies.plan_learner import PlanLearner
+from colmas_app.policies.team_plans import Group, TeamPlan, group_length_m
+
+# 7 nodes, a tree and one extra edge (lengths in graph units): the shortest closed tour is 19 long, but its
+# legs pass the nodes at uneven times; a tour 20 long passes them better
+EDGES = (("0", "1", 3.0), ("1", "2", 1.0), ("1", "3", 2.0), ("2", "4", 3.0), ("0", "5", 2.0), ("3", "6", 1.0),
+         ("2", "5", 1.0))
+SHORTEST = (0, 1, 3, 6, 2, 4, 5)
+
+
+def _graph() -> PatrolGraph:
+    return build_graph("seven", tuple(str(i) for i in range(7)), EDGES)
+
+
+def _model() -> FlyoverModel:
+    g = _graph()
+    return FlyoverModel(np.asarray(g.distance_matrix()), g.predecessors())
+
+
+def test_the_value_counts_every_node_a_leg_passes() -> None:
+    # the shortest tour 0-1-3-6-2-4-5 walks 0 →1 →3 →6 →3 →1 →2 →4 →2 →5 →0 (19 long): node 1 is passed at
+    # 3 and 9, node 2 at 10 and 16, node 3 at 5 and 7, nodes 0, 4, 5, 6 once, so over one lap
+    # Σ g² = 4 · 19² + (6² + 13²) + (6² + 13²) + (2² + 17²) = 1444 + 205 + 205 + 293 = 2147, ÷ (2 · 19) = 56.5
+    # node-seconds per second; the closed form's 7 · 19 / 2 = 66.5 counts no fly-over
+    model = _model()
+    value, worst = tour_value(model, SHORTEST, 1, np.ones(7), "average")
+    assert value == pytest.approx(56.5) and worst == pytest.approx(19.0)
+    assert group_length_m(model.dist, SHORTEST) == pytest.approx(19.0)
+    # two UAVs half a lap apart: every gap is cut at 9.5
+    assert tour_value(model, SHORTEST, 2, np.ones(7), "worst")[0] == pytest.approx(9.5)
+
+
+def test_the_polished_tour_is_the_best_of_all_orders() -> None:
+    # the oracle: every one of the 6! orders from node 0
+    model = _model()
+    w = np.ones(7)
+    best = min(tour_value(model, (0, *p), 1, w, "average")[0] for p in itertools.permutations(range(1, 7)))
+    plan = TeamPlan((Group(SHORTEST, ("u",), 19.0, 1.0),))
+    polished = polish_plan(plan, model, w, "average").groups[0]
+    assert tour_value(model, polished.order, 1, w, "average")[0] == pytest.approx(best)
+    assert best < tour_value(model, SHORTEST, 1, w, "average")[0] - 1.0
+    assert sorted(polished.order) == list(range(7))
+    assert polished.length_m == pytest.approx(group_length_m(model.dist, polished.order)) and polished.length_m > 19.0
+    # under the worst objective the search never makes the largest gap worse
+    worst_plan = polish_plan(plan, model, w, "worst").groups[0]
+    assert tour_value(model, worst_plan.order, 1, w, "worst")[0] <= 19.0 + 1e-9
+
+
+def test_an_unknown_objective_is_refused() -> None:
+    with pytest.raises(ValueError, match="objective must be one of"):
+        tour_value(_model(), SHORTEST, 1, np.ones(7), "median")
+
+
+def test_the_planned_learner_flies_the_polished_tour_at_the_value_it_was_judged() -> None:
+    # one UAV: one candidate plan, so no trial; the tour it flies is the polished one, and the steady average
+    # idleness flown equals the model's value ÷ 7 (the model is exact for one UAV), below the shortest tour's
+    graph = _graph()
+    settings = graph_settings(graph)
+    model = _model()
+    flown = {}
+    for learn in (False, True):
+        learner = PlanLearner(settings.learning, learn=learn)
+        engine = Engine(graph_space(graph, 1, seed=0), learner, settings=settings, seed=0)
+        engine.run(settings.horizon_s)
+        steady = engine.ledger.summary(engine.time_s, steady_from_s=0.5 * settings.horizon_s).steady
+        assert steady is not None and engine.converged()
+        flown[learn] = (learner.plan.groups[0].order, steady.average_idleness_s)
+    (prior_order, prior_avg), (order, avg) = flown[False], flown[True]
+    assert prior_avg == pytest.approx(tour_value(model, prior_order, 1, np.ones(7), "average")[0] / 7, rel=0.005)
+    assert avg == pytest.approx(tour_value(model, order, 1, np.ones(7), "average")[0] / 7, rel=0.005)
+    assert avg < 0.97 * prior_avg
