@@ -234,19 +234,38 @@ def versus_best(case: Case, name: str, figure: str) -> tuple[float, str]:
     return case.result.strategies[name].mean(figure) / means[best], best
 
 
+def _pareto(case: Case, objective: str) -> list[str]:
+    """The learner's worst idleness ÷ that of the baseline best on the objective, and the baselines that
+    dominate the learner (no worse on the objective and on the worst idleness, better on one, by > 0.1 %)."""
+    assert case.result is not None
+    runs = case.result.strategies
+    if LEARNER not in runs:
+        return ["-", "-"]
+    _, best = versus_best(case, LEARNER, objective)
+    own = (runs[LEARNER].mean(objective), runs[LEARNER].mean(WORST))
+    ratio = own[1] / runs[best].mean(WORST) if best in runs else math.nan
+    better = [n for n, e in runs.items() if n.partition(":")[0] != "qlearning"
+              and all(e.mean(f) <= v * 1.001 for f, v in zip((objective, WORST), own, strict=True))
+              and any(e.mean(f) < v / 1.001 for f, v in zip((objective, WORST), own, strict=True))]
+    return [f"{ratio:.3f}", ", ".join(better) or "none"]
+
+
 def headline(cases: list[Case]) -> list[str]:
     """Per case: before (``qlearning:colmas``) and after (``qlearning``) ÷ the best baseline, on the objective's
     figure (average, weighted or worst idleness) and on the worst idleness, and the learner's runs that converged."""
     rows = ["| case | best baseline (objective) | before | after | best baseline (worst) | before worst "
-            "| after worst | converged before / after |", "|---|---|---:|---:|---|---:|---:|---:|"]
+            "| after worst | after worst ÷ the objective's best's | dominated by | converged before / after |",
+            "|---|---|---:|---:|---|---:|---:|---:|---|---:|"]
     for case in cases:
         if case.result is None:
-            rows.append(f"| {case.name} | no run succeeded | | | | | | |")
+            rows.append(f"| {case.name} | no run succeeded | | | | | | | | |")
             continue
         cells = [case.name]
-        for figure in (OBJECTIVE_FIGURE.get(case.result.objective, FIGURE), WORST):
+        objective = OBJECTIVE_FIGURE.get(case.result.objective, FIGURE)
+        for figure in (objective, WORST):
             _, best = versus_best(case, LEARNER, figure)
             cells += [best] + [f"{versus_best(case, n, figure)[0]:.3f}" for n in (BEFORE, LEARNER)]
+        cells += _pareto(case, objective)
         done = [case.result.strategies[n].values("converged") if n in case.result.strategies else None
                 for n in (BEFORE, LEARNER)]
         cells.append(" / ".join("-" if d is None else f"{int(d.sum())}/{d.size}" for d in done))

@@ -211,10 +211,11 @@ class PlanLearner(TeamPolicy):
                 model = self._flyover_model
                 if (model is not None and model.dist.shape[0] == len(ctx.target_ids)
                         and not any(_constrained(ctx, u) for u in ctx.uav_ids)):
-                    # each tour reordered for its fly-overs (a better model); constraints pin the order
+                    # each tour reordered for its fly-overs (exact for one group, blind to the visits to other
+                    # groups' nodes); the closed form's best as it was is flown too, in case that blindness misleads
                     w = self.weights(ctx)
-                    plans = [polish_plan(p, model, w, self.objective) for p in plans]
-                self.plan = self.trials.begin(plans, ctx, best_last=True)
+                    plans = [*(polish_plan(p, model, w, self.objective) for p in plans), plans[0]]
+                self.plan = self.trials.begin(plans, ctx, best_last=True, orders=True)
             else:
                 self.plan = self._candidates(ctx, keep=keep)[0]
         self._boarding(ctx)

@@ -79,12 +79,14 @@ def window_objective(visits: Mapping[str, list[float]], before: Mapping[str, flo
     return num / den if den > 0 else 0.0
 
 
-def distinct_plans(plans: Sequence[TeamPlan]) -> list[TeamPlan]:
-    """``plans`` in order, without the ones that group the same targets with the same UAVs as an earlier one."""
+def distinct_plans(plans: Sequence[TeamPlan], *, orders: bool = False) -> list[TeamPlan]:
+    """``plans`` in order, without the ones that group the same targets with the same UAVs as an earlier one
+    (``orders``: and fly each group's targets in the same order)."""
     out: list[TeamPlan] = []
     seen: set[tuple[tuple[tuple[int, ...], tuple[str, ...]], ...]] = set()
     for p in plans:
-        shape = tuple(sorted((tuple(sorted(g.order)), tuple(sorted(g.uavs))) for g in p.groups))
+        shape = tuple(sorted((tuple(g.order) if orders else tuple(sorted(g.order)), tuple(sorted(g.uavs)))
+                             for g in p.groups))
         if shape not in seen:
             seen.add(shape)
             out.append(p)
@@ -126,11 +128,12 @@ class PlanTrials:
     def running(self) -> bool:
         return self.trial >= 0
 
-    def begin(self, plans: Sequence[TeamPlan], ctx: PatrolContext, *, best_last: bool = False) -> TeamPlan:
-        """Start the trials of ``plans`` (best first by the closed form; duplicates dropped), in that order or,
-        ``best_last``, the other way round; a single candidate is chosen without one. ``candidates`` are in
-        the order flown."""
-        self.candidates = distinct_plans(plans) or [TeamPlan(())]
+    def begin(self, plans: Sequence[TeamPlan], ctx: PatrolContext, *, best_last: bool = False,
+              orders: bool = False) -> TeamPlan:
+        """Start the trials of ``plans`` (best first by the closed form; duplicates dropped, see
+        :func:`distinct_plans`), in that order or, ``best_last``, the other way round; a single candidate is
+        chosen without one. ``candidates`` are in the order flown."""
+        self.candidates = distinct_plans(plans, orders=orders) or [TeamPlan(())]
         if best_last:
             self.candidates.reverse()
         self.measured = []

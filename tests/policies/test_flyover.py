@@ -65,8 +65,9 @@ def test_an_unknown_objective_is_refused() -> None:
 
 
 def test_the_planned_learner_flies_the_polished_tour_at_the_value_it_was_judged() -> None:
-    # one UAV: one candidate plan, so no trial; the tour it flies is the polished one, and the steady average
-    # idleness flown equals the model's value ÷ 7 (the model is exact for one UAV), below the shortest tour's
+    # one UAV: the candidates are the polished tour and the closed form's (the shortest) as it was; the trials
+    # fly both and keep the polished one, and the steady average idleness flown equals the model's value ÷ 7
+    # (the model is exact for one UAV), below the shortest tour's, which the prior alone flies
     graph = _graph()
     settings = graph_settings(graph)
     model = _model()
@@ -77,8 +78,13 @@ def test_the_planned_learner_flies_the_polished_tour_at_the_value_it_was_judged(
         engine.run(settings.horizon_s)
         steady = engine.ledger.summary(engine.time_s, steady_from_s=0.5 * settings.horizon_s).steady
         assert steady is not None and engine.converged()
-        flown[learn] = (learner.plan.groups[0].order, steady.average_idleness_s)
-    (prior_order, prior_avg), (order, avg) = flown[False], flown[True]
-    assert prior_avg == pytest.approx(tour_value(model, prior_order, 1, np.ones(7), "average")[0] / 7, rel=0.005)
-    assert avg == pytest.approx(tour_value(model, order, 1, np.ones(7), "average")[0] / 7, rel=0.005)
+        flown[learn] = (learner, steady.average_idleness_s)
+    (prior, prior_avg), (learned, avg) = flown[False], flown[True]
+    w = np.ones(7)
+    assert prior_avg == pytest.approx(tour_value(model, prior.plan.groups[0].order, 1, w, "average")[0] / 7, rel=0.005)
+    trials = learned.trials
+    assert [len(c.groups) for c in trials.candidates] == [1, 1] and trials.best == 1
+    assert learned.plan is trials.candidates[1]
+    assert trials.candidates[0].groups[0].order == prior.plan.groups[0].order
+    assert avg == pytest.approx(tour_value(model, learned.plan.groups[0].order, 1, w, "average")[0] / 7, rel=0.005)
     assert avg < 0.97 * prior_avg
