@@ -37,8 +37,12 @@ misjudges plans: it knows nothing of the nodes a leg passes over. There the plan
 experiment at the start (:class:`~colmas_app.policies.team_learner.PlanTrials`): the planner's three best
 plans and both extreme shapes (one shared tour, a tour each) are flown one after the other, the closed
 form's best last, each measured on what was flown until it has settled, and the best measured is kept
-(DIAG_labs, 4 agents: 13.3 s against the closed form's choice, 15.5 s). On geographic spaces no trials run:
-the closed form is exact for paced teams, and trials there kept its best every time.
+(DIAG_labs, 4 agents: 13.3 s against the closed form's choice, 15.5 s). Before they fly, each candidate's
+tours are reordered for their fly-overs (:func:`~colmas_app.policies.flyover.polish_plan`: the exact value
+of a paced group's walk, stops and passes alike; cumberland, one agent: 167.6 s against the shortest tour's
+172.8 s), and the closed form's best as it was is flown too, since that model does not see the visits to
+other groups' nodes. On geographic spaces no trials run: the closed form is exact for paced teams, and trials
+there kept its best every time.
 
 After a change (a UAV lost or added, targets added or removed, a zone appearing) the plan source
 re-plans from the plan being flown, Q̃ keeps every value whose targets still exist, and exploration is
@@ -74,7 +78,7 @@ from colmas_app.policies.exploration import Explorer
 from colmas_app.policies.flyover import FlyoverModel, polish_plan
 from colmas_app.policies.qlearning import BUSY_PENALTY, COLMAS_TEMPERATURE_UNIT, shared_tour
 from colmas_app.policies.scales import TERRITORY_WEIGHT, TRAVEL_WEIGHT, reward_scales
-from colmas_app.policies.team_learner import TRIAL_LAPS, PlanTrials
+from colmas_app.policies.team_learner import MEASURED_TIE, TRIAL_LAPS, PlanTrials
 from colmas_app.policies.team_plans import TeamPlan
 from colmas_app.policies.team_policy import Priority, TeamPolicy
 from colmas_app.scenario.model import LearningSettings
@@ -132,7 +136,7 @@ class PlanLearner(TeamPolicy):
         """The bound space counts fly-overs as visits (graphs): the closed form misjudges plans, trials decide."""
         self._flyover_model: FlyoverModel | None = None
         """The bound graph's shortest paths, to reorder the candidates' tours with their fly-overs counted."""
-        self.trials = PlanTrials(self.settings.objective, lambda: self.priority, laps=trial_laps)
+        self.trials = PlanTrials(self.settings.objective, lambda: self.priority, laps=trial_laps, tie=MEASURED_TIE)
         """The plan-level learning: candidate plans flown and measured (where fly-overs count)."""
         self.prior_weight = float(prior_weight)
         self.open_weight = float(open_weight) if prior_weight > 0 else 0.0

@@ -32,7 +32,8 @@ from colmas_app.policies.base import PatrolContext
 from colmas_app.policies.team_plans import TeamPlan, plan_value
 from colmas_app.policies.team_policy import Priority, TeamPolicy
 
-__all__ = ["SETTLED", "TRIAL_LAPS", "TRIAL_SHARE", "TRUST", "PlanTrials", "TeamLearner", "distinct_plans", "window_objective"]
+__all__ = ["MEASURED_TIE", "SETTLED", "TRIAL_LAPS", "TRIAL_SHARE", "TRUST", "PlanTrials", "TeamLearner", "distinct_plans",
+           "window_objective"]
 
 TRUST = 0.02
 """After a change the learner skips its trials when its last trials found the closed form within this
@@ -43,6 +44,13 @@ SETTLED = 0.02
 
 TRIAL_LAPS = 12.0
 """At most this many laps of a plan (its longest group's lap) are flown in its trial."""
+
+MEASURED_TIE = 1e-3
+"""The ``planned`` learner's trials: candidates whose measured objective is within this fraction of the best are tied,
+and the tie-break measured on the same laps decides (the worst gap, or the average under ``worst``), as in the closed
+form (``team_plans._TIE``).
+Without it a fly-over-polished tour 0.05 % better on average but 0.3–1.6 % worse on the worst was kept (map_a ×4, ×8,
+map_islands ×4, example ×2)."""
 
 TRIAL_SHARE = 0.25
 """All trials together take at most this fraction of the run's horizon (``PatrolContext.horizon_s``), but each
@@ -102,13 +110,17 @@ class PlanTrials:
     """
 
     def __init__(self, objective: str, priority: Callable[[], Mapping[str, float]], *,
-                 laps: float = TRIAL_LAPS) -> None:
+                 laps: float = TRIAL_LAPS, tie: float = 0.0) -> None:
         self.objective = objective
+        self.tie = tie
+        """Measured objectives within this fraction of the best are tied (e.g. :data:`MEASURED_TIE`)."""
         self.priority = priority
         self.laps = laps
         self.candidates: list[TeamPlan] = []
         self.measured: list[float] = []
         """The objective measured in each finished trial [s], in the candidates' order."""
+        self.tie_break: list[float] = []
+        """The tie-break measured on the same laps (the worst gap; the average under ``worst``) [s]."""
         self.trial = -1
         """Index of the candidate on trial; -1 when none is (before any, or once the best one is chosen)."""
         self.best = -1
@@ -137,6 +149,7 @@ class PlanTrials:
         if best_last:
             self.candidates.reverse()
         self.measured = []
+        self.tie_break = []
         self.best = -1
         if len(self.candidates) == 1:
             self.trial = -1
@@ -162,8 +175,8 @@ class PlanTrials:
         self._seen = np.array(ctx.last_visit_s, dtype=float)
         return plan
 
-    def _objective(self, a: float, b: float) -> float:
-        return window_objective(self._visits, self._before, a, b, self.objective, self.priority())
+    def _objective(self, a: float, b: float, objective: str | None = None) -> float:
+        return window_objective(self._visits, self._before, a, b, objective or self.objective, self.priority())
 
     def observe(self, ctx: PatrolContext) -> TeamPlan | None:
         if self.trial < 0:
@@ -183,10 +196,14 @@ class PlanTrials:
         settled = len(self._laps) >= 3 and abs(self._laps[-1] - self._laps[-2]) <= SETTLED * max(self._laps[-1], 1e-9)
         if not settled and now < self.end_s:
             return None
-        self.measured.append(self._objective(self._checks[-3] if len(self._checks) >= 3 else self.start_s, now))
+        since = self._checks[-3] if len(self._checks) >= 3 else self.start_s
+        self.measured.append(self._objective(since, now))
+        self.tie_break.append(self._objective(since, now, "average" if self.objective == "worst" else "worst"))
         if self.trial + 1 < len(self.candidates):
             return self._start(self.trial + 1, ctx)
-        self.best = int(np.argmin(self.measured))
+        low = min(self.measured)
+        tied = [k for k, v in enumerate(self.measured) if v <= low + self.tie * abs(low)]
+        self.best = min(tied, key=lambda k: (self.tie_break[k], self.measured[k], k))
         last_flown = self.trial
         self.trial = -1
         return self.candidates[self.best] if self.best != last_flown else None
