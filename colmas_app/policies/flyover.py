@@ -12,7 +12,8 @@ the tour's shortest paths make, each node's visits being every time the walk rea
 fly-overs alike; only the group's own targets count (visits to other groups' nodes are not credited,
 so a plan of several groups is judged group by group). :func:`polish_plan` reorders each paced group of a
 plan by first-improvement local search (2-opt and moving one stop, deterministic, within an evaluation
-budget) on that value. The ``planned`` learner gives the polished plans to its trials
+budget) on that value. The search runs compiled (numba, :mod:`colmas_app.policies.flyover_kernel`, loaded on
+first use). The ``planned`` learner gives the polished plans to its trials
 (:class:`~colmas_app.policies.team_learner.PlanTrials`), which measure what is really flown.
 """
 
@@ -20,7 +21,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 
-import numba
 import numpy as np
 from numpy.typing import NDArray
 
@@ -45,108 +45,6 @@ class FlyoverModel:
     """(M, M) the node before the column node on the shortest path from the row node (the space's paths)."""
 
 
-@numba.njit(cache=True, nogil=True)
-def _value(order: np.ndarray, k: int, pred: np.ndarray, dist: np.ndarray, weights: np.ndarray,
-           worst_first: bool) -> tuple[float, float]:
-    """(objective, tie-break) of the walk through ``order``: Σ over the group's own targets of w·Σ g²/(2Q)
-    (their weighted idleness integral per second), and the largest gap; the other way round ``worst_first``."""
-    n = order.size
-    m = dist.shape[0]
-    own = np.zeros(m, dtype=np.bool_)
-    for i in range(n):
-        own[order[i]] = True
-    count = 0
-    for i in range(n):
-        a, x = order[i], order[(i + 1) % n]
-        while x != a:
-            count += 1
-            x = pred[a, x]
-    node = np.empty(count, dtype=np.int64)
-    when = np.empty(count, dtype=np.float64)
-    c = 0
-    t = 0.0
-    for i in range(n):
-        a, b = order[i], order[(i + 1) % n]
-        x = b
-        while x != a:
-            node[c] = x
-            when[c] = t + dist[a, x]
-            c += 1
-            x = pred[a, x]
-        t += dist[a, b]
-    q = t / k
-    if not q > 0.0:
-        return np.inf, np.inf
-    key = np.empty(count, dtype=np.float64)
-    for c in range(count):
-        frac = (when[c] % q) / q
-        key[c] = node[c] + min(frac, 1.0 - 1e-12)
-        when[c] = frac * q
-    idx = np.argsort(key)
-    area = 0.0
-    worst = 0.0
-    c = 0
-    while c < count:
-        x = node[idx[c]]
-        first = when[idx[c]]
-        prev = first
-        s = 0.0
-        peak = 0.0
-        c += 1
-        while c < count and node[idx[c]] == x:
-            g = when[idx[c]] - prev
-            s += g * g
-            peak = max(peak, g)
-            prev = when[idx[c]]
-            c += 1
-        g = first + q - prev
-        s += g * g
-        peak = max(peak, g)
-        if own[x]:
-            area += weights[x] * s / (2.0 * q)
-            worst = max(worst, peak)
-    if worst_first:
-        return worst, area
-    return area, worst
-
-
-@numba.njit(cache=True, nogil=True)
-def _polish(order: np.ndarray, k: int, pred: np.ndarray, dist: np.ndarray, weights: np.ndarray,
-            worst_first: bool, budget: int) -> np.ndarray:
-    """First-improvement 2-opt and single-stop moves on :func:`_value`, until none improves or the budget ends."""
-    best = order.copy()
-    n = best.size
-    v0, v1 = _value(best, k, pred, dist, weights, worst_first)
-    spent = 1
-    improved = True
-    while improved and spent < budget:
-        improved = False
-        for i in range(n - 1):
-            for j in range(i + 2, n if i > 0 else n - 1):
-                cand = best.copy()
-                cand[i + 1:j + 1] = best[i + 1:j + 1][::-1]
-                w0, w1 = _value(cand, k, pred, dist, weights, worst_first)
-                spent += 1
-                if w0 < v0 - 1e-9 * abs(v0) or (w0 <= v0 + 1e-9 * abs(v0) and w1 < v1 - 1e-9 * abs(v1)):
-                    best, v0, v1, improved = cand, w0, w1, True
-                if spent >= budget:
-                    return best
-        for i in range(n):
-            for j in range(n - 1):
-                if j == i:
-                    continue
-                rest = np.concatenate((best[:i], best[i + 1:]))
-                cand = np.concatenate((rest[:j], best[i:i + 1], rest[j:]))
-                w0, w1 = _value(cand, k, pred, dist, weights, worst_first)
-                spent += 1
-                if w0 < v0 - 1e-9 * abs(v0) or (w0 <= v0 + 1e-9 * abs(v0) and w1 < v1 - 1e-9 * abs(v1)):
-                    best, v0, v1, improved = cand, w0, w1, True
-                    break
-                if spent >= budget:
-                    return best
-    return best
-
-
 def tour_value(model: FlyoverModel, order: tuple[int, ...] | list[int], uavs: int, weights: np.ndarray,
                objective: str) -> tuple[float, float]:
     """(objective, tie-break) of ``uavs`` UAVs evenly spaced on the closed walk through ``order``.
@@ -167,8 +65,10 @@ def tour_value(model: FlyoverModel, order: tuple[int, ...] | list[int], uavs: in
         raise ValueError(f"objective must be one of {sorted(_CODES)}, got {objective!r}")
     if len(order) < 2:
         return 0.0, 0.0
-    v0, v1 = _value(np.asarray(order, dtype=np.int64), int(uavs), model.pred, model.dist,
-                    np.asarray(weights, dtype=np.float64), objective == "worst")
+    from colmas_app.policies.flyover_kernel import walk_value
+
+    v0, v1 = walk_value(np.asarray(order, dtype=np.int64), int(uavs), model.pred, model.dist,
+                        np.asarray(weights, dtype=np.float64), objective == "worst")
     return float(v0), float(v1)
 
 
@@ -181,6 +81,8 @@ def polish_plan(plan: TeamPlan, model: FlyoverModel, weights: np.ndarray, object
     """
     if objective not in _CODES:
         raise ValueError(f"objective must be one of {sorted(_CODES)}, got {objective!r}")
+    from colmas_app.policies.flyover_kernel import polish
+
     w = np.asarray(weights, dtype=np.float64)
     groups = []
     for g in plan.groups:
@@ -188,7 +90,7 @@ def polish_plan(plan: TeamPlan, model: FlyoverModel, weights: np.ndarray, object
             groups.append(g)
             continue
         before = np.asarray(g.order, dtype=np.int64)
-        after = _polish(before, len(g.uavs), model.pred, model.dist, w, objective == "worst", int(budget))
+        after = polish(before, len(g.uavs), model.pred, model.dist, w, objective == "worst", int(budget))
         if np.array_equal(after, before):
             groups.append(g)
             continue

@@ -207,11 +207,14 @@ class PlanLearner(TeamPolicy):
             if moving:  # a shared tour goes stale as targets drift and its members bunch up: one tour per UAV
                 self.plan = self._candidates(ctx, keep=keep, group_counts=[n])[0]
             elif self._flyovers and self.learn and not keep:
-                # the closed form ignores fly-overs: fly its best plans and both extreme shapes (one shared
-                # tour, a tour each), keep the best measured. Its best is flown last: where it wins (most
-                # often) the team goes on flying it without boarding again
+                # the closed form ignores fly-overs: fly its best plans, both extreme shapes (one shared tour, a
+                # tour each) and the other objective's best (worst gap or average: with fly-overs it may win on
+                # both), keep the best measured. Its best is flown last: where it wins (most often) the team goes
+                # on flying it without boarding again
+                other = "average" if self.objective == "worst" else "worst"
                 plans = [*self._candidates(ctx, keep=False), *self._candidates(ctx, keep=False, group_counts=[1])[:1],
-                         *self._candidates(ctx, keep=False, group_counts=[n])[:1]]
+                         *self._candidates(ctx, keep=False, group_counts=[n])[:1],
+                         *self._candidates(ctx, keep=False, objective=other)[:1]]
                 model = self._flyover_model
                 if (model is not None and model.dist.shape[0] == len(ctx.target_ids)
                         and not any(_constrained(ctx, u) for u in ctx.uav_ids)):

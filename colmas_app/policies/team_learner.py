@@ -32,8 +32,8 @@ from colmas_app.policies.base import PatrolContext
 from colmas_app.policies.team_plans import TeamPlan, plan_value
 from colmas_app.policies.team_policy import Priority, TeamPolicy
 
-__all__ = ["MEASURED_TIE", "SETTLED", "TRIAL_LAPS", "TRIAL_SHARE", "TRUST", "PlanTrials", "TeamLearner", "distinct_plans",
-           "window_objective"]
+__all__ = ["MEASURED_TIE", "SETTLED", "TRIAL_LAPS", "TRIAL_SHARE", "TRUST", "PlanTrials", "TeamLearner", "best_measured",
+           "distinct_plans", "window_objective"]
 
 TRUST = 0.02
 """After a change the learner skips its trials when its last trials found the closed form within this
@@ -85,6 +85,20 @@ def window_objective(visits: Mapping[str, list[float]], before: Mapping[str, flo
     if objective == "worst":
         return worst
     return num / den if den > 0 else 0.0
+
+
+def best_measured(measured: Sequence[float], tie_break: Sequence[float], tie: float) -> int:
+    """The index of the best trial: the lowest ``measured`` value, where those within ``tie`` (a fraction) of it are
+    tied and the lowest ``tie_break`` among them wins (then the lower value, then the earlier trial).
+
+    >>> best_measured([5.000, 4.998, 5.200], [10.0, 12.0, 9.0], 0.0)      # no tie: the lowest average
+    1
+    >>> best_measured([5.000, 4.998, 5.200], [10.0, 12.0, 9.0], 1e-3)     # 5.000 is within 0.1 % of 4.998
+    0
+    """
+    low = min(measured)
+    tied = [k for k, v in enumerate(measured) if v <= low + tie * abs(low)]
+    return min(tied, key=lambda k: (tie_break[k], measured[k], k))
 
 
 def distinct_plans(plans: Sequence[TeamPlan], *, orders: bool = False) -> list[TeamPlan]:
@@ -201,9 +215,7 @@ class PlanTrials:
         self.tie_break.append(self._objective(since, now, "average" if self.objective == "worst" else "worst"))
         if self.trial + 1 < len(self.candidates):
             return self._start(self.trial + 1, ctx)
-        low = min(self.measured)
-        tied = [k for k, v in enumerate(self.measured) if v <= low + self.tie * abs(low)]
-        self.best = min(tied, key=lambda k: (self.tie_break[k], self.measured[k], k))
+        self.best = best_measured(self.measured, self.tie_break, self.tie)
         last_flown = self.trial
         self.trial = -1
         return self.candidates[self.best] if self.best != last_flown else None

@@ -109,13 +109,15 @@ class TeamPolicy:
     def weights(self, ctx: PatrolContext) -> np.ndarray:
         return np.array([float(self.priority.get(t, 1.0)) for t in ctx.target_ids], dtype=float)
 
-    def _candidates(self, ctx: PatrolContext, *, keep: bool, **options: Any) -> list[TeamPlan]:
-        """The planner's plans for the context (seeded from the plan being flown when ``keep``)."""
+    def _candidates(self, ctx: PatrolContext, *, keep: bool, objective: str | None = None,
+                    **options: Any) -> list[TeamPlan]:
+        """The planner's plans for the context (seeded from the plan being flown when ``keep``), for the
+        policy's objective unless ``objective`` is given."""
         self._ctx_priority = ctx.priority
         nodes, banned = planning_targets(ctx)
         start = self._previous(ctx, nodes) if keep else None
         return candidate_plans(ctx.cost_m, nodes, list(ctx.uav_ids), ctx.speed_mps, weights=self.weights(ctx),
-                               objective=self.objective, banned=banned, seed=self.seed, start=start,
+                               objective=objective or self.objective, banned=banned, seed=self.seed, start=start,
                                polish=self.polish, **options)
 
     def _plan(self, ctx: PatrolContext, *, keep: bool) -> None:

@@ -12,6 +12,7 @@ from colmas_app.graphs.graph import PatrolGraph, build_graph
 from colmas_app.graphs.space import graph_settings, graph_space
 from colmas_app.policies.flyover import FlyoverModel, polish_plan, tour_value
 from colmas_app.policies.plan_learner import PlanLearner
+from colmas_app.policies.team_learner import MEASURED_TIE, best_measured
 from colmas_app.policies.team_plans import Group, TeamPlan, group_length_m
 
 # 7 nodes, a tree and one extra edge (lengths in graph units): the shortest closed tour is 19 long, but its
@@ -88,3 +89,21 @@ def test_the_planned_learner_flies_the_polished_tour_at_the_value_it_was_judged(
     assert trials.candidates[0].groups[0].order == prior.plan.groups[0].order
     assert avg == pytest.approx(tour_value(model, learned.plan.groups[0].order, 1, w, "average")[0] / 7, rel=0.005)
     assert avg < 0.97 * prior_avg
+
+
+def test_trials_within_a_tenth_of_a_percent_are_decided_by_the_worst_gap() -> None:
+    # measured averages 5.000, 4.998, 5.200 s with worst gaps 10, 12, 9 s: without a tie the lowest average wins;
+    # with the planned learner's tie (0.1 %) 5.000 is tied with 4.998, and its worst gap of 10 s beats 12 s (5.200
+    # is 4 % off, not tied, whatever its worst gap)
+    assert best_measured([5.000, 4.998, 5.200], [10.0, 12.0, 9.0], 0.0) == 1
+    assert best_measured([5.000, 4.998, 5.200], [10.0, 12.0, 9.0], MEASURED_TIE) == 0
+    assert best_measured([5.0, 5.0], [10.0, 10.0], MEASURED_TIE) == 0  # a full tie: the earlier trial
+
+
+def test_the_modules_examples_hold() -> None:
+    import doctest
+
+    from colmas_app.policies import flyover, team_learner
+
+    for module in (flyover, team_learner):
+        assert doctest.testmod(module).failed == 0

@@ -102,7 +102,8 @@ def test_the_feature_table_selects_by_row_and_edits_a_cell(app, open_page) -> No
     speed.fill("30")
     speed.press("Enter")
     wait_for(lambda: app.session.scenario.get("u-1").speed_mps == 30.0, what="the speed edited in the table")
-    assert app.properties.widgets["speed"].value == 30.0
+    # the panel follows in the session's change listener, after autosave and the redraw (read at once in CI: 25)
+    wait_for(lambda: app.properties.widgets["speed"].value == 30.0, what="the properties panel following the edit")
     speed.fill("1000")
     speed.press("Enter")
     wait_for(lambda: "u-1: a speed of 1000 is refused" in app.notices.last, what="the refusal")
