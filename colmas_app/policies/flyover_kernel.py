@@ -38,6 +38,8 @@ def walk_value(order: np.ndarray, k: int, pred: np.ndarray, dist: np.ndarray, we
     count = 0
     for i in range(n):
         a, x = order[i], order[(i + 1) % n]
+        if not np.isfinite(dist[a, x]):  # no path: pred holds no node to follow
+            return np.inf, np.inf
         while x != a:
             count += 1
             x = pred[a, x]

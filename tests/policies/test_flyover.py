@@ -44,20 +44,42 @@ def test_the_value_counts_every_node_a_leg_passes() -> None:
     assert tour_value(model, SHORTEST, 2, np.ones(7), "worst")[0] == pytest.approx(9.5)
 
 
-def test_the_polished_tour_is_the_best_of_all_orders() -> None:
-    # the oracle: every one of the 6! orders from node 0
+SCRAMBLED = (0, 4, 6, 5, 3, 2, 1)  # 29 long: 65.6 node-s/s
+
+
+@pytest.mark.parametrize("uavs", [1, 2])
+@pytest.mark.parametrize("objective", ["average", "worst"])
+@pytest.mark.parametrize("start", [SHORTEST, SCRAMBLED])
+def test_the_polished_tour_is_the_best_of_all_orders(uavs: int, objective: str, start: tuple[int, ...]) -> None:
+    # the oracle: every one of the 6! orders from node 0 (one UAV, average: 54.2 at a tour 20 long; worst: 19)
     model = _model()
     w = np.ones(7)
-    best = min(tour_value(model, (0, *p), 1, w, "average")[0] for p in itertools.permutations(range(1, 7)))
-    plan = TeamPlan((Group(SHORTEST, ("u",), 19.0, 1.0),))
-    polished = polish_plan(plan, model, w, "average").groups[0]
-    assert tour_value(model, polished.order, 1, w, "average")[0] == pytest.approx(best)
-    assert best < tour_value(model, SHORTEST, 1, w, "average")[0] - 1.0
-    assert sorted(polished.order) == list(range(7))
-    assert polished.length_m == pytest.approx(group_length_m(model.dist, polished.order)) and polished.length_m > 19.0
-    # under the worst objective the search never makes the largest gap worse
-    worst_plan = polish_plan(plan, model, w, "worst").groups[0]
-    assert tour_value(model, worst_plan.order, 1, w, "worst")[0] <= 19.0 + 1e-9
+    best = min(tour_value(model, (0, *p), uavs, w, objective) for p in itertools.permutations(range(1, 7)))
+    team = tuple(f"u{k}" for k in range(uavs))
+    polished = polish_plan(TeamPlan((Group(start, team, group_length_m(model.dist, start), 1.0),)), model, w,
+                           objective).groups[0]
+    assert tour_value(model, polished.order, uavs, w, objective) == pytest.approx(best)
+    assert sorted(polished.order) == list(range(7)) and polished.uavs == team
+    assert polished.length_m == pytest.approx(group_length_m(model.dist, polished.order))
+    if (uavs, objective, start) == (1, "average", SHORTEST):  # longer than the shortest tour, and better
+        assert best[0] == pytest.approx(54.2) and polished.length_m == pytest.approx(20.0)
+
+
+def test_the_search_stops_at_its_budget_and_leaves_what_it_cannot_judge() -> None:
+    model = _model()
+    w = np.ones(7)
+    plan = TeamPlan((Group(SCRAMBLED, ("u",), 29.0, 1.0), Group((0, 1, 2), ("v",), 6.0, 1.0)))
+    same = polish_plan(plan, model, w, "average", budget=1)  # one evaluation: the start's own
+    assert same.groups == plan.groups
+    moved = polish_plan(plan, model, w, "average")
+    assert moved.groups[0].order != SCRAMBLED and moved.groups[1] is plan.groups[1]  # 3 stops: left as it is
+    # two components (a graph the loader refuses, as scipy's closure gives it): no path from 1 to 2, so no value,
+    # and no walk along the missing predecessors (-9999)
+    inf, none = np.inf, -9999
+    apart = FlyoverModel(np.array([[0, 1, inf, inf], [1, 0, inf, inf], [inf, inf, 0, 1], [inf, inf, 1, 0]]),
+                         np.array([[none, 0, none, none], [1, none, none, none], [none, none, none, 2],
+                                   [none, none, 3, none]], dtype=np.int32))
+    assert tour_value(apart, [0, 1, 2, 3], 1, np.ones(4), "average") == (np.inf, np.inf)
 
 
 def test_an_unknown_objective_is_refused() -> None:
@@ -106,4 +128,5 @@ def test_the_modules_examples_hold() -> None:
     from colmas_app.policies import flyover, team_learner
 
     for module in (flyover, team_learner):
-        assert doctest.testmod(module).failed == 0
+        result = doctest.testmod(module)
+        assert result.attempted >= 3 and result.failed == 0
