@@ -43,7 +43,8 @@ SETTLED = 0.02
 """A trial ends when the objective over its latest lap is within this fraction of the lap before."""
 
 TRIAL_LAPS = 12.0
-"""At most this many laps of a plan (its longest group's lap) are flown in its trial."""
+"""At most this many laps of a plan (its longest group's lap) are flown in its trial once the team has boarded
+(every target visited since the trial began)."""
 
 MEASURED_TIE = 1e-3
 """The ``planned`` learner's trials: candidates whose measured objective is within this fraction of the best are tied,
@@ -149,6 +150,10 @@ class PlanTrials:
         """When each lap of the trial was closed [s] (its start first)."""
         self._laps: list[float] = []
         """The objective over each closed lap [s]."""
+        self._share_end_s = 0.0
+        """The end of this trial's share of the horizon [s]."""
+        self._unvisited: set[str] = set()
+        """Targets not visited since the trial began (laps are counted once none is left)."""
 
     @property
     def running(self) -> bool:
@@ -181,10 +186,12 @@ class PlanTrials:
         self._lap_s = max((g.length_m / g.pace_mps for g in plan.groups if g.pace_mps > 0), default=0.0)
         self.start_s = ctx.time_s
         budget_s = TRIAL_SHARE * float(ctx.horizon_s) / len(self.candidates)
-        self.end_s = ctx.time_s + max(3.0 * self._lap_s, min(self.laps * self._lap_s, budget_s))
+        self._share_end_s = ctx.time_s + max(3.0 * self._lap_s, budget_s)
+        self.end_s = self._share_end_s  # until the team has boarded; then at most ``laps`` laps more
         self._checks = [ctx.time_s]
         self._laps = []
         self._visits = {t: [] for t in ctx.target_ids}
+        self._unvisited = set(ctx.target_ids)
         self._before = {t: float(v) for t, v in zip(ctx.target_ids, ctx.last_visit_s, strict=True)}
         self._seen = np.array(ctx.last_visit_s, dtype=float)
         return plan
@@ -203,6 +210,16 @@ class PlanTrials:
                 self._visits[ctx.target_ids[j]].append(float(last[j]))
         self._seen = last.copy()
         now = ctx.time_s
+        if self._unvisited:
+            self._unvisited = {t for t in self._unvisited if not self._visits.get(t)}
+            if self._unvisited and now < self.end_s:
+                return None
+            # every target visited since the trial began: the team has boarded, laps count from here (a team
+            # still boarding can fly two laps that agree: on map_corridor ×8, flown second, a plan measured
+            # 31.2 s there that flies at 15.5 s)
+            self._checks = [now]
+            self._laps = []
+            self.end_s = max(now + 3.0 * self._lap_s, min(self._share_end_s, now + self.laps * self._lap_s))
         if now < self._checks[-1] + self._lap_s and now < self.end_s:
             return None
         self._laps.append(self._objective(self._checks[-1], now))
