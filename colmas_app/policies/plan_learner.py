@@ -35,8 +35,10 @@ what h predicts, as it turned out). Here the learned part decides which next tar
 Where the space counts fly-overs as visits (the classic maps, ``Space.passes_nodes``) the closed form
 misjudges plans: it knows nothing of the nodes a leg passes over. There the plan itself is learned by
 experiment at the start (:class:`~colmas_app.policies.team_learner.PlanTrials`): the planner's three best
-plans and both extreme shapes (one shared tour, a tour each) are flown one after the other, the closed
-form's best last, each measured on what was flown until it has settled, and the best measured is kept
+plans, both extreme shapes (one shared tour, a tour each) and the other objective's best plan (the worst
+gap's under the average: with fly-overs it can win on both) are flown one after the other, the closed form's
+best last, each measured on what was flown (once the team has boarded) until it has settled, and the best
+measured is kept
 (DIAG_labs, 4 agents: 13.3 s against the closed form's choice, 15.5 s). Before they fly, each candidate's
 tours are reordered for their fly-overs (:func:`~colmas_app.policies.flyover.polish_plan`: the exact value
 of a paced group's walk, stops and passes alike; cumberland, one agent: 167.6 s against the shortest tour's
