@@ -249,7 +249,9 @@ def test_dem_upload_checks_the_file_then_switches_terrain(app, open_page, tmp_pa
     assert "no CRS" in app.files.report.content and "/tmp" not in app.files.report.content
     assert app.scene.terrain is old and app.session.terrain is old
     _upload(page, "Upload DEM (GeoTIFF)", tmp_path / "hill.tif")
-    wait_for(lambda: app.session.terrain is not old, timeout_s=20, what="the new terrain")
+    # the session switches terrain and scenario under its lock, one after the other: wait for both (read at once,
+    # CI once saw the new terrain with the old scenario) and for the scene, which follows in the change listener
+    wait_for(lambda: app.session.terrain is not old and app.session.scenario.settings.terrain.dem == "hill.tif"
+             and app.scene.terrain is app.session.terrain, timeout_s=20, what="the new terrain, scenario and scene")
     t = app.session.terrain
-    assert app.scene.terrain is t and 750 < t.max_elevation_m < 801 and app.files.report.content == ""
-    assert app.session.scenario.settings.terrain.dem == "hill.tif"
+    assert 750 < t.max_elevation_m < 801 and app.files.report.content == ""
