@@ -58,7 +58,9 @@ ARMS: dict[str, Callable[[LearningSettings], Policy]] = {
 }
 LAYOUT_CASES = ("uniform_25x5", "clusters", "mixed", "wall", "moving")
 GRAPH_CASES = (("DIAG_floor1", 4), ("DIAG_floor1", 2), ("map_a", 4), ("DIAG_labs", 4), ("map_islands", 8),
-               ("cumberland", 8), ("map_corridor", 8))
+               ("cumberland", 8), ("map_corridor", 8), ("cumberland", 1), ("map_b", 4), ("grid", 4))
+"""The classic maps of the ablation: where the closed form ranks plans wrongly (the trials), and where the
+fly-over polish or the other objective's plan pays (cumberland ×1, map_b ×4, grid ×4)."""
 
 
 def fly(space: Space, settings: EngineSettings, arm: str, seed: int, horizon_s: float) -> tuple[float, float, int]:
