@@ -7,13 +7,11 @@ import itertools
 import numpy as np
 import pytest
 
-from colmas_app.engine.engine import Engine
 from colmas_app.graphs.graph import PatrolGraph, build_graph
-from colmas_app.graphs.space import graph_settings, graph_space
 from colmas_app.policies.flyover import FlyoverModel, polish_plan, tour_value
-from colmas_app.policies.plan_learner import PlanLearner
 from colmas_app.policies.team_learner import MEASURED_TIE, best_measured
 from colmas_app.policies.team_plans import Group, TeamPlan, group_length_m
+from tests.policies.test_plan_learner import fly_graph
 
 # 7 nodes, a tree and one extra edge (lengths in graph units): the shortest closed tour is 19 long, but its
 # legs pass the nodes at uneven times; a tour 20 long passes them better
@@ -91,18 +89,9 @@ def test_the_planned_learner_flies_the_polished_tour_at_the_value_it_was_judged(
     # one UAV: the candidates are the polished tour and the closed form's (the shortest) as it was; the trials
     # fly both and keep the polished one, and the steady average idleness flown equals the model's value ÷ 7
     # (the model is exact for one UAV), below the shortest tour's, which the prior alone flies
-    graph = _graph()
-    settings = graph_settings(graph)
     model = _model()
-    flown = {}
-    for learn in (False, True):
-        learner = PlanLearner(settings.learning, learn=learn)
-        engine = Engine(graph_space(graph, 1, seed=0), learner, settings=settings, seed=0)
-        engine.run(settings.horizon_s)
-        steady = engine.ledger.summary(engine.time_s, steady_from_s=0.5 * settings.horizon_s).steady
-        assert steady is not None and engine.converged()
-        flown[learn] = (learner, steady.average_idleness_s)
-    (prior, prior_avg), (learned, avg) = flown[False], flown[True]
+    prior, prior_avg = fly_graph(_graph(), 1, learn=False)
+    learned, avg = fly_graph(_graph(), 1, learn=True)
     w = np.ones(7)
     assert prior_avg == pytest.approx(tour_value(model, prior.plan.groups[0].order, 1, w, "average")[0] / 7, rel=0.005)
     trials = learned.trials

@@ -12,6 +12,7 @@ import pytest
 from colmas_app.engine.engine import Engine
 from colmas_app.engine.legs import Visit
 from colmas_app.engine.space import EngineSettings
+from colmas_app.graphs.graph import PatrolGraph
 from colmas_app.policies.base import PatrolContext
 from colmas_app.policies.plan_learner import PlanLearner
 from colmas_app.policies.registry import make_policy
@@ -221,26 +222,30 @@ def test_on_a_graph_a_skip_that_flies_over_the_stop_anyway_is_not_offered() -> N
     assert mine.average_idleness_s == pytest.approx(theirs.average_idleness_s, rel=1e-9)
 
 
+def fly_graph(graph: PatrolGraph, uavs: int, *, learn: bool) -> tuple[PlanLearner, float]:
+    """The planned learner over a whole default horizon on ``graph``: the learner and its steady average idleness
+    (the run must have converged)."""
+    from colmas_app.graphs.space import graph_settings, graph_space
+
+    settings = graph_settings(graph)
+    learner = PlanLearner(settings.learning, learn=learn)
+    engine = Engine(graph_space(graph, uavs, seed=0), learner, settings=settings, seed=0)
+    engine.run(settings.horizon_s)
+    steady = engine.ledger.summary(engine.time_s, steady_from_s=0.5 * settings.horizon_s).steady
+    assert steady is not None and engine.converged()
+    return learner, steady.average_idleness_s
+
+
 def test_where_fly_overs_count_the_trials_pick_the_plan_that_flies_best() -> None:
     # DIAG_labs, 4 agents: the closed form (which ignores fly-over visits) ranks a plan with a shared tour best,
     # and that plan flies at 15.5 s; one tour per UAV, ranked lower, flies at 13.3 s because its legs pass over
     # more nodes. The learner flies each candidate (the planner's best three and both extreme shapes), measures
     # each on what was flown (fly-overs included), keeps the best; the prior alone (learn=False) never learns it
     from colmas_app.graphs.maps import load_map
-    from colmas_app.graphs.space import graph_settings, graph_space
 
     graph = load_map("DIAG_labs")
-    settings = graph_settings(graph)
-    runs = {}
-    for learn in (False, True):
-        learner = PlanLearner(settings.learning, learn=learn)
-        engine = Engine(graph_space(graph, 4, seed=0), learner, settings=settings, seed=0)
-        engine.run(settings.horizon_s)
-        steady = engine.ledger.summary(engine.time_s, steady_from_s=0.5 * settings.horizon_s).steady
-        assert steady is not None and engine.converged()
-        runs[learn] = (learner, steady.average_idleness_s)
-    prior, prior_avg = runs[False]
-    learned, learned_avg = runs[True]
+    prior, prior_avg = fly_graph(graph, 4, learn=False)
+    learned, learned_avg = fly_graph(graph, 4, learn=True)
     assert prior.trials.candidates == [] and len(prior.plan.groups) < 4
     trials = learned.trials
     assert not trials.running and len(trials.measured) == len(trials.candidates) >= 3
