@@ -32,7 +32,12 @@ MAX_EVALUATIONS = 100_000
 """Tour evaluations the local search may spend per group (a budget in work, not time: deterministic).
 One pass over every move on broughton's 163 nodes is about 40 000."""
 
-_CODES = {"average": 0, "weighted": 0, "worst": 1}
+_OBJECTIVES = ("average", "weighted", "worst")
+
+
+def _check(objective: str) -> None:
+    if objective not in _OBJECTIVES:
+        raise ValueError(f"objective must be one of {sorted(_OBJECTIVES)}, got {objective!r}")
 
 
 @dataclass(frozen=True, eq=False)
@@ -61,8 +66,7 @@ def tour_value(model: FlyoverModel, order: tuple[int, ...] | list[int], uavs: in
     >>> tour_value(ring, [0, 1, 2, 3], 2, np.ones(4), "worst")      # two UAVs half a lap apart
     (2.0, 4.0)
     """
-    if objective not in _CODES:
-        raise ValueError(f"objective must be one of {sorted(_CODES)}, got {objective!r}")
+    _check(objective)
     if len(order) < 2:
         return 0.0, 0.0
     from colmas_app.policies.flyover_kernel import walk_value
@@ -79,8 +83,7 @@ def polish_plan(plan: TeamPlan, model: FlyoverModel, weights: np.ndarray, object
     A group whose members fly unpaced (the model's even spacing does not hold) or with fewer than four
     stops is left as it is, as is one the search could not improve.
     """
-    if objective not in _CODES:
-        raise ValueError(f"objective must be one of {sorted(_CODES)}, got {objective!r}")
+    _check(objective)
     from colmas_app.policies.flyover_kernel import polish
 
     w = np.asarray(weights, dtype=np.float64)

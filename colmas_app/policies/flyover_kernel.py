@@ -27,7 +27,7 @@ def _jit(f: Callable[..., Any]) -> Callable[..., Any]:
 
 @_jit
 def walk_value(order: np.ndarray, k: int, pred: np.ndarray, dist: np.ndarray, weights: np.ndarray,
-           worst_first: bool) -> tuple[float, float]:
+               worst_first: bool) -> tuple[float, float]:
     """(objective, tie-break) of the walk through ``order``: Σ over the group's own targets of w·Σ g²/(2Q)
     (their weighted idleness integral per second), and the largest gap; the other way round ``worst_first``."""
     n = order.size
@@ -93,8 +93,14 @@ def walk_value(order: np.ndarray, k: int, pred: np.ndarray, dist: np.ndarray, we
 
 
 @_jit
+def _better(w0: float, w1: float, v0: float, v1: float) -> bool:
+    """Whether (objective, tie-break) (w0, w1) beats (v0, v1)."""
+    return w0 < v0 - 1e-9 * abs(v0) or (w0 <= v0 + 1e-9 * abs(v0) and w1 < v1 - 1e-9 * abs(v1))
+
+
+@_jit
 def polish(order: np.ndarray, k: int, pred: np.ndarray, dist: np.ndarray, weights: np.ndarray,
-            worst_first: bool, budget: int) -> np.ndarray:
+           worst_first: bool, budget: int) -> np.ndarray:
     """First-improvement 2-opt and single-stop moves on :func:`walk_value`, until none improves or the budget ends."""
     best = order.copy()
     n = best.size
@@ -109,7 +115,7 @@ def polish(order: np.ndarray, k: int, pred: np.ndarray, dist: np.ndarray, weight
                 cand[i + 1:j + 1] = best[i + 1:j + 1][::-1]
                 w0, w1 = walk_value(cand, k, pred, dist, weights, worst_first)
                 spent += 1
-                if w0 < v0 - 1e-9 * abs(v0) or (w0 <= v0 + 1e-9 * abs(v0) and w1 < v1 - 1e-9 * abs(v1)):
+                if _better(w0, w1, v0, v1):
                     best, v0, v1, improved = cand, w0, w1, True
                 if spent >= budget:
                     return best
@@ -121,7 +127,7 @@ def polish(order: np.ndarray, k: int, pred: np.ndarray, dist: np.ndarray, weight
                 cand = np.concatenate((rest[:j], best[i:i + 1], rest[j:]))
                 w0, w1 = walk_value(cand, k, pred, dist, weights, worst_first)
                 spent += 1
-                if w0 < v0 - 1e-9 * abs(v0) or (w0 <= v0 + 1e-9 * abs(v0) and w1 < v1 - 1e-9 * abs(v1)):
+                if _better(w0, w1, v0, v1):
                     best, v0, v1, improved = cand, w0, w1, True
                     break
                 if spent >= budget:

@@ -38,8 +38,7 @@ experiment at the start (:class:`~colmas_app.policies.team_learner.PlanTrials`):
 plans, both extreme shapes (one shared tour, a tour each) and the other objective's best plan (the worst
 gap's under the average: with fly-overs it can win on both) are flown one after the other, the closed form's
 best last, each measured on what was flown (once the team has boarded) until it has settled, and the best
-measured is kept
-(DIAG_labs, 4 agents: 13.3 s against the closed form's choice, 15.5 s). Before they fly, each candidate's
+measured is kept (DIAG_labs, 4 agents: 13.3 s against the closed form's choice, 15.5 s). Before they fly, each candidate's
 tours are reordered for their fly-overs (:func:`~colmas_app.policies.flyover.polish_plan`: the exact value
 of a paced group's walk, stops and passes alike; cumberland, one agent: 167.6 s against the shortest tour's
 172.8 s), and the closed form's best as it was is flown too, since that model does not see the visits to
