@@ -221,7 +221,8 @@ class PlanLearner(TeamPolicy):
                         and not any(_constrained(ctx, u) for u in ctx.uav_ids)):
                     # each tour reordered for its fly-overs (exact for one group, blind to the visits to other
                     # groups' nodes); the closed form's best as it was is flown too, in case that blindness misleads
-                    w = self.weights(ctx)
+                    # priorities weigh only the weighted objective, as in the closed form (team_plans._score)
+                    w = self.weights(ctx) if self.objective == "weighted" else np.ones(len(ctx.target_ids))
                     plans = [*(polish_plan(p, model, w, self.objective) for p in plans), plans[0]]
                 self.plan = self.trials.begin(plans, ctx, best_last=True, orders=True)
             else:
