@@ -21,7 +21,8 @@ This is a min-max (``worst``) or min-sum (``average``, ``weighted``) multi-vehic
    teams' capacities (k_g · v_min), UAVs dealt to pieces greedily (fastest first, each to the piece
    whose objective it improves most), cut and deal repeated three times;
 3. on the best few group counts, a local search moving single targets to another group's cheapest
-   insertion point while the objective improves, UAVs re-dealt, each group's tour re-solved;
+   insertion point while the objective improves, UAVs re-dealt, each group's tour re-solved; then the best
+   plan refined again from its solved tours while that improves it;
 4. targets a member may not visit (``no_flight_target``) moved to the cheapest group that may.
 
 The best plan under the chosen objective wins (ties: the lower other objective). ``start`` seeds
@@ -43,6 +44,9 @@ _REFINED = 3
 """Group counts whose plans get the local search (the best after cutting and dealing)."""
 _ROUNDS = 3
 """Cut-and-deal rounds per group count."""
+_REPEATS = 4
+"""At most this many more refinements of the best plan, each from the one before's solved tours (step 3 again,
+while the objective improves by more than :data:`_TIE`)."""
 _TIE = 1e-7
 """Plans whose objective differs by less than this fraction are tied; the tie-break (the worst idleness, or
 the average under ``worst``) decides. exp2's two plans (a pair each, or one shared tour) differ by 3·10⁻⁶ s in
@@ -236,6 +240,13 @@ class _Problem:
                 break
         return pieces, teams
 
+    def refine(self, pieces: list[list[int]], teams: list[list[str]]) -> TeamPlan:
+        """Steps 3–4 of the search (module docstring): single-target moves, UAVs re-dealt, moves again, each
+        group's tour re-solved, banned targets repaired."""
+        pieces, teams = self.improve(pieces, teams)
+        pieces, teams = self.improve(pieces, self.deal(pieces, [group_length_m(self.cost, p) for p in pieces]))
+        return self.solve(_repair_banned(self, pieces, teams), teams)
+
     def solve(self, pieces: list[list[int]], teams: list[list[str]]) -> TeamPlan:
         groups = []
         for piece, team in zip(pieces, teams, strict=True):
@@ -329,13 +340,20 @@ def candidate_plans(cost_m: np.ndarray, nodes: Sequence[int], uavs: Sequence[str
         teams = [list(t) for _, t in start]
         rough.append(((-np.inf, -np.inf), pieces, teams))  # always refined
     rough.sort(key=lambda r: r[0])
-    plans = []
-    for _, pieces, teams in rough[:refined + (1 if start else 0)]:
-        if polish:
-            pieces, teams = prob.improve(pieces, teams)
-            pieces, teams = prob.improve(pieces, prob.deal(pieces, [group_length_m(cost, p) for p in pieces]))
-        plans.append(prob.solve(_repair_banned(prob, pieces, teams), teams))
-    return _ranked(plans, w, objective)
+    plans = [prob.refine(pieces, teams) if polish else prob.solve(_repair_banned(prob, pieces, teams), teams)
+             for _, pieces, teams in rough[:refined + (1 if start else 0)]]
+    ranked = _ranked(plans, w, objective)
+    for _ in range(_REPEATS if polish else 0):
+        # the best plan refined again from its solved tours, while that improves it: the first pass moved targets
+        # by cheapest insertion on tours not yet re-solved, and with mixed speeds the re-dealt teams change
+        # which moves pay (mixed-speed layout seed 2: 269.9 s → 256.4 s in one more pass)
+        first = ranked[0]
+        again = prob.refine([list(g.order) for g in first.groups], [list(g.uavs) for g in first.groups])
+        before, after = plan_value(first, w, objective)[0], plan_value(again, w, objective)[0]
+        if not after < before - _TIE * abs(before):
+            break
+        ranked = _ranked([again, *ranked], w, objective)
+    return ranked
 
 
 def _ranked(plans: list[TeamPlan], weights: np.ndarray, objective: str) -> list[TeamPlan]:

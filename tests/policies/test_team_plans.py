@@ -216,3 +216,37 @@ def test_plans_tied_on_the_objective_are_ranked_by_the_tie_break() -> None:
     assert len(plans) == 2 and values[0][0] == pytest.approx(values[1][0], rel=1e-7)
     assert len(plans[0].groups) == 1 and values[0][1] == pytest.approx(362.2, abs=0.1)
     assert values[1][1] == pytest.approx(402.0, abs=0.1)
+
+
+def test_the_best_plan_is_refined_again_until_that_no_longer_improves_it(monkeypatch: pytest.MonkeyPatch) -> None:
+    # the benchmarks' mixed-speed layout, seed 2 (5 UAVs at 15/25/40 m/s, 50 targets): one pass of moves and re-dealing left a
+    # plan that one more pass from its solved tours improves by 5 % (closed form 269.94 s → 256.43 s; flown by the
+    # learner 270.0 s → 256.5 s average idleness)
+    import importlib.util
+    from pathlib import Path
+
+    from colmas_app.policies import team_plans
+
+    path = Path(__file__).resolve().parents[2] / "benchmarks" / "layouts.py"
+    spec = importlib.util.spec_from_file_location("layouts", path)
+    assert spec is not None and spec.loader is not None
+    layouts = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(layouts)
+    world = build_world(layouts.layout("mixed", 2), check=False)
+    cost = world.cost_matrix()
+    speeds = {u: s.speed_mps for u, s in world.uavs.items()}
+    ones = np.ones(len(world.target_ids))
+
+    def best(**options: object) -> float:
+        return plan_value(candidate_plans(cost, range(len(ones)), list(world.uavs), speeds, **options)[0],
+                          ones, "average")[0]
+
+    repeated = best()
+    monkeypatch.setattr(team_plans, "_REPEATS", 0)
+    once = best()
+    assert repeated < 0.97 * once
+    # a fixed point: refined again from its own groups, the plan the planner gives is not improved
+    monkeypatch.setattr(team_plans, "_REPEATS", 4)
+    plan = candidate_plans(cost, range(len(ones)), list(world.uavs), speeds)[0]
+    again = best(start=[(g.order, g.uavs) for g in plan.groups])
+    assert again == pytest.approx(repeated, rel=1e-9)
