@@ -22,7 +22,8 @@ This is a min-max (``worst``) or min-sum (``average``, ``weighted``) multi-vehic
    whose objective it improves most), cut and deal repeated three times;
 3. on the best few group counts, a local search moving single targets to another group's cheapest
    insertion point while the objective improves, UAVs re-dealt, each group's tour re-solved; then the best
-   plan refined again from its solved tours while that improves it;
+   plan refined again from its solved tours while that improves it, and each refined plan kicked (a few
+   targets moved at random, refined again, kept when better: an iterated local search, seeded);
 4. targets a member may not visit (``no_flight_target``) moved to the cheapest group that may.
 
 The best plan under the chosen objective wins (ties: the lower other objective). ``start`` seeds
@@ -47,6 +48,10 @@ _ROUNDS = 3
 _REPEATS = 4
 """At most this many more refinements of the best plan, each from the one before's solved tours (step 3 again,
 while the objective improves by more than :data:`_TIE`)."""
+_KICKS = 8
+"""Kicks per refined plan: :data:`_KICK_TARGETS` targets moved to other groups at random, then refined again
+(:meth:`_Problem.kicked`)."""
+_KICK_TARGETS = 3
 _TIE = 1e-7
 """Plans whose objective differs by less than this fraction are tied; the tie-break (the worst idleness, or
 the average under ``worst``) decides. exp2's two plans (a pair each, or one shared tour) differ by 3·10⁻⁶ s in
@@ -247,6 +252,24 @@ class _Problem:
         pieces, teams = self.improve(pieces, self.deal(pieces, [group_length_m(self.cost, p) for p in pieces]))
         return self.solve(_repair_banned(self, pieces, teams), teams)
 
+    def kicked(self, plan: TeamPlan, rng: np.random.Generator) -> TeamPlan:
+        """``plan`` after :data:`_KICKS` rounds of: move :data:`_KICK_TARGETS` random targets to random other groups
+        (random places in their tours), :meth:`refine`, keep the result when its objective is lower."""
+        best, value = plan, plan_value(plan, self.weights, self.objective)
+        for _ in range(_KICKS if len(plan.groups) > 1 else 0):
+            pieces = [list(g.order) for g in best.groups]
+            for t in rng.permutation([t for p in pieces for t in p])[:_KICK_TARGETS].tolist():
+                a = next(i for i, p in enumerate(pieces) if t in p)
+                if len(pieces[a]) > 1:
+                    b = int(rng.integers(len(pieces) - 1))
+                    b += b >= a
+                    pieces[a].remove(t)
+                    pieces[b].insert(int(rng.integers(len(pieces[b]) + 1)), t)
+            again = self.refine(pieces, [list(g.uavs) for g in best.groups])
+            if (v := plan_value(again, self.weights, self.objective)) < value:
+                best, value = again, v
+        return best
+
     def solve(self, pieces: list[list[int]], teams: list[list[str]]) -> TeamPlan:
         groups = []
         for piece, team in zip(pieces, teams, strict=True):
@@ -353,6 +376,13 @@ def candidate_plans(cost_m: np.ndarray, nodes: Sequence[int], uavs: Sequence[str
         if not after < before - _TIE * abs(before):
             break
         ranked = _ranked([again, *ranked], w, objective)
+    if polish:
+        # an iterated local search: each refined plan kicked (a few targets moved at random) and refined again, kept
+        # when better; deterministic under ``seed`` (mixed speeds, 9 seeds: 0.2-3.4 % better in all 9; the wall
+        # of zones: 1.1-2.7 % in 3 of 9)
+        rng = np.random.default_rng(seed)
+        kicked = [prob.kicked(p, rng) for p in plans]
+        ranked = _ranked([*(k for k, p in zip(kicked, plans, strict=True) if k is not p), *ranked], w, objective)
     return ranked
 
 

@@ -191,8 +191,8 @@ def test_a_priority_change_event_moves_the_spare_uav() -> None:
     policy = make_policy("teams", scenario.settings.learning)
     engine = Engine(world, policy, check_choices=True)
 
-    def team_on_a() -> int:
-        return next(len(g.uavs) for g in engine.policy.plan.groups if 0 in g.order)
+    def team_on_a() -> int:  # the UAVs flying A's targets (two on A may share its tour or fly a half each)
+        return sum(len(g.uavs) for g in engine.policy.plan.groups if set(g.order) & {0, 1, 2, 3})
 
     engine.run(7000)
     assert team_on_a() == 1
@@ -241,6 +241,7 @@ def test_the_best_plan_is_refined_again_until_that_no_longer_improves_it(monkeyp
         return plan_value(candidate_plans(cost, range(len(ones)), list(world.uavs), speeds, **options)[0],
                           ones, "average")[0]
 
+    monkeypatch.setattr(team_plans, "_KICKS", 0)  # the repeats alone (the kicks find this plan too)
     repeated = best()
     monkeypatch.setattr(team_plans, "_REPEATS", 0)
     once = best()
@@ -250,3 +251,26 @@ def test_the_best_plan_is_refined_again_until_that_no_longer_improves_it(monkeyp
     plan = candidate_plans(cost, range(len(ones)), list(world.uavs), speeds)[0]
     again = best(start=[(g.order, g.uavs) for g in plan.groups])
     assert again == pytest.approx(repeated, rel=1e-9)
+    # the kicks (targets moved at random, refined again) go further here: 247.8 s; the same under the same seed
+    monkeypatch.setattr(team_plans, "_KICKS", 8)
+    kicked = best()
+    assert kicked < 0.98 * repeated and kicked == best()
+    assert best(seed=1) <= repeated
+
+
+def test_kicks_never_leave_a_plan_worse_and_keep_every_target_once() -> None:
+    # 40 random points, 4 UAVs at two speeds: whatever the kicks move, the plan returned is no worse than the one
+    # kicked, and covers every target exactly once
+    from colmas_app.policies import team_plans
+
+    rng = np.random.default_rng(7)
+    cost = cost_of([tuple(p) for p in rng.uniform(0, 5000, (40, 2)).tolist()])
+    speeds = {"a": 10.0, "b": 10.0, "c": 25.0, "d": 25.0}
+    plans = candidate_plans(cost, range(40), list(speeds), speeds)
+    for plan in plans:
+        assert sorted(t for g in plan.groups for t in g.order) == list(range(40))
+    prob = team_plans._Problem(cost, list(range(40)), list(speeds), speeds, {}, np.ones(40), "average", 0)
+    for plan in plans:
+        kicked = prob.kicked(plan, np.random.default_rng(3))
+        assert plan_value(kicked, np.ones(40), "average") <= plan_value(plan, np.ones(40), "average")
+        assert sorted(t for g in kicked.groups for t in g.order) == list(range(40))
