@@ -26,7 +26,7 @@ from numpy.typing import NDArray
 
 from colmas_app.policies.team_plans import TeamPlan, group_length_m
 
-__all__ = ["MAX_EVALUATIONS", "FlyoverModel", "polish_plan", "tour_value"]
+__all__ = ["MAX_EVALUATIONS", "FlyoverModel", "polish_plan", "stop_gaps", "tour_value"]
 
 MAX_EVALUATIONS = 100_000
 """Tour evaluations the local search may spend per group (a budget in work, not time: deterministic).
@@ -100,3 +100,46 @@ def polish_plan(plan: TeamPlan, model: FlyoverModel, weights: np.ndarray, object
         order = tuple(int(i) for i in after)
         groups.append(replace(g, order=order, length_m=group_length_m(model.dist, order)))
     return TeamPlan(tuple(groups))
+
+
+def stop_gaps(model: FlyoverModel, order: tuple[int, ...] | list[int], uavs: int) -> dict[int, float]:
+    """For each stop of ``order``: the gap its arrival closes when ``uavs`` UAVs fly the walk evenly spaced, every
+    visit counted (stops and fly-overs) [graph units; ÷ the pace for seconds]. A stop passed over on the way to
+    it is found fresher than the group's period, by design of the walk: this is what the plan expects there.
+
+    >>> line = FlyoverModel(np.array([[0., 1., 2.], [1., 0., 1.], [2., 1., 0.]]),
+    ...                     np.array([[0, 0, 1], [1, 1, 1], [1, 2, 2]], dtype=np.int32))
+    >>> stop_gaps(line, [0, 2], 1)       # the walk 0 → 1 → 2 → 1 → 0 (length 4): each stop once a lap
+    {0: 4.0, 2: 4.0}
+    >>> stop_gaps(line, [1, 0, 2], 1)    # 1 → 0 → 1 → 2 → 1: node 1 is passed at 2, then reached as a stop at 4
+    {1: 2.0, 0: 4.0, 2: 4.0}
+    >>> stop_gaps(line, [0, 2], 2)       # two UAVs half a lap apart
+    {0: 2.0, 2: 2.0}
+    """
+    n = len(order)
+    if n < 2:
+        return {}
+    visits: dict[int, list[float]] = {}
+    arrivals: dict[int, float] = {}
+    t = 0.0
+    for i in range(n):
+        a, b = int(order[i]), int(order[(i + 1) % n])
+        if not np.isfinite(model.dist[a, b]):
+            return {}
+        x = b
+        while x != a:
+            visits.setdefault(x, []).append(t + float(model.dist[a, x]))
+            x = int(model.pred[a, x])
+        t += float(model.dist[a, b])
+        arrivals[b] = t
+    q = t / max(1, int(uavs))
+    if not q > 0.0:
+        return {}
+    out: dict[int, float] = {}
+    for stop in (int(o) for o in order):
+        arrive = arrivals[stop] % q
+        # the latest visit (of any member: times mod q) strictly before this arrival, cyclically
+        gaps = [(arrive - v % q) % q for v in visits[stop]]
+        positive = [g for g in gaps if g > 1e-9 * q]
+        out[stop] = min(positive) if positive else q
+    return out

@@ -11,9 +11,12 @@ at every target it chooses between the plan's next stop ``p`` and the stop after
     Q(s, a) = B · v · [a = p] + Q̃(s, a),    s = the target just reached,
 
 where B = ``prior_weight`` (in reward units) and v ∈ [0, 1] is how far the plan's model still holds at
-``p``: the idleness the UAV will find there on arrival ÷ the group's period (≈ 1 while the plan is
-flown as planned, ≈ 0 when ``p`` was just visited by another UAV or passed through on a graph; 1 for a
-target nobody has visited yet). This
+``p``: the idleness the UAV will find there on arrival ÷ what the plan expects there, the group's period
+or, where fly-overs count, the gap the group's own walk leaves at ``p`` (passes included,
+:func:`~colmas_app.policies.flyover.stop_gaps`): ≈ 1 while the plan is flown as planned, ≈ 0 when ``p``
+was just visited by a UAV outside the plan's walk; 1 for a target nobody has visited yet. (Judged against
+the period, a stop the walk itself passes over on the way to it looked fresh every lap, and exploration then
+chose between it and skipping it: one UAV on random_maps' clusters converged in 1 of 3 seeds.) This
 prior is "a biased policy exploiting prior heuristics knowledge" (§6) and is never learned away: where
 the plan holds, the plan rules; where it does not, what was learned decides. Q̃ is tabular per UAV,
 keyed by target ids (so it survives world changes), learned by SARSA on the environment's reward
@@ -76,7 +79,7 @@ import numpy as np
 
 from colmas_app.policies.base import PatrolContext
 from colmas_app.policies.exploration import Explorer
-from colmas_app.policies.flyover import FlyoverModel, polish_plan
+from colmas_app.policies.flyover import FlyoverModel, polish_plan, stop_gaps
 from colmas_app.policies.qlearning import BUSY_PENALTY, COLMAS_TEMPERATURE_UNIT, shared_tour
 from colmas_app.policies.scales import TERRITORY_WEIGHT, TRAVEL_WEIGHT, reward_scales
 from colmas_app.policies.team_learner import MEASURED_TIE, TRIAL_LAPS, PlanTrials
@@ -158,6 +161,9 @@ class PlanLearner(TeamPolicy):
         """When the learned part overrode the plan (skipped its next stop) [s], for the ablation."""
         self._tour_next: dict[int, int] = {}
         """The shared tour's successor of each target (the learning-only action set)."""
+        self._expected_s: dict[int, float] = {}
+        """Where fly-overs count: the idleness the plan's own walk leaves at each stop on arrival [s] (a stop passed
+        over on the way to it is found fresher than the period, as planned; :func:`~colmas_app.policies.flyover.stop_gaps`)."""
 
     @property
     def planned(self) -> bool:
@@ -228,6 +234,17 @@ class PlanLearner(TeamPolicy):
             else:
                 self.plan = self._candidates(ctx, keep=keep)[0]
         self._boarding(ctx)
+
+    def _boarding(self, ctx: PatrolContext) -> None:
+        super()._boarding(ctx)
+        self._expected_s = {}
+        model = self._flyover_model
+        if model is None or model.dist.shape[0] != len(ctx.target_ids):
+            return
+        for g in self.plan.groups:
+            if g.uavs and g.pace_mps > 0 and (len(g.uavs) == 1 or g.paced):
+                pace = g.pace_mps if g.paced else g.top_mps
+                self._expected_s.update({j: gap / pace for j, gap in stop_gaps(model, g.order, len(g.uavs)).items()})
 
     # ---------------------------------------------------------------- deciding
     def table(self, uav: str) -> dict[tuple[str, str], float]:
@@ -318,7 +335,7 @@ class PlanLearner(TeamPolicy):
         if period > 0 and math.isfinite(period) and float(ctx.last_visit_s[j]) > self._start_s:
             leg_s = float(costs[j]) / max(ctx.speed_mps.get(uav, 1.0), 1e-9)
             found_s = ctx.time_s - float(ctx.last_visit_s[j]) + leg_s + ctx.hold_s.get(uav, 0.0)
-            v = min(1.0, max(0.0, found_s / period))
+            v = min(1.0, max(0.0, found_s / self._expected_s.get(j, period)))
         order = follower.tour.order
         place = follower.tour.position.get(j)
         unpaced = len(group.uavs) > 1 and (not group.paced or ctx.cost_m is not self._planned_cost)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import itertools
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -119,3 +120,43 @@ def test_the_modules_examples_hold() -> None:
     for module in (flyover, team_learner):
         result = doctest.testmod(module)
         assert result.attempted >= 3 and result.failed == 0
+
+
+def test_the_gap_each_stop_closes_counts_the_walks_own_passes() -> None:
+    # the shortest tour's walk above: stop 1 is reached at 1 (as the leg 0 → 1 ends, t = 3) and passed at 9; the
+    # arrival at 3 closes the gap from 9 a lap before: 19 − 9 + 3 = 13. Stop 3 is reached at 5 and passed at 7:
+    # 19 − 7 + 5 = 17. Stop 2 reached at 10, passed at 16: 19 − 16 + 10 = 13. The others are visited once: 19
+    from colmas_app.policies.flyover import stop_gaps
+
+    gaps = stop_gaps(_model(), SHORTEST, 1)
+    assert gaps == pytest.approx({0: 19.0, 1: 13.0, 3: 17.0, 6: 19.0, 2: 13.0, 4: 19.0, 5: 19.0})
+    # two UAVs half a lap (9.5) apart: stop 1 visited at 3 and 9 mod 9.5, arrival at 3 closes 3 + 9.5 − 9 = 3.5
+    assert stop_gaps(_model(), SHORTEST, 2)[1] == pytest.approx(3.5)
+
+
+def test_one_uav_whose_walk_passes_its_stops_settles_after_its_trials(tmp_path: Path) -> None:
+    # random_maps' four far clusters (seed 2026), one UAV: its tour passes over stops on the way to them, so it found
+    # them fresher than its period and the plan's prior vanished there: exploration chose between the stop and
+    # skipping it every lap, and the pattern never held (converged in 1 of 3 seeds). Measured against what the walk
+    # itself leaves there, the prior holds: no skip once the trials are over, converged
+    import importlib.util
+
+    from colmas_app.experiments.headless import run_headless
+    from colmas_app.graphs import load_graph
+    from colmas_app.graphs.space import graph_settings, graph_space
+    from colmas_app.policies.plan_learner import PlanLearner
+
+    spec = importlib.util.spec_from_file_location("random_maps", Path(__file__).parents[2] / "benchmarks" / "random_maps.py")
+    assert spec is not None and spec.loader is not None
+    random_maps = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(random_maps)
+    path = tmp_path / "clusters.graph"
+    random_maps.write_graph(path, *random_maps.random_map("rand_clusters36", 2026))
+    graph = load_graph(path)
+    settings = graph_settings(graph)
+    learner = PlanLearner(settings.learning)
+    run = run_headless(graph_space(graph, 1, seed=0), learner, strategy="qlearning", settings=settings, seed=2,
+                       evaluate_plan=False)
+    assert not learner.trials.running and len(learner.trials.measured) >= 2
+    assert [t for t in learner.skips_s if t > learner.trials.end_s] == []
+    assert run.engine.converged()
