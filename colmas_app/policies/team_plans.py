@@ -378,8 +378,8 @@ def candidate_plans(cost_m: np.ndarray, nodes: Sequence[int], uavs: Sequence[str
         ranked = _ranked([again, *ranked], w, objective)
     if polish:
         # an iterated local search: each refined plan kicked (a few targets moved at random) and refined again, kept
-        # when better; deterministic under ``seed`` (mixed speeds, 9 seeds: 0.2-3.4 % better in all 9; the wall
-        # of zones: 1.1-2.7 % in 3 of 9)
+        # when better; deterministic under ``seed`` (benchmarks/bench_planner_search.py, 9 seeds: mixed speeds 0.1-8.2 %
+        # better than one pass in 9 of 9, the wall of zones 1.2-2.6 % in 2 of 9, uniform and clusters unchanged)
         rng = np.random.default_rng(seed)
         kicked = [prob.kicked(p, rng) for p in plans]
         ranked = _ranked([*(k for k, p in zip(kicked, plans, strict=True) if k is not p), *ranked], w, objective)
