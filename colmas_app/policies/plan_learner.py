@@ -38,10 +38,11 @@ what h predicts, as it turned out). Here the learned part decides which next tar
 Where the space counts fly-overs as visits (the classic maps, ``Space.passes_nodes``) the closed form
 misjudges plans: it knows nothing of the nodes a leg passes over. There the plan itself is learned by
 experiment at the start (:class:`~colmas_app.policies.team_learner.PlanTrials`): the planner's three best
-plans, both extreme shapes (one shared tour, a tour each) and the other objective's best plan (the worst
-gap's under the average: with fly-overs it can win on both) are flown one after the other, the closed form's
+plans, both extreme shapes (one shared tour, a tour each) and the other objective's best plan, overall and with
+a tour each (the worst gap's under the average: with fly-overs it can win on both; cumberland, 8 agents: 16.41 s
+average and 46.1 s worst against 16.63 s and 60.3 s) are flown one after the other, the closed form's
 best last, each measured on what was flown (once the team has boarded) until it has settled, and the best
-measured is kept (DIAG_labs, 4 agents: 13.3 s against the closed form's choice, 15.5 s). Before they fly, each candidate's
+measured is kept (DIAG_labs, 4 agents: 12.8 s against the closed form's choice, 13.3 s). Before they fly, each candidate's
 tours are reordered for their fly-overs (:func:`~colmas_app.policies.flyover.polish_plan`: the exact value
 of a paced group's walk, stops and passes alike; cumberland, one agent: 167.6 s against the shortest tour's
 172.8 s), and the closed form's best as it was is flown too, since that model does not see the visits to
@@ -215,13 +216,15 @@ class PlanLearner(TeamPolicy):
                 self.plan = self._candidates(ctx, keep=keep, group_counts=[n])[0]
             elif self._flyovers and self.learn and not keep:
                 # the closed form ignores fly-overs: fly its best plans, both extreme shapes (one shared tour, a
-                # tour each) and the other objective's best (worst gap or average: with fly-overs it may win on
-                # both), keep the best measured. Its best is flown last: where it wins (most often) the team goes
+                # tour each) and the other objective's best, overall and with a tour each (worst gap or average: with
+                # fly-overs it may win on both: cumberland ×8, the worst gap's tour each flies 16.41 s / 46.1 s
+                # against the average's best 16.63 s / 60.3 s), keep the best measured. Its best is flown last: where it wins (most often) the team goes
                 # on flying it without boarding again
                 other = "average" if self.objective == "worst" else "worst"
                 plans = [*self._candidates(ctx, keep=False), *self._candidates(ctx, keep=False, group_counts=[1])[:1],
                          *self._candidates(ctx, keep=False, group_counts=[n])[:1],
-                         *self._candidates(ctx, keep=False, objective=other)[:1]]
+                         *self._candidates(ctx, keep=False, objective=other)[:1],
+                         *self._candidates(ctx, keep=False, objective=other, group_counts=[n])[:1]]
                 model = self._flyover_model
                 if (model is not None and model.dist.shape[0] == len(ctx.target_ids)
                         and not any(_constrained(ctx, u) for u in ctx.uav_ids)):

@@ -257,6 +257,24 @@ def test_where_fly_overs_count_the_trials_pick_the_plan_that_flies_best() -> Non
     assert min(trials.measured) == pytest.approx(learned_avg, rel=0.01)
 
 
+def test_the_worst_gaps_tour_each_is_a_candidate_and_can_win_on_both_figures() -> None:
+    # cumberland, 8 agents: the worst-gap planner's plan with a tour per UAV flies 16.41 s on average and a worst gap
+    # of 46.1 s; the average's own best plans fly 16.63 s / 60.3 s at best, and cyclic's worst (the best worst of
+    # any baseline) is 48.4 s. Among the candidates the trials measure it best and the learner keeps it
+    from colmas_app.graphs.maps import load_map
+    from colmas_app.graphs.space import graph_settings, graph_space
+
+    graph = load_map("cumberland")
+    settings = graph_settings(graph)
+    learner = PlanLearner(settings.learning)
+    engine = Engine(graph_space(graph, 8, seed=0), learner, settings=settings, seed=0)
+    engine.run(settings.horizon_s)
+    steady = engine.ledger.summary(engine.time_s, steady_from_s=0.5 * settings.horizon_s).steady
+    assert steady is not None and engine.converged()
+    assert len(learner.plan.groups) == 8 and learner.trials.best == int(np.argmin(learner.trials.measured))
+    assert steady.average_idleness_s < 16.5 and steady.worst_idleness_s < 48.0
+
+
 def test_without_fly_overs_the_planned_learner_runs_no_trials() -> None:
     # on a geographic space the closed form is exact for paced teams (trials on 6 generated layouts, 3 seeds
     # each, kept the planner's best every time and only delayed convergence): the plan is flown at once
