@@ -2,18 +2,11 @@
 
 from __future__ import annotations
 
-import importlib.util
-import sys
-from pathlib import Path
-
 import pytest
 
-_BENCH = Path(__file__).parents[2] / "benchmarks"
-_SPEC = importlib.util.spec_from_file_location("bench_dynamics", _BENCH / "bench_dynamics.py")
-assert _SPEC is not None and _SPEC.loader is not None
-bench = importlib.util.module_from_spec(_SPEC)
-sys.modules.setdefault("bench_dynamics", bench)
-_SPEC.loader.exec_module(bench)
+from tests.benchmark_modules import benchmark_module
+
+bench = benchmark_module("bench_dynamics")
 
 
 def test_the_weighted_area_counts_each_stretch_at_the_priorities_then() -> None:

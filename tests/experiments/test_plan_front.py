@@ -2,18 +2,11 @@
 
 from __future__ import annotations
 
-import importlib.util
-import sys
-from pathlib import Path
-
 import pytest
 
-_BENCH = Path(__file__).parents[2] / "benchmarks"
-_SPEC = importlib.util.spec_from_file_location("plan_front", _BENCH / "plan_front.py")
-assert _SPEC is not None and _SPEC.loader is not None
-plan_front = importlib.util.module_from_spec(_SPEC)
-sys.modules.setdefault("plan_front", plan_front)
-_SPEC.loader.exec_module(plan_front)
+from tests.benchmark_modules import benchmark_module
+
+plan_front = benchmark_module("plan_front")
 Flown = plan_front.Flown
 
 

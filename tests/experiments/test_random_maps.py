@@ -2,18 +2,15 @@
 
 from __future__ import annotations
 
-import importlib.util
 from pathlib import Path
 
 import networkx as nx
 import pytest
 
 from colmas_app.graphs import load_graph
+from tests.benchmark_modules import benchmark_module
 
-_SPEC = importlib.util.spec_from_file_location("random_maps", Path(__file__).parents[2] / "benchmarks" / "random_maps.py")
-assert _SPEC is not None and _SPEC.loader is not None
-random_maps = importlib.util.module_from_spec(_SPEC)
-_SPEC.loader.exec_module(random_maps)
+random_maps = benchmark_module("random_maps")
 
 NODES = {"rand_geo40": 40, "rand_clusters36": 36, "rand_tree30": 30, "rand_holes39": 39}
 

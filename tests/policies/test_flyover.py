@@ -139,17 +139,13 @@ def test_one_uav_whose_walk_passes_its_stops_settles_after_its_trials(tmp_path: 
     # them fresher than its period and the plan's prior vanished there: exploration chose between the stop and
     # skipping it every lap, and the pattern never held (converged in 1 of 3 seeds). Measured against what the walk
     # itself leaves there, the prior holds: no skip once the trials are over, converged
-    import importlib.util
-
     from colmas_app.experiments.headless import run_headless
     from colmas_app.graphs import load_graph
     from colmas_app.graphs.space import graph_settings, graph_space
     from colmas_app.policies.plan_learner import PlanLearner
+    from tests.benchmark_modules import benchmark_module
 
-    spec = importlib.util.spec_from_file_location("random_maps", Path(__file__).parents[2] / "benchmarks" / "random_maps.py")
-    assert spec is not None and spec.loader is not None
-    random_maps = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(random_maps)
+    random_maps = benchmark_module("random_maps")
     path = tmp_path / "clusters.graph"
     random_maps.write_graph(path, *random_maps.random_map("rand_clusters36", 2026))
     graph = load_graph(path)

@@ -12,6 +12,7 @@ import pytest
 from colmas_app.engine.engine import Engine
 from colmas_app.engine.legs import Visit
 from colmas_app.engine.space import EngineSettings
+from colmas_app.evaluation.idleness import IdlenessSummary
 from colmas_app.graphs.graph import PatrolGraph
 from colmas_app.policies.base import PatrolContext
 from colmas_app.policies.plan_learner import PlanLearner
@@ -222,9 +223,8 @@ def test_on_a_graph_a_skip_that_flies_over_the_stop_anyway_is_not_offered() -> N
     assert mine.average_idleness_s == pytest.approx(theirs.average_idleness_s, rel=1e-9)
 
 
-def fly_graph(graph: PatrolGraph, uavs: int, *, learn: bool) -> tuple[PlanLearner, float]:
-    """The planned learner over a whole default horizon on ``graph``: the learner and its steady average idleness
-    (the run must have converged)."""
+def fly_map(graph: PatrolGraph, uavs: int, *, learn: bool = True) -> tuple[PlanLearner, Engine, IdlenessSummary]:
+    """The planned learner over a whole default horizon on ``graph``: the learner, the engine, the steady figures."""
     from colmas_app.graphs.space import graph_settings, graph_space
 
     settings = graph_settings(graph)
@@ -232,7 +232,14 @@ def fly_graph(graph: PatrolGraph, uavs: int, *, learn: bool) -> tuple[PlanLearne
     engine = Engine(graph_space(graph, uavs, seed=0), learner, settings=settings, seed=0)
     engine.run(settings.horizon_s)
     steady = engine.ledger.summary(engine.time_s, steady_from_s=0.5 * settings.horizon_s).steady
-    assert steady is not None and engine.converged()
+    assert steady is not None
+    return learner, engine, steady
+
+
+def fly_graph(graph: PatrolGraph, uavs: int, *, learn: bool) -> tuple[PlanLearner, float]:
+    """:func:`fly_map`'s learner and steady average idleness (the run must have converged)."""
+    learner, engine, steady = fly_map(graph, uavs, learn=learn)
+    assert engine.converged()
     return learner, steady.average_idleness_s
 
 
@@ -262,15 +269,9 @@ def test_the_worst_gaps_tour_each_is_a_candidate_and_can_win_on_both_figures() -
     # of 46.1 s; the average's own best plans fly 16.63 s / 60.3 s at best, and cyclic's worst (the best worst of
     # any baseline) is 48.4 s. Among the candidates the trials measure it best and the learner keeps it
     from colmas_app.graphs.maps import load_map
-    from colmas_app.graphs.space import graph_settings, graph_space
 
-    graph = load_map("cumberland")
-    settings = graph_settings(graph)
-    learner = PlanLearner(settings.learning)
-    engine = Engine(graph_space(graph, 8, seed=0), learner, settings=settings, seed=0)
-    engine.run(settings.horizon_s)
-    steady = engine.ledger.summary(engine.time_s, steady_from_s=0.5 * settings.horizon_s).steady
-    assert steady is not None and engine.converged()
+    learner, engine, steady = fly_map(load_map("cumberland"), 8)
+    assert engine.converged()
     assert len(learner.plan.groups) == 8 and learner.trials.best == int(np.argmin(learner.trials.measured))
     assert steady.average_idleness_s < 16.5 and steady.worst_idleness_s < 48.0
 
@@ -293,17 +294,10 @@ def test_a_trial_lasts_until_its_plan_has_settled() -> None:
     # the start. Judged after a fixed 5 laps it measured 9.3 s, lost to a plan that flies at 7.6 s, and the run
     # flew that one; measured once two laps agree it is 4.5 s, as it flies
     from colmas_app.graphs.maps import load_map
-    from colmas_app.graphs.space import graph_settings, graph_space
 
-    graph = load_map("DIAG_labs")
-    settings = graph_settings(graph)
-    learner = PlanLearner(settings.learning)
-    engine = Engine(graph_space(graph, 8, seed=0), learner, settings=settings, seed=0)
-    engine.run(settings.horizon_s)
-    steady = engine.ledger.summary(engine.time_s, steady_from_s=0.5 * settings.horizon_s).steady
-    assert steady is not None
+    learner, engine, steady = fly_map(load_map("DIAG_labs"), 8)
     trials = learner.trials
     assert len(trials.candidates) >= 3 and trials.best == len(trials.candidates) - 1  # the closed form's best
     assert len(learner.plan.groups) == 8
     assert trials.measured[trials.best] == pytest.approx(steady.average_idleness_s, rel=0.02)
-    assert trials.end_s - trials.start_s < 0.25 * settings.horizon_s
+    assert trials.end_s - trials.start_s < 0.25 * engine.settings.horizon_s

@@ -222,16 +222,10 @@ def test_the_best_plan_is_refined_again_until_that_no_longer_improves_it(monkeyp
     # the benchmarks' mixed-speed layout, seed 2 (5 UAVs at 15/25/40 m/s, 50 targets): one pass of moves and re-dealing left a
     # plan that one more pass from its solved tours improves by 5 % (closed form 269.94 s → 256.43 s; flown by the
     # learner 270.0 s → 256.5 s average idleness)
-    import importlib.util
-    from pathlib import Path
-
     from colmas_app.policies import team_plans
+    from tests.benchmark_modules import benchmark_module
 
-    path = Path(__file__).resolve().parents[2] / "benchmarks" / "layouts.py"
-    spec = importlib.util.spec_from_file_location("layouts", path)
-    assert spec is not None and spec.loader is not None
-    layouts = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(layouts)
+    layouts = benchmark_module("layouts")
     world = build_world(layouts.layout("mixed", 2), check=False)
     cost = world.cost_matrix()
     speeds = {u: s.speed_mps for u, s in world.uavs.items()}
