@@ -216,10 +216,10 @@ class PlanLearner(TeamPolicy):
                 self.plan = self._candidates(ctx, keep=keep, group_counts=[n])[0]
             elif self._flyovers and self.learn and not keep:
                 # the closed form ignores fly-overs: fly its best plans, both extreme shapes (one shared tour, a
-                # tour each) and the other objective's best, overall and with a tour each (worst gap or average: with
-                # fly-overs it may win on both: cumberland ×8, the worst gap's tour each flies 16.41 s / 46.1 s
-                # against the average's best 16.63 s / 60.3 s), keep the best measured. Its best is flown last: where it wins (most often) the team goes
-                # on flying it without boarding again
+                # tour each) and the other objective's best, overall and with a tour each (worst gap or average:
+                # with fly-overs it may win on both: cumberland ×8, the worst gap's tour each flies 16.41 s / 46.1 s
+                # against the average's best 16.63 s / 60.3 s), keep the best measured. Its best is flown last:
+                # where it wins (most often) the team goes on flying it without boarding again
                 other = "average" if self.objective == "worst" else "worst"
                 plans = [*self._candidates(ctx, keep=False), *self._candidates(ctx, keep=False, group_counts=[1])[:1],
                          *self._candidates(ctx, keep=False, group_counts=[n])[:1],
