@@ -41,6 +41,7 @@ from colmas_app.policies.base import PatrolContext  # noqa: E402
 from colmas_app.policies.flyover import polish_plan  # noqa: E402
 from colmas_app.policies.plan_learner import PlanLearner  # noqa: E402
 from colmas_app.policies.registry import make_policy  # noqa: E402
+from colmas_app.policies.team_learner import plan_shape  # noqa: E402
 from colmas_app.policies.team_plans import TeamPlan  # noqa: E402
 
 __all__ = ["Flown", "family", "front", "main"]
@@ -75,10 +76,6 @@ class _Capture(PlanLearner):
         super()._plan(ctx, keep=keep)
 
 
-def _shape(plan: TeamPlan) -> tuple[tuple[tuple[int, ...], tuple[str, ...]], ...]:
-    return tuple(sorted((tuple(g.order), tuple(sorted(g.uavs))) for g in plan.groups))
-
-
 def family(space: Callable[[], Space], settings: EngineSettings, seed: int) -> list[tuple[str, TeamPlan]]:
     """The planner's plans for the case: for each objective and group count its best, and on a space with a
     fly-over model that plan reordered under each objective; a plan found twice is kept once (named for both
@@ -99,7 +96,7 @@ def family(space: Callable[[], Space], settings: EngineSettings, seed: int) -> l
             if model is not None and model.dist.shape[0] == len(ctx.target_ids):
                 variants += [(f"reordered for {o}", polish_plan(plan, model, weights, o)) for o in ("average", "worst")]
             for how, p in variants:
-                entry = found.setdefault(_shape(p), ([], k, how, p))
+                entry = found.setdefault(plan_shape(p, orders=True), ([], k, how, p))
                 if (entry[1], entry[2]) == (k, how) and objective not in entry[0]:
                     entry[0].append(objective)  # both objectives give this plan: flown once, named for both
     out: list[tuple[str, TeamPlan]] = []

@@ -33,7 +33,7 @@ from colmas_app.policies.team_plans import TeamPlan, plan_value
 from colmas_app.policies.team_policy import Priority, TeamPolicy
 
 __all__ = ["MEASURED_TIE", "SETTLED", "TRIAL_LAPS", "TRIAL_SHARE", "TRUST", "PlanTrials", "TeamLearner", "best_measured",
-           "distinct_plans", "window_objective"]
+           "distinct_plans", "plan_shape", "window_objective"]
 
 TRUST = 0.02
 """After a change the learner skips its trials when its last trials found the closed form within this
@@ -102,14 +102,19 @@ def best_measured(measured: Sequence[float], tie_break: Sequence[float], tie: fl
     return min(tied, key=lambda k: (tie_break[k], measured[k], k))
 
 
+def plan_shape(plan: TeamPlan, *, orders: bool = False) -> tuple[tuple[tuple[int, ...], tuple[str, ...]], ...]:
+    """What makes two plans the same: each group's targets (``orders``: in their order) with its UAVs."""
+    return tuple(sorted((tuple(g.order) if orders else tuple(sorted(g.order)), tuple(sorted(g.uavs)))
+                        for g in plan.groups))
+
+
 def distinct_plans(plans: Sequence[TeamPlan], *, orders: bool = False) -> list[TeamPlan]:
     """``plans`` in order, without the ones that group the same targets with the same UAVs as an earlier one
     (``orders``: and fly each group's targets in the same order)."""
     out: list[TeamPlan] = []
     seen: set[tuple[tuple[tuple[int, ...], tuple[str, ...]], ...]] = set()
     for p in plans:
-        shape = tuple(sorted((tuple(g.order) if orders else tuple(sorted(g.order)), tuple(sorted(g.uavs)))
-                             for g in p.groups))
+        shape = plan_shape(p, orders=orders)
         if shape not in seen:
             seen.add(shape)
             out.append(p)
