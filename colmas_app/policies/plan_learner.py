@@ -49,6 +49,15 @@ of a paced group's walk, stops and passes alike; cumberland, one agent: 167.6 s 
 other groups' nodes. On geographic spaces no trials run: the closed form is exact for paced teams, and trials
 there kept its best every time.
 
+While targets move, the plan's tours go stale, and the plan (one tour per UAV) is tried against the *open policy*:
+no plan, h + Q̃ over the k nearest targets (the learning-only arm), flown first so that its Q̃ starts learning at
+once; it is kept only if it beats the plan by more than a trial's precision
+(:data:`~colmas_app.policies.team_learner.SETTLED`, 2 %; on the moving layout, seed 1, it won by 0.1 % and then
+flew 1.13 × the plan). Measured
+(``benchmarks/bench_report.py --only moving``, 3 seeds): on moving_targets it wins in 2 of 3 seeds, 0.966 × the
+best baseline; with Q̃ frozen the same trial is won and then flown at 1.08 ×, a worst gap 1.6 × longer: there the
+learned part is what makes the open policy fly well. After a change the policy that won goes on.
+
 After a change (a UAV lost or added, targets added or removed, a zone appearing) the plan source
 re-plans from the plan being flown, Q̃ keeps every value whose targets still exist, and exploration is
 reheated to ``reheat`` of its start level: re-converging from what it knew, not from scratch. A group
@@ -83,7 +92,7 @@ from colmas_app.policies.exploration import Explorer
 from colmas_app.policies.flyover import FlyoverModel, polish_plan, stop_gaps
 from colmas_app.policies.qlearning import BUSY_PENALTY, COLMAS_TEMPERATURE_UNIT, shared_tour
 from colmas_app.policies.scales import TERRITORY_WEIGHT, TRAVEL_WEIGHT, reward_scales
-from colmas_app.policies.team_learner import MEASURED_TIE, TRIAL_LAPS, PlanTrials
+from colmas_app.policies.team_learner import MEASURED_TIE, SETTLED, TRIAL_LAPS, PlanTrials
 from colmas_app.policies.team_plans import TeamPlan
 from colmas_app.policies.team_policy import Priority, TeamPolicy
 from colmas_app.scenario.model import LearningSettings
@@ -142,6 +151,7 @@ class PlanLearner(TeamPolicy):
         self._flyover_model: FlyoverModel | None = None
         """The bound graph's shortest paths, to reorder the candidates' tours with their fly-overs counted."""
         self.trials = PlanTrials(self.settings.objective, lambda: self.priority, laps=trial_laps, tie=MEASURED_TIE)
+        self.trials.open_margin = SETTLED
         """The plan-level learning: candidate plans flown and measured (where fly-overs count)."""
         self.prior_weight = float(prior_weight)
         self.open_weight = float(open_weight) if prior_weight > 0 else 0.0
@@ -168,8 +178,9 @@ class PlanLearner(TeamPolicy):
 
     @property
     def planned(self) -> bool:
-        """Whether a plan is flown at all (False: the learning-only ablation)."""
-        return self.prior_weight > 0
+        """Whether a plan is flown now (False: the learning-only ablation, or while targets move, the open policy
+        when its trial beat the plan's)."""
+        return self.prior_weight > 0 and bool(self.plan.groups)
 
     # ---------------------------------------------------------------- planning
     def bind(self, space: Space, settings: EngineSettings) -> None:
@@ -202,18 +213,29 @@ class PlanLearner(TeamPolicy):
             agent.prev = None
 
     def _plan(self, ctx: PatrolContext, *, keep: bool) -> None:
+        was_open = self.prior_weight > 0 and not self.plan.groups and self.trials.best >= 0
         self.trials.stop()
-        if not self.planned:
+        moving = self._targets_move is not None and self._targets_move()
+        if self.prior_weight <= 0 or moving:
             tour = shared_tour(np.asarray(ctx.cost_m, dtype=float))
             self._tour_next = {a: b for a, b in zip(tour, tour[1:] + tour[:1], strict=True)}
+        if self.prior_weight <= 0:
             self.plan = TeamPlan(())
         elif (source := self.plan_source or self._bound_source) is not None:
             self.plan = source(ctx)
         else:
-            moving = self._targets_move is not None and self._targets_move()
             n = max(1, min(len(ctx.uav_ids), len(ctx.target_ids)))
             if moving:  # a shared tour goes stale as targets drift and its members bunch up: one tour per UAV
-                self.plan = self._candidates(ctx, keep=keep, group_counts=[n])[0]
+                plan = self._candidates(ctx, keep=keep, group_counts=[n])[0]
+                if keep and was_open:  # the open policy won the trials: it goes on, from what Q̃ learnt
+                    self.plan = TeamPlan(())
+                elif self.learn and not keep:
+                    # the tours go stale as the targets drift: the open policy (h + Q̃ over the k nearest, no plan)
+                    # is flown first (its Q̃ learns from the start) and measured against the plan, flown last so
+                    # that where it wins the team goes on without boarding again
+                    self.plan = self.trials.begin([plan, TeamPlan(())], ctx, best_last=True)
+                else:
+                    self.plan = plan
             elif self._flyovers and self.learn and not keep:
                 # the closed form ignores fly-overs: fly its best plans, both extreme shapes (one shared tour, a
                 # tour each) and the other objective's best, overall and with a tour each (worst gap or average:

@@ -8,8 +8,8 @@ which favour some plans far more than others (DIAG_labs, 4 agents: the best plan
 flies 1.17 × the plan of one tour per UAV). So the planner is treated as a *prior*: a
 :class:`PlanTrials` flies candidate plans one after the other for ``laps`` laps each, measures the
 chosen objective on what was really flown (the exact idleness integral of every target over the
-trial's second half, from every visit, fly-overs included, read back from the context's last-visit
-times at each decision), and then flies the best measured plan. This is learning by experiment over
+trial's laps since the team boarded but the first, from every visit, fly-overs included, read back from
+the context's last-visit times at each decision), and then flies the best measured plan. This is learning by experiment over
 a handful of structured options (a bandit with one pull per arm: the world is deterministic while
 nothing changes).
 
@@ -19,7 +19,8 @@ disappeared and with what is new, seeds the search (warm start,
 :func:`~colmas_app.policies.team_plans.candidate_plans` ``start``). What the trials taught is kept: when
 the closed form was within :data:`TRUST` of the measured value, the learner flies the new best plan at
 once; otherwise it runs the trials again on the new situation. The ``planned`` learner
-(:mod:`colmas_app.policies.plan_learner`) runs the same trials where fly-overs count.
+(:mod:`colmas_app.policies.plan_learner`) runs the same trials where fly-overs count, and while targets move
+between its plan and its open policy (a candidate without groups, :attr:`PlanTrials.open_margin`).
 """
 
 from __future__ import annotations
@@ -88,15 +89,21 @@ def window_objective(visits: Mapping[str, list[float]], before: Mapping[str, flo
     return num / den if den > 0 else 0.0
 
 
-def best_measured(measured: Sequence[float], tie_break: Sequence[float], tie: float) -> int:
+def best_measured(measured: Sequence[float], tie_break: Sequence[float], tie: float,
+                  margins: Sequence[float] = ()) -> int:
     """The index of the best trial: the lowest ``measured`` value, where those within ``tie`` (a fraction) of it are
-    tied and the lowest ``tie_break`` among them wins (then the lower value, then the earlier trial).
+    tied and the lowest ``tie_break`` among them wins (then the lower value, then the earlier trial). A trial with a
+    margin m (``margins``, in the trials' order; none: 0) is ranked as if it had measured (1 + m) × its value.
 
     >>> best_measured([5.000, 4.998, 5.200], [10.0, 12.0, 9.0], 0.0)      # no tie: the lowest average
     1
     >>> best_measured([5.000, 4.998, 5.200], [10.0, 12.0, 9.0], 1e-3)     # 5.000 is within 0.1 % of 4.998
     0
+    >>> best_measured([251.5, 251.8], [1627.0, 681.0], 1e-3, [0.02, 0.0])  # the first must win by more than 2 %
+    1
     """
+    if margins:
+        measured = [v * (1.0 + m) for v, m in zip(measured, margins, strict=True)]
     low = min(measured)
     tied = [k for k, v in enumerate(measured) if v <= low + tie * abs(low)]
     return min(tied, key=lambda k: (tie_break[k], measured[k], k))
@@ -121,6 +128,11 @@ def distinct_plans(plans: Sequence[TeamPlan], *, orders: bool = False) -> list[T
     return out
 
 
+def _lap_s(plan: TeamPlan) -> float:
+    """The longest lap of the plan's groups [s] (0 without any)."""
+    return max((g.length_m / g.pace_mps for g in plan.groups if g.pace_mps > 0), default=0.0)
+
+
 class PlanTrials:
     """Candidate plans flown one after the other and measured on what was flown (the module docstring).
 
@@ -136,6 +148,10 @@ class PlanTrials:
         """Measured objectives within this fraction of the best are tied (e.g. :data:`MEASURED_TIE`)."""
         self.priority = priority
         self.laps = laps
+        self.open_margin = 0.0
+        """A candidate without a plan (the planned learner's open policy) must beat the plans by more than this
+        fraction of its measured value to be kept: it has no plan's structure to fall back on (the moving
+        layout, seed 1: it won by 0.1 % and then flew 1.13 × the plan, its worst gap 3 × the plan's)."""
         self.candidates: list[TeamPlan] = []
         self.measured: list[float] = []
         """The objective measured in each finished trial [s], in the candidates' order."""
@@ -188,7 +204,8 @@ class PlanTrials:
     def _start(self, k: int, ctx: PatrolContext) -> TeamPlan:
         self.trial = k
         plan = self.candidates[k]
-        self._lap_s = max((g.length_m / g.pace_mps for g in plan.groups if g.pace_mps > 0), default=0.0)
+        # a candidate without a plan (the planned learner's open policy) is timed by the longest lap of the others
+        self._lap_s = _lap_s(plan) if plan.groups else max(map(_lap_s, self.candidates), default=0.0)
         self.start_s = ctx.time_s
         budget_s = TRIAL_SHARE * float(ctx.horizon_s) / len(self.candidates)
         self._share_end_s = ctx.time_s + max(3.0 * self._lap_s, budget_s)
@@ -232,12 +249,16 @@ class PlanTrials:
         settled = len(self._laps) >= 3 and abs(self._laps[-1] - self._laps[-2]) <= SETTLED * max(self._laps[-1], 1e-9)
         if not settled and now < self.end_s:
             return None
-        since = self._checks[-3] if len(self._checks) >= 3 else self.start_s
+        # every lap since the team boarded but the first: the two that agreed alone measured a plan 0.2 % off what it
+        # flies (1r5 ×8, seed 2: the trials kept a plan flying 3.130 s for the 3.123 s one), and with targets moving
+        # a plan's laps differ (moving_targets: the open policy lost the trials in 1 of 3 seeds, then won 3 of 3)
+        since = self._checks[1] if len(self._checks) >= 3 else self.start_s
         self.measured.append(self._objective(since, now))
         self.tie_break.append(self._objective(since, now, "average" if self.objective == "worst" else "worst"))
         if self.trial + 1 < len(self.candidates):
             return self._start(self.trial + 1, ctx)
-        self.best = best_measured(self.measured, self.tie_break, self.tie)
+        self.best = best_measured(self.measured, self.tie_break, self.tie,
+                                  [0.0 if c.groups else self.open_margin for c in self.candidates])
         last_flown = self.trial
         self.trial = -1
         return self.candidates[self.best] if self.best != last_flown else None

@@ -125,14 +125,16 @@ def _shared_tour(ctx: PatrolContext) -> TeamPlan:
 
 def test_with_moving_targets_the_plan_gives_each_uav_its_own_tour() -> None:
     # moving_targets: 2 UAVs, 6 targets of which 2 move. Static, the planner's best is one shared tour; while
-    # targets move the learner asks it for one tour per UAV, and converges (tests/test_scenarios.py)
+    # targets move the learner asks it for one tour per UAV (the plan it tries against the open policy, flown
+    # second), and converges (tests/test_scenarios.py)
     from colmas_app.world.load import open_scenario
 
     _, space = open_scenario(MOVING)
     learner = make_policy("qlearning")
     assert isinstance(learner, PlanLearner)
     Engine(space, learner)
-    assert sorted(len(g.uavs) for g in learner.plan.groups) == [1, 1]
+    plan = learner.trials.candidates[-1]
+    assert sorted(len(g.uavs) for g in plan.groups) == [1, 1] and learner.trials.candidates[0].groups == ()
     team = make_policy("teams")
     Engine(space, team)
     assert [len(g.uavs) for g in team.plan.groups] == [2]  # type: ignore[attr-defined]
@@ -274,6 +276,49 @@ def test_the_worst_gaps_tour_each_is_a_candidate_and_can_win_on_both_figures() -
     assert engine.converged()
     assert len(learner.plan.groups) == 8 and learner.trials.best == int(np.argmin(learner.trials.measured))
     assert steady.average_idleness_s < 16.5 and steady.worst_idleness_s < 48.0
+
+
+def test_while_targets_move_the_open_policy_is_tried_against_the_plan_and_its_learning_is_what_wins() -> None:
+    # moving_targets (2 UAVs, 6 targets, 2 of them moving): the one-per-UAV plan's tours go stale, so the learner
+    # flies the open policy (h + Q̃ over the k nearest, no plan) and then the plan, and keeps the better measured.
+    # Measured at seed 2: the plan alone 268.1 s; the learner 252.9 s (worst 633 s), the open policy having won
+    # its trial (249.0 s against 269.9 s); with Q̃ frozen at 0 (h alone) the very same trial is flown and won, and
+    # then 272.8 s with a worst gap of 1 004 s: what the open policy goes on to fly well is what Q̃ learns.
+    from colmas_app.world.load import open_scenario
+
+    def fly(**options: bool) -> tuple[PlanLearner, IdlenessSummary]:
+        scenario, space = open_scenario(MOVING)
+        settings = EngineSettings.for_space(space)
+        learner = PlanLearner(replace(settings.learning, learner="planned"), **options)
+        engine = Engine(space, learner, settings=settings, seed=2)
+        engine.run(scenario.settings.simulation.horizon_s)
+        s = engine.ledger.summary(engine.time_s, steady_from_s=0.5 * engine.time_s).steady
+        assert s is not None
+        return learner, s
+
+    _, prior = fly(learn=False)
+    learner, both = fly()
+    frozen_learner, frozen = fly(update=False)
+    assert [len(c.groups) for c in learner.trials.candidates] == [0, 2] and len(learner.trials.measured) == 2
+    assert learner.trials.best == 0 and learner.plan.groups == () and not learner.planned
+    assert frozen_learner.trials.best == 0 and frozen_learner.trials.measured == learner.trials.measured
+    assert both.average_idleness_s < 0.96 * prior.average_idleness_s
+    assert both.worst_idleness_s < 1.02 * prior.worst_idleness_s
+    assert frozen.average_idleness_s > 1.05 * both.average_idleness_s
+    assert frozen.worst_idleness_s > 1.4 * both.worst_idleness_s
+
+
+def test_the_open_policy_must_win_its_trial_by_more_than_the_measurements_precision() -> None:
+    # the moving layout, seed 1: the open policy measured 251.5 s against the plan's 251.8 s (0.1 % better, its
+    # worst gap 1 627 s against 681 s); kept, it flew 285.3 s with a worst gap of 2 069 s. It must win by more than
+    # SETTLED (2 %, the precision a trial settles to), so the plan is flown: 256.3 s, 681 s.
+    from colmas_app.policies.team_learner import SETTLED, best_measured
+
+    learner = PlanLearner(PLANNED)
+    assert learner.trials.open_margin == SETTLED == 0.02
+    assert best_measured([251.5, 251.8], [1627.0, 681.0], learner.trials.tie) == 0
+    assert best_measured([251.5, 251.8], [1627.0, 681.0], learner.trials.tie, [SETTLED, 0.0]) == 1
+    assert best_measured([258.1, 265.3], [640.0, 628.0], learner.trials.tie, [SETTLED, 0.0]) == 0  # moving_targets
 
 
 def test_without_fly_overs_the_planned_learner_runs_no_trials() -> None:
