@@ -12,9 +12,11 @@ learner (``qlearning``) and the plan baselines (:data:`STRATEGIES`), and prints
 * the two bounds (the best average of the baselines flown here, 1.10 × the best worst) and how many plans meet
   both (``both: none`` says that no plan of the family does: the two demands conflict on that case).
 
-    python benchmarks/plan_front.py [--maps 1r5x8,map_islandsx8] [--layouts wall] [--seeds 1] [--out FILE.md]
+    python benchmarks/plan_front.py [--maps 1r5x8,map_islandsx8] [--map-dir DIR] [--layouts wall] [--seeds 1]
+                                    [--out FILE.md]
 
-A map is ``NAME×UAVS`` (``x`` works too), NAME a file stem under ``colmas_app/data/maps``; a layout is a kind of
+A map is ``NAME×UAVS`` (``x`` works too), NAME a file stem in a subfolder of ``--map-dir`` (default
+``colmas_app/data/maps``; ``benchmarks/random_maps.py DIR`` writes maps never seen there); a layout is a kind of
 :mod:`layouts` (one layout per seed). One run per plan and seed; the runs are deterministic under the seed.
 """
 
@@ -147,14 +149,14 @@ def run_case(name: str, space: Callable[[], Space], settings: EngineSettings, se
     return [*lines, ""]
 
 
-def _map_case(spec: str) -> tuple[str, Callable[[], Space], EngineSettings]:
+def _map_case(spec: str, root: Path = MAPS) -> tuple[str, Callable[[], Space], EngineSettings]:
     from colmas_app.graphs import load_graph
     from colmas_app.graphs.space import graph_settings, graph_space
 
     stem, sep, n_text = spec.replace("×", "x").rpartition("x")
-    paths = sorted(MAPS.glob(f"*/{stem}.*")) if sep else []
+    paths = sorted(root.glob(f"*/{stem}.*")) if sep else []
     if not paths or not n_text.isdigit():
-        raise SystemExit(f"--maps: {spec!r} is not NAME×UAVS with NAME a map under {MAPS} (e.g. 1r5x8)")
+        raise SystemExit(f"--maps: {spec!r} is not NAME×UAVS with NAME a map under {root} (e.g. 1r5x8)")
     graph = load_graph(paths[0])
     n = int(n_text)
     settings = graph_settings(graph)
@@ -165,6 +167,8 @@ def _map_case(spec: str) -> tuple[str, Callable[[], Space], EngineSettings]:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--maps", default="1r5x8,map_islandsx8,cumberlandx8,map_bx8,examplex8")
+    ap.add_argument("--map-dir", type=Path, default=MAPS,
+                    help="the folder whose subfolders hold the maps (default: the shipped ones; e.g. random_maps.py's)")
     ap.add_argument("--layouts", default="wall", help="kinds of benchmarks/layouts.py, comma-separated ('' for none)")
     ap.add_argument("--seeds", type=int, default=1)
     ap.add_argument("--out", type=Path, default=None, help="also write the tables to this Markdown file")
@@ -176,7 +180,7 @@ def main(argv: list[str] | None = None) -> int:
         lines.extend(block)
 
     for spec in filter(None, args.maps.split(",")):
-        name, space, settings = _map_case(spec)
+        name, space, settings = _map_case(spec, args.map_dir)
         for seed in range(args.seeds):
             emit(run_case(name, space, settings, seed))
     if args.layouts:

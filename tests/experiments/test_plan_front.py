@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
 
 from tests.benchmark_modules import benchmark_module
@@ -43,3 +45,12 @@ def test_a_map_that_is_not_name_times_uavs_is_refused_with_an_example() -> None:
         plan_front._map_case("no_such_mapx4")
     with pytest.raises(SystemExit, match="e.g. 1r5x8"):
         plan_front._map_case("1r5")
+
+
+def test_maps_never_seen_are_read_from_the_folder_given(tmp_path: Path) -> None:
+    random_maps = benchmark_module("random_maps")
+    random_maps.write_maps(tmp_path)
+    name, space, _ = plan_front._map_case("rand_tree30x2", tmp_path)
+    assert name == "patrolling_sim/rand_tree30 ×2" and len(space().uavs) == 2
+    with pytest.raises(SystemExit, match=str(tmp_path)):
+        plan_front._map_case("1r5x8", tmp_path)  # a shipped map is not in that folder
