@@ -56,7 +56,9 @@ once; it is kept only if it beats the plan by more than a trial's precision
 flew 1.13 × the plan). Measured
 (``benchmarks/bench_report.py --only moving``, 3 seeds): on moving_targets it wins in 2 of 3 seeds, 0.966 × the
 best baseline; with Q̃ frozen the same trial is won and then flown at 1.08 ×, a worst gap 1.6 × longer: there the
-learned part is what makes the open policy fly well. After a change the policy that won goes on.
+learned part is what makes the open policy fly well. After a change the plan is flown, re-planned: the open
+policy tried again after a target was added at 30 000 s (seed 2) won its trial at 260.6 s and then flew 309 s
+with a worst gap of 1 727 s, where the plan flies 275 s and 750 s.
 
 After a change (a UAV lost or added, targets added or removed, a zone appearing) the plan source
 re-plans from the plan being flown, Q̃ keeps every value whose targets still exist, and exploration is
@@ -213,7 +215,6 @@ class PlanLearner(TeamPolicy):
             agent.prev = None
 
     def _plan(self, ctx: PatrolContext, *, keep: bool) -> None:
-        was_open = self.prior_weight > 0 and not self.plan.groups and self.trials.best >= 0
         self.trials.stop()
         moving = self._targets_move is not None and self._targets_move()
         if self.prior_weight <= 0 or moving:
@@ -227,9 +228,7 @@ class PlanLearner(TeamPolicy):
             n = max(1, min(len(ctx.uav_ids), len(ctx.target_ids)))
             if moving:  # a shared tour goes stale as targets drift and its members bunch up: one tour per UAV
                 plan = self._candidates(ctx, keep=keep, group_counts=[n])[0]
-                if keep and was_open:  # the open policy won the trials: it goes on, from what Q̃ learnt
-                    self.plan = TeamPlan(())
-                elif self.learn and not keep:
+                if self.learn and not keep:
                     # the tours go stale as the targets drift: the open policy (h + Q̃ over the k nearest, no plan)
                     # is flown first (its Q̃ learns from the start) and measured against the plan, flown last so
                     # that where it wins the team goes on without boarding again

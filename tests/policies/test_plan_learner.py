@@ -308,6 +308,29 @@ def test_while_targets_move_the_open_policy_is_tried_against_the_plan_and_its_le
     assert frozen.worst_idleness_s > 1.4 * both.worst_idleness_s
 
 
+def test_after_a_change_the_open_policy_gives_way_to_the_re_planned_plan() -> None:
+    # moving_targets, seed 2 (the open policy wins its trial), a target added at 30 000 s: tried again there, the
+    # open policy won at 260.6 s and then flew 309 s with a worst gap of 1 727 s; the plan flies 275 s and 750 s
+    from colmas_app.scenario.model import Event, Target
+    from colmas_app.terrain import default_terrain
+    from colmas_app.world.load import build_world, open_scenario
+
+    scenario, _ = open_scenario(MOVING)
+    first = scenario.targets[0].position
+    added = Event(at_s=30_000.0, add=Target("t-new", (first[0] + 0.01, first[1] + 0.005)))
+    scenario = replace(scenario, settings=replace(scenario.settings, events=(added,)))
+    settings = EngineSettings.from_scenario(scenario)
+    learner = PlanLearner(replace(settings.learning, learner="planned"))
+    engine = Engine(build_world(scenario, default_terrain(), check=False), learner, settings=settings, seed=2)
+    engine.run(29_000.0)
+    assert learner.plan.groups == () and learner.trials.best == 0
+    learned = {u: dict(a.q) for u, a in learner.agents.items()}
+    engine.run(31_000.0)
+    assert sorted(len(g.uavs) for g in learner.plan.groups) == [1, 1] and not learner.trials.running
+    assert "t-new" in {t for g in learner.plan.groups for t in (engine.ctx.target_ids[j] for j in g.order)}
+    assert all(set(q) <= set(learner.agents[u].q) for u, q in learned.items())  # what Q̃ learnt is kept
+
+
 def test_the_open_policy_must_win_its_trial_by_more_than_the_measurements_precision() -> None:
     # the moving layout, seed 1: the open policy measured 251.5 s against the plan's 251.8 s (0.1 % better, its
     # worst gap 1 627 s against 681 s); kept, it flew 285.3 s with a worst gap of 2 069 s. It must win by more than
