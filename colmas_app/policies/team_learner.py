@@ -34,7 +34,7 @@ from colmas_app.policies.team_plans import TeamPlan, plan_value
 from colmas_app.policies.team_policy import Priority, TeamPolicy
 
 __all__ = ["MEASURED_TIE", "SETTLED", "TRIAL_LAPS", "TRIAL_SHARE", "TRUST", "PlanTrials", "TeamLearner", "best_measured",
-           "distinct_plans", "plan_shape", "window_objective"]
+           "distinct_plans", "plan_shape", "trial_choice", "window_objective"]
 
 TRUST = 0.02
 """After a change the learner skips its trials when its last trials found the closed form within this
@@ -109,6 +109,27 @@ def best_measured(measured: Sequence[float], tie_break: Sequence[float], tie: fl
     return min(tied, key=lambda k: (tie_break[k], measured[k], k))
 
 
+def trial_choice(measured: Sequence[float], tie_break: Sequence[float], planned: Sequence[bool], tie: float,
+                 open_margin: float) -> int:
+    """The trial kept: :func:`best_measured`, where a trial without a plan (``planned`` False: the open policy) must
+    beat the plans by more than ``open_margin`` (a fraction) on the measured figure and measure no more than that
+    fraction above the best plan on the tie-break figure; else the best plan is kept.
+
+    >>> trial_choice([258.1, 265.3], [623.0, 614.0], [False, True], 1e-3, 0.02)   # moving_targets, seed 1: open
+    0
+    >>> trial_choice([251.5, 251.8], [1627.0, 681.0], [False, True], 1e-3, 0.02)  # moving layout, seed 1: not 2 % better
+    1
+    >>> trial_choice([240.9, 264.9], [857.0, 813.0], [False, True], 1e-3, 0.02)   # seed 5: its worst gap 5 % longer
+    1
+    """
+    best = best_measured(measured, tie_break, tie, [0.0 if p else open_margin for p in planned])
+    plans = [k for k, p in enumerate(planned) if p]
+    if planned[best] or not plans:
+        return best
+    plan = plans[best_measured([measured[k] for k in plans], [tie_break[k] for k in plans], tie)]
+    return plan if tie_break[best] > (1.0 + open_margin) * tie_break[plan] else best
+
+
 def plan_shape(plan: TeamPlan, *, orders: bool = False) -> tuple[tuple[tuple[int, ...], tuple[str, ...]], ...]:
     """What makes two plans the same: each group's targets (``orders``: in their order) with its UAVs."""
     return tuple(sorted((tuple(g.order) if orders else tuple(sorted(g.order)), tuple(sorted(g.uavs)))
@@ -150,8 +171,11 @@ class PlanTrials:
         self.laps = laps
         self.open_margin = 0.0
         """A candidate without a plan (the planned learner's open policy) must beat the plans by more than this
-        fraction of its measured value to be kept: it has no plan's structure to fall back on (the moving
-        layout, seed 1: it won by 0.1 % and then flew 1.13 × the plan, its worst gap 3 × the plan's)."""
+        fraction of its measured value to be kept, and measure no more than this fraction above the best plan on the
+        tie-break figure (the worst gap; the average under ``worst``): it has no plan's structure to fall back on.
+        The moving layout, seed 1: it won by 0.1 % and then flew 1.13 × the plan, its worst gap 3 × the plan's;
+        seeds 5 and 8: it won by 9 % and 2.2 % with worst gaps 1.05 and 1.56 × the plan's, and then flew worst
+        gaps of 1 358 and 2 013 s, never converging."""
         self.candidates: list[TeamPlan] = []
         self.measured: list[float] = []
         """The objective measured in each finished trial [s], in the candidates' order."""
@@ -257,8 +281,8 @@ class PlanTrials:
         self.tie_break.append(self._objective(since, now, "average" if self.objective == "worst" else "worst"))
         if self.trial + 1 < len(self.candidates):
             return self._start(self.trial + 1, ctx)
-        self.best = best_measured(self.measured, self.tie_break, self.tie,
-                                  [0.0 if c.groups else self.open_margin for c in self.candidates])
+        self.best = trial_choice(self.measured, self.tie_break, [bool(c.groups) for c in self.candidates], self.tie,
+                                 self.open_margin)
         last_flown = self.trial
         self.trial = -1
         return self.candidates[self.best] if self.best != last_flown else None

@@ -331,17 +331,23 @@ def test_after_a_change_the_open_policy_gives_way_to_the_re_planned_plan() -> No
     assert all(set(q) <= set(learner.agents[u].q) for u, q in learned.items())  # what Q̃ learnt is kept
 
 
-def test_the_open_policy_must_win_its_trial_by_more_than_the_measurements_precision() -> None:
-    # the moving layout, seed 1: the open policy measured 251.5 s against the plan's 251.8 s (0.1 % better, its
-    # worst gap 1 627 s against 681 s); kept, it flew 285.3 s with a worst gap of 2 069 s. It must win by more than
-    # SETTLED (2 %, the precision a trial settles to), so the plan is flown: 256.3 s, 681 s.
-    from colmas_app.policies.team_learner import SETTLED, best_measured
+def test_the_open_policy_is_kept_only_when_better_on_both_figures_beyond_a_trials_precision() -> None:
+    # measured on the moving layout: seed 1, the open policy 0.1 % better on average (worst gap 1 627 s against
+    # 681 s), kept, flew 285.3 s / 2 069 s; seeds 5 and 8, 9 % and 2.2 % better with worst gaps 1.05 and 1.56 × the
+    # plan's, kept, flew worst gaps of 1 358 and 2 013 s and never converged. On moving_targets (seeds 1, 2) it is
+    # better on both, and kept. The precision is SETTLED (2 %), what a trial settles to.
+    from colmas_app.policies.team_learner import SETTLED, best_measured, trial_choice
 
     learner = PlanLearner(PLANNED)
     assert learner.trials.open_margin == SETTLED == 0.02
-    assert best_measured([251.5, 251.8], [1627.0, 681.0], learner.trials.tie) == 0
-    assert best_measured([251.5, 251.8], [1627.0, 681.0], learner.trials.tie, [SETTLED, 0.0]) == 1
-    assert best_measured([258.1, 265.3], [640.0, 628.0], learner.trials.tie, [SETTLED, 0.0]) == 0  # moving_targets
+    tie = learner.trials.tie
+    assert best_measured([251.5, 251.8], [1627.0, 681.0], tie) == 0  # as a plan would be: kept
+    assert trial_choice([251.5, 251.8], [1627.0, 681.0], [False, True], tie, SETTLED) == 1
+    assert trial_choice([240.9, 264.9], [857.0, 813.0], [False, True], tie, SETTLED) == 1
+    assert trial_choice([238.6, 243.9], [901.0, 578.0], [False, True], tie, SETTLED) == 1
+    assert trial_choice([258.1, 265.3], [623.0, 614.0], [False, True], tie, SETTLED) == 0  # moving_targets
+    assert trial_choice([249.0, 269.9], [583.0, 618.0], [False, True], tie, SETTLED) == 0
+    assert trial_choice([5.0, 4.0, 4.5], [9.0, 9.0, 1.0], [True, True, True], tie, SETTLED) == 1  # plans: as before
 
 
 def test_without_fly_overs_the_planned_learner_runs_no_trials() -> None:
