@@ -124,6 +124,8 @@ class Engine:
         self.events: list[Event] = list(self.settings.events)
         self._visits_at_change = 0
         """:attr:`visit_count` when the world last changed (the coverage check reads only visits since)."""
+        self._regime = 0
+        """The context's ``regime`` at the last decision (a change restarts the pattern record)."""
         self.watchdog = Watchdog()
         self.reward: Reward = make_reward(self.settings.reward_name, space=space, settings=self.settings)
         self.ctx = self._make_context()
@@ -260,6 +262,9 @@ class Engine:
                 who = self.policy.name if self.policy is not None else "the agent"
                 raise RuntimeError(f"{who} chose {target!r} for {uav}, which is not allowed")
         assert target is not None
+        if ctx.regime != self._regime:  # the policy changed what it flies: its patterns prove themselves anew
+            self._regime = ctx.regime
+            self.tracker.restart()
         self.decisions += 1
         self.watchdog.tick(self.time_s, uav, at, target)
         self._fly(uav, target, xy, at, hold_s=max(0.0, float(ctx.hold_s.pop(uav, 0.0))))
@@ -412,6 +417,7 @@ class Engine:
         old_legs = dict(self.legs)
         old_ids = self.ctx.target_ids
         self.ctx = self._make_context()
+        self._regime = self.ctx.regime
         self.reward_state.world_changed(self.ctx, old_ids)
         self.reward.reset(self.ctx)
         if self.policy is not None:

@@ -72,6 +72,11 @@ class PatrolContext:
     rewards: dict[str, float] = field(default_factory=dict)
     """The environment's reward for each UAV's transition that has just ended, set at its decision point
     (absent after a start or a world change); see :mod:`colmas_app.engine.rewards`. Learners read it."""
+    regime: int = 0
+    """A policy adds 1 when it changes, on its own, what the team flies (a plan on trial gives way to the next, or
+    to the best one): the engine then starts every UAV's pattern record anew, as after a world change (the flight
+    before it is not the pattern that follows; on moving_targets the plan kept after the open policy's trial
+    converged in 6 of 9 seeds while the old flight was flushed out of the record, in 9 of 9 with it restarted)."""
 
     def __post_init__(self) -> None:
         self.index = {t: i for i, t in enumerate(self.target_ids)}

@@ -285,6 +285,7 @@ class PlanLearner(TeamPolicy):
         if (trial_plan := self.trials.observe(ctx)) is not None:
             self.plan = trial_plan
             self._boarding(ctx)
+            ctx.regime += 1
         if self.planned:
             plan_id = super().choose(uav, at, ctx)
             if i is None or at is None:

@@ -326,6 +326,7 @@ class TeamLearner(TeamPolicy):
         if plan is not None:
             self.plan = plan
             self._boarding(ctx)
+            ctx.regime += 1
         if running and not self.trials.running:
             best = self.trials.candidates[self.trials.best]
             model = plan_value(best, self.weights(ctx), self.objective)[0]

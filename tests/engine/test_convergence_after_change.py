@@ -138,3 +138,44 @@ def test_visits_before_a_change_do_not_count_towards_covering_every_target() -> 
     assert 2 * 4 + 20 <= engine.tracker.decisions("u-1") < 100 and engine.tracker.stable("u-1")
     assert "t-4" in [v.target for v in list(engine.visits)[-100:]]
     assert not engine.converged()
+
+
+class SwitchingRing(RingPolicy):
+    """Flies the ring of 8 until ``switch_s``, then only the even targets (as a policy that ends its trials and
+    keeps a different plan), and says so through ``ctx.regime`` when ``announce``."""
+
+    def __init__(self, order: Sequence[str], switch_s: float, *, announce: bool) -> None:
+        super().__init__(order, skip=order[1::2])
+        self.switch_s = switch_s
+        self.announce = announce
+
+    def choose(self, uav: str, at: str | None, ctx: PatrolContext) -> str:
+        if not self.changed and ctx.time_s >= self.switch_s:
+            self.changed = True
+            if self.announce:
+                ctx.regime += 1
+        return super().choose(uav, at, ctx)
+
+
+def test_a_policy_that_changes_what_it_flies_has_its_new_pattern_proved_on_the_decisions_since() -> None:
+    """As after a world change (the first test): the switch to the 4-cycle at 7000 s, announced in ``ctx.regime``,
+    restarts the record, and the run converges on the 4-cycle 2 · 4 + 50 decisions later, as a fresh run on the 4
+    targets would. Not announced, the record still holds the 8-cycle: the run is reported converged on a pattern it
+    no longer flies."""
+    targets = ring(8)
+    uav = Uav("u-1", _lonlat(2000.0, -300.0))
+    order = [t.id for t in targets]
+    runs = {}
+    for announce in (True, False):
+        engine = Engine(build_world(scenario(targets, [uav]), default_terrain()),
+                        SwitchingRing(order, 7000.0, announce=announce))
+        engine.run(6999.0)
+        assert engine.tracker.decisions("u-1") > 100 and engine.converged()
+        engine.run(7500.0)
+        runs[announce] = engine
+    stale = runs[False]
+    assert stale.converged() and len(stale.tracker.pattern("u-1").targets) == 8  # type: ignore[union-attr]
+    engine = runs[True]
+    assert not engine.converged() and engine.tracker.decisions("u-1") < 2 * 4 + STABLE
+    assert decisions_to_converge(engine, "u-1", 1e5) == 2 * 4 + STABLE
+    assert engine.tracker.pattern("u-1").targets == tuple(order[0::2])  # type: ignore[union-attr]
