@@ -55,9 +55,10 @@ once; it is kept only if it beats the plan by more than a trial's precision
 (:data:`~colmas_app.policies.team_learner.SETTLED`, 2 %) and its worst gap (the average under ``worst``) is within
 that precision of the plan's (:func:`~colmas_app.policies.team_learner.trial_choice`; on the moving layout it won
 by 0.1 % in seed 1, by 9 % and 2.2 % with longer worst gaps in seeds 5 and 8, and then flew worst gaps of 2 069,
-1 358 and 2 013 s). Measured (``benchmarks/bench_report.py --only moving``, 3 seeds): on moving_targets it wins
-in 2 of 3 seeds, 0.966 × the best baseline, and on the moving layout the plan is kept in 9 of 9 seeds; with Q̃ frozen the same trial is won and then flown at 1.08 ×, a worst gap 1.6 × longer: there the
-learned part is what makes the open policy fly well. After a change the plan is flown, re-planned: the open
+1 358 and 2 013 s). Measured (``benchmarks/bench_report.py --only moving --seeds 9``): on moving_targets it is
+kept in 2 of 9 seeds (252.2 and 252.9 s against the plan's 268 s; 0.991 × the best baseline over the 9), on the
+moving layout the plan is kept in 9 of 9; with Q̃ frozen the same trial is won (seed 2) and then flown at 1.08 ×,
+a worst gap 1.6 × longer: there the learned part is what makes the open policy fly well. After a change the plan is flown, re-planned: the open
 policy tried again after a target was added at 30 000 s (seed 2) won its trial at 260.6 s and then flew 309 s
 with a worst gap of 1 727 s, where the plan flies 275 s and 750 s.
 
