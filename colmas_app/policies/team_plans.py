@@ -103,7 +103,12 @@ def group_length_m(cost: np.ndarray, order: Sequence[int]) -> float:
         row = np.delete(cost[order[0]], order[0])
         return 2.0 * float(row.min()) if row.size and np.isfinite(row.min()) else 0.0
     seq = np.asarray(order, dtype=int)
-    return float(cost[seq, np.roll(seq, -1)].sum())
+    return float(cost[seq, _next(seq)].sum())
+
+
+def _next(seq: np.ndarray) -> np.ndarray:
+    """Each stop's successor on the closed tour (``np.roll(seq, -1)``, without its overhead: the planner's inner loop)."""
+    return np.concatenate((seq[1:], seq[:1]))
 
 
 def _score(sizes: np.ndarray, weights: np.ndarray, periods: np.ndarray, objective: str) -> tuple[float, float]:
@@ -207,6 +212,17 @@ class _Problem:
         w = np.array([float(self.weights[p].sum()) for p in pieces], dtype=float)
         current = _score(sizes, w, length / cap, self.objective)
         banned = [set().union(*(self.banned.get(u, set()) for u in t)) if t else set() for t in teams]
+        arrays: list[tuple[np.ndarray, np.ndarray, np.ndarray] | None] = [None] * len(pieces)
+
+        def legs(b: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+            """Group b's stops, their successors and the legs between them (kept until the group changes)."""
+            got = arrays[b]
+            if got is None:
+                p = np.asarray(pieces[b], dtype=int)
+                nxt = _next(p)
+                got = arrays[b] = (p, nxt, cost[p, nxt])
+            return got
+
         for _ in range(4 * len(self.nodes)):
             moved = False
             for a in range(len(pieces)):
@@ -219,9 +235,9 @@ class _Problem:
                     for b in range(len(pieces)):
                         if b == a or t in banned[b]:
                             continue
-                        p = np.asarray(pieces[b], dtype=int)
+                        p, nxt, leg = legs(b)
                         if p.size >= 2:
-                            delta = cost[p, t] + cost[t, np.roll(p, -1)] - cost[p, np.roll(p, -1)]
+                            delta = cost[p, t] + cost[t, nxt] - leg
                             at = int(np.argmin(delta))
                             new_b = length[b] + float(delta[at])
                         else:
@@ -238,6 +254,7 @@ class _Problem:
                                 value[0] <= current[0] * (1 + 1e-12) and value[1] < current[1] * (1 - 1e-9)):
                             pieces[b].insert(at + 1, t)
                             pieces[a] = rest
+                            arrays[a] = arrays[b] = None
                             length, sizes, w, current = trial_len, s2, w2, value
                             moved = True
                             break

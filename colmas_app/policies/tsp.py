@@ -28,9 +28,11 @@ names an unreachable pair.
 
 from __future__ import annotations
 
+import hashlib
 import importlib
 import itertools
 import threading
+from collections import OrderedDict
 from collections.abc import Sequence
 from types import ModuleType
 from typing import Literal
@@ -49,6 +51,11 @@ def _load(name: str) -> ModuleType | None:
 _FAST_TSP = _load("fast_tsp")
 _ELKAI = _load("elkai._elkai")
 _LKH_LOCK = threading.Lock()
+_LKH_MEMO: OrderedDict[tuple[int, bytes], tuple[int, ...]] = OrderedDict()
+"""LKH's tours by its exact input (the scaled costs; its seed is fixed, so a tour depends on nothing else), the
+latest :data:`_LKH_MEMO_SIZE` kept: the team planner asks again for the tours of groups it has solved before
+(broughton, 8 agents: 279 calls at the start, 180 distinct)."""
+_LKH_MEMO_SIZE = 1024
 """LKH keeps its state in C globals: one solve at a time per process."""
 
 __all__ = ["solve_tour", "tour_length"]
@@ -182,6 +189,12 @@ def _lkh(c: NDArray[np.float64]) -> list[int]:
     if n < 3 or top <= 0.0:
         return list(range(n))
     scaled = np.rint(c * (_LKH_MAX / top)).astype(np.int64)
+    key = (n, hashlib.sha1(scaled.tobytes()).digest())
+    with _LKH_LOCK:
+        known = _LKH_MEMO.get(key)
+        if known is not None:
+            _LKH_MEMO.move_to_end(key)
+            return list(known)
     # half LKH's default ascent period above 200 nodes: 500 points in 0.3 s of CPU, tours as short
     params = (f"RUNS = 1\nMAX_TRIALS = {min(n, _LKH_TRIALS)}\nINITIAL_PERIOD = {max(n // 4, 100)}\n"
               "SEED = 1\nTRACE_LEVEL = 0\nPROBLEM_FILE = :stdin:\n")
@@ -193,6 +206,10 @@ def _lkh(c: NDArray[np.float64]) -> list[int]:
         tour = [int(i) - 1 for i in _ELKAI.solve_problem(params, problem)]  # LKH numbers nodes from 1
     if sorted(tour) != list(range(n)):
         raise RuntimeError(f"LKH returned a tour that is not a permutation of the {n} nodes: {tour[:20]}")
+    with _LKH_LOCK:
+        _LKH_MEMO[key] = tuple(tour)
+        if len(_LKH_MEMO) > _LKH_MEMO_SIZE:
+            _LKH_MEMO.popitem(last=False)
     return tour
 
 

@@ -74,7 +74,10 @@ def test_lkh_tour_is_the_same_under_cpu_load() -> None:
     for proc in busy_procs:
         proc.start()
     try:
-        loaded = [solve_tour(c) for _ in range(2)]
+        loaded = []
+        for _ in range(2):
+            tsp._LKH_MEMO.clear()  # LKH itself, not its remembered tour
+            loaded.append(solve_tour(c))
     finally:
         busy_thread.join()
         for proc in busy_procs:
@@ -83,6 +86,31 @@ def test_lkh_tour_is_the_same_under_cpu_load() -> None:
     assert solve_tour(c, method="lkh") == quiet  # auto picked LKH
     fast = tour_length(c, solve_tour(c, method="fast_tsp", time_limit_s=0.1))
     assert tour_length(c, quiet) <= fast * 1.005
+
+
+def test_lkh_is_asked_once_per_distinct_matrix_and_remembers_a_bounded_number(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    # the team planner asks again for tours it solved before (broughton ×8: 279 calls, 180 distinct)
+    assert tsp._ELKAI is not None
+    calls: list[int] = []
+    solve = tsp._ELKAI.solve_problem
+
+    def counted(params: str, problem: str) -> list[int]:
+        calls.append(1)
+        return solve(params, problem)
+
+    monkeypatch.setattr(tsp._ELKAI, "solve_problem", counted)
+    monkeypatch.setattr(tsp, "_LKH_MEMO_SIZE", 2)
+    tsp._LKH_MEMO.clear()
+    a, b, c = (euclid(random_points(40, k)) for k in (31, 32, 33))
+    first = solve_tour(a, method="lkh")
+    assert solve_tour(a.copy(), method="lkh") == first and len(calls) == 1  # the same matrix: remembered
+    assert solve_tour(a * 2.0, method="lkh") == first and len(calls) == 1  # LKH sees costs scaled to its range
+    solve_tour(b, method="lkh")
+    solve_tour(c, method="lkh")
+    assert len(calls) == 3 and len(tsp._LKH_MEMO) == 2  # a is forgotten: the latest two are kept
+    assert solve_tour(a, method="lkh") == first and len(calls) == 4
+    tsp._LKH_MEMO.clear()
 
 
 def test_deterministic_under_seed() -> None:
