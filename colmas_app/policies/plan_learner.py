@@ -58,9 +58,9 @@ by 0.1 % in seed 1, by 9 % and 2.2 % with longer worst gaps in seeds 5 and 8, an
 1 358 and 2 013 s). Measured (``benchmarks/bench_report.py --only moving --seeds 9``): on moving_targets it is
 kept in 2 of 9 seeds (252.2 and 252.9 s against the plan's 268 s; 0.991 × the best baseline over the 9), on the
 moving layout the plan is kept in 9 of 9; with Q̃ frozen the same trial is won (seed 2) and then flown at 1.08 ×,
-a worst gap 1.6 × longer: there the learned part is what makes the open policy fly well. After a change the plan is flown, re-planned: the open
-policy tried again after a target was added at 30 000 s (seed 2) won its trial at 260.6 s and then flew 309 s
-with a worst gap of 1 727 s, where the plan flies 275 s and 750 s.
+a worst gap 1.6 × longer: there the learned part is what makes the open policy fly well. After a change the plan
+is flown, re-planned: the open policy tried again after a target was added at 30 000 s (seed 2) won its trial at
+260.6 s and then flew 309 s with a worst gap of 1 727 s, where the plan flies 275 s and 750 s.
 
 After a change (a UAV lost or added, targets added or removed, a zone appearing) the plan source
 re-plans from the plan being flown, Q̃ keeps every value whose targets still exist, and exploration is
@@ -154,9 +154,10 @@ class PlanLearner(TeamPolicy):
         """The bound space counts fly-overs as visits (graphs): the closed form misjudges plans, trials decide."""
         self._flyover_model: FlyoverModel | None = None
         """The bound graph's shortest paths, to reorder the candidates' tours with their fly-overs counted."""
-        self.trials = PlanTrials(self.settings.objective, lambda: self.priority, laps=trial_laps, tie=MEASURED_TIE)
-        self.trials.open_margin = SETTLED
-        """The plan-level learning: candidate plans flown and measured (where fly-overs count)."""
+        self.trials = PlanTrials(self.settings.objective, lambda: self.priority, laps=trial_laps, tie=MEASURED_TIE,
+                                 open_margin=SETTLED)
+        """The plan-level learning: candidate plans flown and measured (where fly-overs count; while targets move, the
+        plan against the open policy)."""
         self.prior_weight = float(prior_weight)
         self.open_weight = float(open_weight) if prior_weight > 0 else 0.0
         """B for the open set (an unpaced team's choice among the plan's next stop and the k nearest)."""

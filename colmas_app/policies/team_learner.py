@@ -9,8 +9,8 @@ flies 1.17 × the plan of one tour per UAV). So the planner is treated as a *pri
 :class:`PlanTrials` flies candidate plans one after the other for ``laps`` laps each, measures the
 chosen objective on what was really flown (the exact idleness integral of every target over the
 trial's laps since the team boarded but the first, from every visit, fly-overs included, read back from
-the context's last-visit times at each decision), and then flies the best measured plan. This is learning by experiment over
-a handful of structured options (a bandit with one pull per arm: the world is deterministic while
+the context's last-visit times at each decision), and then flies the best measured plan. This is learning by
+experiment over a handful of structured options (a bandit with one pull per arm: the world is deterministic while
 nothing changes).
 
 ``teams_learned`` runs trials over the planner's ``candidates`` best plans (distinct group counts, best
@@ -33,8 +33,8 @@ from colmas_app.policies.base import PatrolContext
 from colmas_app.policies.team_plans import TeamPlan, plan_value
 from colmas_app.policies.team_policy import Priority, TeamPolicy
 
-__all__ = ["MEASURED_TIE", "SETTLED", "TRIAL_LAPS", "TRIAL_SHARE", "TRUST", "PlanTrials", "TeamLearner", "best_measured",
-           "distinct_plans", "plan_shape", "trial_choice", "window_objective"]
+__all__ = ["MEASURED_TIE", "SETTLED", "TRIAL_LAPS", "TRIAL_SHARE", "TRUST", "PlanTrials", "TeamLearner",
+           "best_measured", "distinct_plans", "plan_shape", "trial_choice", "window_objective"]
 
 TRUST = 0.02
 """After a change the learner skips its trials when its last trials found the closed form within this
@@ -117,7 +117,7 @@ def trial_choice(measured: Sequence[float], tie_break: Sequence[float], planned:
 
     >>> trial_choice([258.1, 265.3], [623.0, 614.0], [False, True], 1e-3, 0.02)   # moving_targets, seed 1: open
     0
-    >>> trial_choice([251.5, 251.8], [1627.0, 681.0], [False, True], 1e-3, 0.02)  # moving layout, seed 1: not 2 % better
+    >>> trial_choice([251.5, 251.8], [1627.0, 681.0], [False, True], 1e-3, 0.02)  # the moving layout, seed 1
     1
     >>> trial_choice([240.9, 264.9], [857.0, 813.0], [False, True], 1e-3, 0.02)   # seed 5: its worst gap 5 % longer
     1
@@ -163,13 +163,13 @@ class PlanTrials:
     """
 
     def __init__(self, objective: str, priority: Callable[[], Mapping[str, float]], *,
-                 laps: float = TRIAL_LAPS, tie: float = 0.0) -> None:
+                 laps: float = TRIAL_LAPS, tie: float = 0.0, open_margin: float = 0.0) -> None:
         self.objective = objective
         self.tie = tie
         """Measured objectives within this fraction of the best are tied (e.g. :data:`MEASURED_TIE`)."""
         self.priority = priority
         self.laps = laps
-        self.open_margin = 0.0
+        self.open_margin = open_margin
         """A candidate without a plan (the planned learner's open policy) must beat the plans by more than this
         fraction of its measured value to be kept, and measure no more than this fraction above the best plan on the
         tie-break figure (the worst gap; the average under ``worst``): it has no plan's structure to fall back on.

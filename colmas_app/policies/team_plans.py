@@ -107,7 +107,8 @@ def group_length_m(cost: np.ndarray, order: Sequence[int]) -> float:
 
 
 def _next(seq: np.ndarray) -> np.ndarray:
-    """Each stop's successor on the closed tour (``np.roll(seq, -1)``, without its overhead: the planner's inner loop)."""
+    """Each stop's successor on the closed tour: ``np.roll(seq, -1)`` without its overhead (the planner's inner
+    loop)."""
     return np.concatenate((seq[1:], seq[:1]))
 
 
