@@ -51,12 +51,12 @@ def _load(name: str) -> ModuleType | None:
 _FAST_TSP = _load("fast_tsp")
 _ELKAI = _load("elkai._elkai")
 _LKH_LOCK = threading.Lock()
+"""LKH keeps its state in C globals: one solve at a time per process."""
 _LKH_MEMO: OrderedDict[tuple[int, bytes], tuple[int, ...]] = OrderedDict()
 """LKH's tours by its exact input (the scaled costs; its seed is fixed, so a tour depends on nothing else), the
 latest :data:`_LKH_MEMO_SIZE` kept: the team planner asks again for the tours of groups it has solved before
 (broughton, 8 agents: 279 calls at the start, 180 distinct)."""
 _LKH_MEMO_SIZE = 1024
-"""LKH keeps its state in C globals: one solve at a time per process."""
 
 __all__ = ["solve_tour", "tour_length"]
 
