@@ -274,8 +274,8 @@ class PlanTrials:
         if not settled and now < self.end_s:
             return None
         # every lap since the team boarded but the first: the two that agreed alone measured a plan 0.2 % off what it
-        # flies (1r5 ×8, seed 2: the trials kept a plan flying 3.130 s for the 3.123 s one), and with targets moving
-        # a plan's laps differ (moving_targets: the open policy lost the trials in 1 of 3 seeds, then won 3 of 3)
+        # flies (1r5 ×8, seed 2: the trials kept a plan flying 3.130 s for the 3.123 s one); with targets moving, one
+        # lap differs from the next
         since = self._checks[1] if len(self._checks) >= 3 else self.start_s
         self.measured.append(self._objective(since, now))
         self.tie_break.append(self._objective(since, now, "average" if self.objective == "worst" else "worst"))
