@@ -219,22 +219,21 @@ class PlanLearner(TeamPolicy):
 
     def _plan(self, ctx: PatrolContext, *, keep: bool) -> None:
         self.trials.stop()
-        moving = self._targets_move is not None and self._targets_move()
-        if self.prior_weight <= 0 or moving:
-            tour = shared_tour(np.asarray(ctx.cost_m, dtype=float))
-            self._tour_next = {a: b for a, b in zip(tour, tour[1:] + tour[:1], strict=True)}
+        self._tour_next = {}
         if self.prior_weight <= 0:
+            self._open_tour(ctx)
             self.plan = TeamPlan(())
         elif (source := self.plan_source or self._bound_source) is not None:
             self.plan = source(ctx)
         else:
             n = max(1, min(len(ctx.uav_ids), len(ctx.target_ids)))
-            if moving:  # a shared tour goes stale as targets drift and its members bunch up: one tour per UAV
+            if self._targets_move is not None and self._targets_move():  # a shared tour goes stale as targets drift and its members bunch up: one tour per UAV
                 plan = self._candidates(ctx, keep=keep, group_counts=[n])[0]
                 if self.learn and not keep:
                     # the tours go stale as the targets drift: the open policy (h + Q̃ over the k nearest, no plan)
                     # is flown first (its Q̃ learns from the start) and measured against the plan, flown last so
                     # that where it wins the team goes on without boarding again
+                    self._open_tour(ctx)
                     self.plan = self.trials.begin([plan, TeamPlan(())], ctx, best_last=True)
                 else:
                     self.plan = plan
@@ -261,6 +260,11 @@ class PlanLearner(TeamPolicy):
             else:
                 self.plan = self._candidates(ctx, keep=keep)[0]
         self._boarding(ctx)
+
+    def _open_tour(self, ctx: PatrolContext) -> None:
+        """The open policy's shared tour (its next stop is among the open policy's actions), only where it flies."""
+        tour = shared_tour(np.asarray(ctx.cost_m, dtype=float))
+        self._tour_next = {a: b for a, b in zip(tour, tour[1:] + tour[:1], strict=True)}
 
     def _boarding(self, ctx: PatrolContext) -> None:
         super()._boarding(ctx)
