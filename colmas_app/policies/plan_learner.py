@@ -96,7 +96,7 @@ from colmas_app.policies.exploration import Explorer
 from colmas_app.policies.flyover import FlyoverModel, polish_plan, stop_gaps
 from colmas_app.policies.qlearning import BUSY_PENALTY, COLMAS_TEMPERATURE_UNIT, shared_tour
 from colmas_app.policies.scales import TERRITORY_WEIGHT, TRAVEL_WEIGHT, reward_scales
-from colmas_app.policies.team_learner import MEASURED_TIE, SETTLED, TRIAL_LAPS, PlanTrials
+from colmas_app.policies.team_learner import MEASURED_TIE, SETTLED, TRIAL_LAPS, WORST_SLACK, PlanTrials
 from colmas_app.policies.team_plans import TeamPlan
 from colmas_app.policies.team_policy import Priority, TeamPolicy
 from colmas_app.scenario.model import LearningSettings
@@ -155,7 +155,7 @@ class PlanLearner(TeamPolicy):
         self._flyover_model: FlyoverModel | None = None
         """The bound graph's shortest paths, to reorder the candidates' tours with their fly-overs counted."""
         self.trials = PlanTrials(self.settings.objective, lambda: self.priority, laps=trial_laps, tie=MEASURED_TIE,
-                                 open_margin=SETTLED)
+                                 open_margin=SETTLED, worst_slack=WORST_SLACK)
         """The plan-level learning: candidate plans flown and measured (where fly-overs count; while targets move, the
         plan against the open policy)."""
         self.prior_weight = float(prior_weight)
@@ -244,19 +244,22 @@ class PlanLearner(TeamPolicy):
                 # against the average's best 16.63 s / 60.3 s), keep the best measured. Its best is flown last:
                 # where it wins (most often) the team goes on flying it without boarding again
                 other = "average" if self.objective == "worst" else "worst"
-                plans = [*self._candidates(ctx, keep=False), *self._candidates(ctx, keep=False, group_counts=[1])[:1],
-                         *self._candidates(ctx, keep=False, group_counts=[n])[:1],
-                         *self._candidates(ctx, keep=False, objective=other)[:1],
+                best = self._candidates(ctx, keep=False)
+                # the planner's plans as planned (what teams, cyclic_paced and partition_time fly): the best measured of
+                # them bounds the worst gap of the plan kept (WORST_SLACK)
+                planned = [*best[:1], *self._candidates(ctx, keep=False, group_counts=[1])[:1],
+                           *self._candidates(ctx, keep=False, group_counts=[n])[:1]]
+                plans = [*best, *planned[1:], *self._candidates(ctx, keep=False, objective=other)[:1],
                          *self._candidates(ctx, keep=False, objective=other, group_counts=[n])[:1]]
                 model = self._flyover_model
                 if (model is not None and model.dist.shape[0] == len(ctx.target_ids)
                         and not any(_constrained(ctx, u) for u in ctx.uav_ids)):
                     # each tour reordered for its fly-overs (exact for one group, blind to the visits to other
-                    # groups' nodes); the closed form's best as it was is flown too, in case that blindness misleads
+                    # groups' nodes); the planned plans as they were are flown too, in case that blindness misleads
                     # priorities weigh only the weighted objective, as in the closed form (team_plans._score)
                     w = self.weights(ctx) if self.objective == "weighted" else np.ones(len(ctx.target_ids))
-                    plans = [*(polish_plan(p, model, w, self.objective) for p in plans), plans[0]]
-                self.plan = self.trials.begin(plans, ctx, best_last=True, orders=True)
+                    plans = [*(polish_plan(p, model, w, self.objective) for p in plans), *planned]
+                self.plan = self.trials.begin(plans, ctx, best_last=True, orders=True, references=planned)
             else:
                 self.plan = self._candidates(ctx, keep=keep)[0]
         self._boarding(ctx)

@@ -33,7 +33,7 @@ from colmas_app.policies.base import PatrolContext
 from colmas_app.policies.team_plans import TeamPlan, plan_value
 from colmas_app.policies.team_policy import Priority, TeamPolicy
 
-__all__ = ["MEASURED_TIE", "SETTLED", "TRIAL_LAPS", "TRIAL_SHARE", "TRUST", "PlanTrials", "TeamLearner",
+__all__ = ["MEASURED_TIE", "SETTLED", "TRIAL_LAPS", "TRIAL_SHARE", "TRUST", "WORST_SLACK", "PlanTrials", "TeamLearner",
            "best_measured", "distinct_plans", "plan_shape", "trial_choice", "window_objective"]
 
 TRUST = 0.02
@@ -53,6 +53,15 @@ and the tie-break measured on the same laps decides (the worst gap, or the avera
 form (``team_plans._TIE``).
 Without it a fly-over-polished tour 0.05 % better on average but 0.3–1.6 % worse on the worst was kept (map_a ×4, ×8,
 map_islands ×4, example ×2)."""
+
+WORST_SLACK = 0.10
+"""The ``planned`` learner's trials under ``average`` or ``weighted``: a candidate is kept only if the worst gap measured
+on its trial's laps is within this fraction of that of the best measured *reference*, the planner's plans as planned
+(its best, its best shared tour, its best with a tour each: what ``teams``, ``cyclic_paced`` and ``partition_time``
+fly). The trials may beat the planned plans on the objective, but not by letting the longest revisit gap grow by more
+than 10 % over the best of them (issue 10's bound). On a random map never seen before (``random_maps.py --seed 2027``,
+rand_geo40 ×2) a fly-over-polished tour was kept at 0.948 × the planned best's average with a worst gap 1.127 × its
+(2 215 against 1 965)."""
 
 TRIAL_SHARE = 0.25
 """All trials together take at most this fraction of the run's horizon (``PatrolContext.horizon_s``), but each
@@ -110,10 +119,11 @@ def best_measured(measured: Sequence[float], tie_break: Sequence[float], tie: fl
 
 
 def trial_choice(measured: Sequence[float], tie_break: Sequence[float], planned: Sequence[bool], tie: float,
-                 open_margin: float) -> int:
+                 open_margin: float, allowed: Sequence[bool] = ()) -> int:
     """The trial kept: :func:`best_measured`, where a trial without a plan (``planned`` False: the open policy) must
     beat the plans by more than ``open_margin`` (a fraction) on the measured figure and measure no more than that
-    fraction above the best plan on the tie-break figure; else the best plan is kept.
+    fraction above the best plan on the tie-break figure; else the best plan is kept. With ``allowed`` (one flag per
+    trial, at least one set) only the allowed trials are kept.
 
     >>> trial_choice([258.1, 265.3], [623.0, 614.0], [False, True], 1e-3, 0.02)   # moving_targets, seed 1: open
     0
@@ -121,7 +131,14 @@ def trial_choice(measured: Sequence[float], tie_break: Sequence[float], planned:
     1
     >>> trial_choice([240.9, 264.9], [857.0, 813.0], [False, True], 1e-3, 0.02)   # seed 5: its worst gap 5 % longer
     1
+    >>> trial_choice([871.5, 880.6, 827.5], [1965.0, 2206.0, 2215.0], [True] * 3, 1e-3, 0.0, [True, False, False])
+    0
     """
+    if allowed and not all(allowed):
+        keep = [k for k, a in enumerate(allowed) if a]
+        sub = trial_choice([measured[k] for k in keep], [tie_break[k] for k in keep], [planned[k] for k in keep], tie,
+                           open_margin)
+        return keep[sub]
     best = best_measured(measured, tie_break, tie, [0.0 if p else open_margin for p in planned])
     plans = [k for k, p in enumerate(planned) if p]
     if planned[best] or not plans:
@@ -163,7 +180,8 @@ class PlanTrials:
     """
 
     def __init__(self, objective: str, priority: Callable[[], Mapping[str, float]], *,
-                 laps: float = TRIAL_LAPS, tie: float = 0.0, open_margin: float = 0.0) -> None:
+                 laps: float = TRIAL_LAPS, tie: float = 0.0, open_margin: float = 0.0,
+                 worst_slack: float | None = None) -> None:
         self.objective = objective
         self.tie = tie
         """Measured objectives within this fraction of the best are tied (e.g. :data:`MEASURED_TIE`)."""
@@ -176,6 +194,11 @@ class PlanTrials:
         The moving layout, seed 1: it won by 0.1 % and then flew 1.13 × the plan, its worst gap 3 × the plan's;
         seeds 5 and 8: it won by 9 % and 2.2 % with worst gaps 1.05 and 1.56 × the plan's, and then flew worst
         gaps of 1 358 and 2 013 s, never converging."""
+        self.worst_slack = worst_slack
+        """Under ``average`` or ``weighted``, a candidate is kept only if its measured worst gap is within this fraction
+        of the best measured reference's (:meth:`begin`'s ``references``; None: no such bound, :data:`WORST_SLACK`)."""
+        self.references: list[int] = []
+        """Indices (in the order flown) of the candidates whose best measured one bounds the worst gap."""
         self.candidates: list[TeamPlan] = []
         self.measured: list[float] = []
         """The objective measured in each finished trial [s], in the candidates' order."""
@@ -205,13 +228,17 @@ class PlanTrials:
         return self.trial >= 0
 
     def begin(self, plans: Sequence[TeamPlan], ctx: PatrolContext, *, best_last: bool = False,
-              orders: bool = False) -> TeamPlan:
+              orders: bool = False, references: Sequence[TeamPlan] = ()) -> TeamPlan:
         """Start the trials of ``plans`` (best first by the closed form; duplicates dropped, see
         :func:`distinct_plans`), in that order or, ``best_last``, the other way round; a single candidate is
-        chosen without one. ``candidates`` are in the order flown."""
+        chosen without one. ``candidates`` are in the order flown. ``references`` (some of ``plans``, or of the
+        same shapes): the best measured of them bounds the others' worst gap (``worst_slack``)."""
         self.candidates = distinct_plans(plans, orders=orders) or [TeamPlan(())]
         if best_last:
             self.candidates.reverse()
+        shapes = [plan_shape(c, orders=orders) for c in self.candidates]
+        wanted = {plan_shape(r, orders=orders) for r in references}
+        self.references = [k for k, shape in enumerate(shapes) if shape in wanted]
         self.measured = []
         self.tie_break = []
         self.best = -1
@@ -282,10 +309,28 @@ class PlanTrials:
         if self.trial + 1 < len(self.candidates):
             return self._start(self.trial + 1, ctx)
         self.best = trial_choice(self.measured, self.tie_break, [bool(c.groups) for c in self.candidates], self.tie,
-                                 self.open_margin)
+                                 self.open_margin, self._allowed())
         last_flown = self.trial
         self.trial = -1
         return self.candidates[self.best] if self.best != last_flown else None
+
+
+    @property
+    def reference(self) -> int:
+        """The best measured reference (by :func:`best_measured`), once every trial is measured; -1: none."""
+        refs = self.references
+        if not refs or len(self.measured) < len(self.candidates):
+            return -1
+        return refs[best_measured([self.measured[k] for k in refs], [self.tie_break[k] for k in refs], self.tie)]
+
+    def _allowed(self) -> list[bool]:
+        """Per trial, whether its measured worst gap is within ``worst_slack`` of the best measured reference's (under
+        ``average`` or ``weighted``; empty: no bound)."""
+        ref = self.reference
+        if self.worst_slack is None or ref < 0 or self.objective == "worst":
+            return []
+        bound = (1.0 + self.worst_slack) * self.tie_break[ref]
+        return [k == ref or w <= bound for k, w in enumerate(self.tie_break)]
 
 
 class TeamLearner(TeamPolicy):

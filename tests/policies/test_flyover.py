@@ -156,3 +156,62 @@ def test_one_uav_whose_walk_passes_its_stops_settles_after_its_trials(tmp_path: 
     assert not learner.trials.running and len(learner.trials.measured) >= 2
     assert [t for t in learner.skips_s if t > learner.trials.end_s] == []
     assert run.engine.converged()
+
+
+def test_the_trials_keep_no_plan_whose_worst_gap_grows_past_the_slack_over_the_prior(tmp_path: Path) -> None:
+    # random_maps' geometric graph of 40 nodes at seed 2027 (a map the project had not seen), two UAVs: a
+    # fly-over-polished tour measured 827.5 s on average in its trial against the planned best's 871.5 s, with a worst
+    # gap of 2 215 s against 1 965 s (1.127 ×), and was kept. Now a trial is kept only within WORST_SLACK (10 %) of the
+    # worst gap of the best measured planned plan: the learner flies that plan's average and worst gap, as `teams` does
+    from colmas_app.experiments.headless import run_headless
+    from colmas_app.graphs import load_graph
+    from colmas_app.graphs.space import graph_settings, graph_space
+    from colmas_app.policies.plan_learner import PlanLearner
+    from colmas_app.policies.team_learner import WORST_SLACK
+    from colmas_app.policies.team_policy import TeamPolicy
+    from tests.benchmark_modules import benchmark_module
+
+    random_maps = benchmark_module("random_maps")
+    path = tmp_path / "geo.graph"
+    random_maps.write_graph(path, *random_maps.random_map("rand_geo40", 2027))
+    graph = load_graph(path)
+    settings = graph_settings(graph)
+
+    def steady(policy: object, strategy: str) -> tuple[float, float]:
+        run = run_headless(graph_space(graph, 2, seed=0), policy, strategy=strategy, settings=settings, seed=0,
+                           evaluate_plan=False)
+        s = run.engine.ledger.summary(run.engine.time_s, steady_from_s=0.5 * run.engine.time_s).steady
+        return s.average_idleness_s, s.worst_idleness_s
+
+    learner = PlanLearner(settings.learning)
+    avg, worst = steady(learner, "qlearning")
+    teams_avg, teams_worst = steady(TeamPolicy(settings.learning.objective), "teams")
+    trials = learner.trials
+    ref = trials.reference
+    assert ref >= 0 and not trials.running
+    # the guard is what decided: a trial better on average by > 3 % had a worst gap past the slack
+    assert any(m < 0.97 * trials.measured[ref] and w > (1.0 + WORST_SLACK) * trials.tie_break[ref]
+               for m, w in zip(trials.measured, trials.tie_break, strict=True))
+    assert trials.tie_break[trials.best] <= (1.0 + WORST_SLACK) * trials.tie_break[ref]
+    assert worst <= (1.0 + WORST_SLACK) * teams_worst
+    assert avg <= 1.001 * teams_avg
+
+
+def test_the_worst_gap_slack_bounds_average_and_weighted_trials_only() -> None:
+    # three trials measured; the references are the first two (the planned plans), and the better measured of them
+    # (the second, 100 s on average) bounds the worst gap at 1.1 × its 200 s = 220 s
+    from colmas_app.policies.team_learner import PlanTrials
+
+    plans = [TeamPlan((Group((k,), ("u",), 1.0, 1.0),)) for k in range(3)]
+    for objective, expected in (("average", [True, True, False]), ("weighted", [True, True, False]), ("worst", [])):
+        trials = PlanTrials(objective, dict, worst_slack=0.10)
+        trials.candidates, trials.references = plans, [0, 1]
+        trials.measured, trials.tie_break = [104.0, 100.0, 95.0], [150.0, 200.0, 221.0]
+        assert trials.reference == 1
+        assert trials._allowed() == expected
+    unbounded = PlanTrials("average", dict)
+    unbounded.candidates, unbounded.references = plans[:2], [0]
+    unbounded.measured, unbounded.tie_break = [100.0, 90.0], [100.0, 300.0]
+    assert unbounded._allowed() == []
+    unbounded.measured = [100.0]  # a trial still to measure: no reference yet
+    assert unbounded.reference == -1
