@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from colmas_app.engine.space import EngineSettings
 from colmas_app.graphs.graph import PatrolGraph, build_graph
 from colmas_app.policies.flyover import FlyoverModel, polish_plan, tour_value
 from colmas_app.policies.team_learner import MEASURED_TIE, best_measured
@@ -140,16 +141,10 @@ def test_one_uav_whose_walk_passes_its_stops_settles_after_its_trials(tmp_path: 
     # skipping it every lap, and the pattern never held (converged in 1 of 3 seeds). Measured against what the walk
     # itself leaves there, the prior holds: no skip once the trials are over, converged
     from colmas_app.experiments.headless import run_headless
-    from colmas_app.graphs import load_graph
-    from colmas_app.graphs.space import graph_settings, graph_space
+    from colmas_app.graphs.space import graph_space
     from colmas_app.policies.plan_learner import PlanLearner
-    from tests.benchmark_modules import benchmark_module
 
-    random_maps = benchmark_module("random_maps")
-    path = tmp_path / "clusters.graph"
-    random_maps.write_graph(path, *random_maps.random_map("rand_clusters36", 2026))
-    graph = load_graph(path)
-    settings = graph_settings(graph)
+    graph, settings = _random_map(tmp_path, "rand_clusters36", 2026)
     learner = PlanLearner(settings.learning)
     run = run_headless(graph_space(graph, 1, seed=0), learner, strategy="qlearning", settings=settings, seed=2,
                        evaluate_plan=False)
@@ -158,24 +153,31 @@ def test_one_uav_whose_walk_passes_its_stops_settles_after_its_trials(tmp_path: 
     assert run.engine.converged()
 
 
-def test_the_trials_keep_no_plan_whose_worst_gap_grows_past_the_slack_over_the_prior(tmp_path: Path) -> None:
-    # random_maps' geometric graph of 40 nodes at seed 2027 (a map the project had not seen), two UAVs: a
-    # fly-over-polished tour measured 827.5 s on average in its trial against the planned best's 871.5 s, with a worst
-    # gap of 2 215 s against 1 965 s (1.127 ×), and was kept. Now a trial is kept only within WORST_SLACK (10 %) of the
-    # worst gap of the best measured planned plan: the learner flies that plan's average and worst gap, as `teams` does
-    from colmas_app.experiments.headless import run_headless
+def _random_map(tmp_path: Path, kind: str, seed: int) -> tuple[PatrolGraph, EngineSettings]:
+    """One of ``benchmarks/random_maps.py``'s maps, written and loaded, with its graph settings."""
     from colmas_app.graphs import load_graph
-    from colmas_app.graphs.space import graph_settings, graph_space
-    from colmas_app.policies.plan_learner import PlanLearner
-    from colmas_app.policies.team_learner import WORST_SLACK
-    from colmas_app.policies.team_policy import TeamPolicy
+    from colmas_app.graphs.space import graph_settings
     from tests.benchmark_modules import benchmark_module
 
     random_maps = benchmark_module("random_maps")
-    path = tmp_path / "geo.graph"
-    random_maps.write_graph(path, *random_maps.random_map("rand_geo40", 2027))
+    path = tmp_path / f"{kind}.graph"
+    random_maps.write_graph(path, *random_maps.random_map(kind, seed))
     graph = load_graph(path)
-    settings = graph_settings(graph)
+    return graph, graph_settings(graph)
+
+
+def test_the_trials_keep_no_plan_whose_worst_gap_grows_past_the_slack_over_the_planned_plans(tmp_path: Path) -> None:
+    # random_maps' geometric graph of 40 nodes at seed 2027 (a map the project had not seen), two UAVs: a
+    # fly-over-polished tour measured 827.5 s on average in its trial against the planner's best's 871.5 s (as planned),
+    # with a worst gap of 2 215 s against 1 965 s (1.127 ×), and was kept. Now a trial is kept only within WORST_SLACK (10 %) of the
+    # worst gap of the best measured planned plan: the learner flies that plan's average and worst gap, as `teams` does
+    from colmas_app.experiments.headless import run_headless
+    from colmas_app.graphs.space import graph_space
+    from colmas_app.policies.plan_learner import PlanLearner
+    from colmas_app.policies.team_learner import WORST_SLACK
+    from colmas_app.policies.team_policy import TeamPolicy
+
+    graph, settings = _random_map(tmp_path, "rand_geo40", 2027)
 
     def steady(policy: object, strategy: str) -> tuple[float, float]:
         run = run_headless(graph_space(graph, 2, seed=0), policy, strategy=strategy, settings=settings, seed=0,
