@@ -8,7 +8,7 @@ counted; plan and policy start counted), how many UAVs were stable at the end, a
 idleness. Goals of issue 10 on this 2-core machine: 25 / 5 < 1 s, 200 / 20 < 30 s. On a shared machine
 the wall times are upper bounds: the load average is printed.
 
-    python benchmarks/bench_convergence.py [--seeds 3] [--cases paper_25x5,uniform_25x5,uniform_200x20]
+    python benchmarks/bench_convergence.py [--seeds 3] [--seed-base 0] [--cases paper_25x5,uniform_25x5,uniform_200x20]
                                            [--learner planned|colmas|paper] [--horizon-s 100000]
 """
 
@@ -46,6 +46,7 @@ def scenario_for(case: str, seed: int, horizon_s: float) -> Scenario:
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--seeds", type=int, default=3)
+    p.add_argument("--seed-base", type=int, default=0, help="seeds are seed-base .. seed-base + seeds - 1")
     p.add_argument("--cases", default=DEFAULT_CASES, help=f"comma-separated (default {DEFAULT_CASES})")
     p.add_argument("--learner", choices=("planned", "colmas", "paper"), help="learning.learner (default: the file's)")
     p.add_argument("--horizon-s", type=float, default=100_000.0, help="the cap of a generated layout's run")
@@ -54,7 +55,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{'case':16s} {'seed':>4s} {'learner':8s} {'converged':9s} {'sim-s':>9s} {'wall [s]':>8s} "
           f"{'stable UAVs':>11s} {'steady avg [s]':>14s}")
     for case in args.cases.split(","):
-        for seed in range(args.seeds):
+        for seed in range(args.seed_base, args.seed_base + args.seeds):
             scenario = scenario_for(case, seed, args.horizon_s)
             learning = scenario.settings.learning
             if args.learner:

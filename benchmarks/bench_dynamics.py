@@ -40,7 +40,7 @@ tracker's proof, which at a change starts anew as in a fresh run: a periodic cyc
 made since, then held for ``stable_decisions`` of them); *all UAVs stable*, every UAV's ``tracker.stable``. The
 last line counts the runs whose *converged* comes later after the change than in the fresh run.
 
-    python benchmarks/bench_dynamics.py [--seeds 3] [--at 40000] [--horizon 100000] [--window 500] [--step 50]
+    python benchmarks/bench_dynamics.py [--seeds 3] [--seed-base 0] [--at 40000] [--horizon 100000] [--window 500] [--step 50]
         [--layout uniform_25x5] [--strategies qlearning,cyclic,reactive]
         [--situations "lose a UAV,priorities change"]
 """
@@ -275,6 +275,7 @@ def _ratio(x: float, cyclic: float) -> str:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=3)
+    ap.add_argument("--seed-base", type=int, default=0, help="seeds are seed-base .. seed-base + seeds - 1")
     ap.add_argument("--at", type=float, default=40_000.0)
     ap.add_argument("--horizon", type=float, default=100_000.0)
     ap.add_argument("--window", type=float, default=500.0)
@@ -303,7 +304,7 @@ def main() -> None:
     few heavy targets dominate)."""
     """Per run: (converged after the change [s after it], converged in the fresh run [s])."""
     for name in [s.strip() for s in args.situations.split(",") if s.strip()]:
-        for seed in range(args.seeds):
+        for seed in range(args.seed_base, args.seed_base + args.seeds):
             sc = situation(name, seed, at, args.horizon, args.layout)
             runs = {s: run(sc, s, seed, args.horizon, step, since_s=at) for s in strategies}
             series = {s: windowed(r.samples, window, centred=True) for s, r in runs.items()}

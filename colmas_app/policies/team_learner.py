@@ -18,7 +18,9 @@ model value first) at the start and after each change. After a change the plan b
 disappeared and with what is new, seeds the search (warm start,
 :func:`~colmas_app.policies.team_plans.candidate_plans` ``start``). What the trials taught is kept: when
 the closed form was within :data:`TRUST` of the measured value, the learner flies the new best plan at
-once; otherwise it runs the trials again on the new situation. The ``planned`` learner
+once; otherwise it runs the trials again on the new situation. While targets move its candidates give each UAV its own
+tour, as the planned learner's plan does (a shared tour goes stale as the targets drift and its members bunch up).
+The ``planned`` learner
 (:mod:`colmas_app.policies.plan_learner`) runs the same trials where fly-overs count, and while targets move
 between its plan and its open policy (a candidate without groups, :attr:`PlanTrials.open_margin`).
 """
@@ -26,12 +28,16 @@ between its plan and its open policy (a candidate without groups, :attr:`PlanTri
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from colmas_app.policies.base import PatrolContext
 from colmas_app.policies.team_plans import TeamPlan, plan_value
 from colmas_app.policies.team_policy import Priority, TeamPolicy
+
+if TYPE_CHECKING:  # types only: the engine imports the policies package, never the other way
+    from colmas_app.engine.space import EngineSettings, Space
 
 __all__ = ["MEASURED_TIE", "SETTLED", "TRIAL_LAPS", "TRIAL_SHARE", "TRUST", "WORST_SLACK", "PlanTrials", "TeamLearner",
            "best_measured", "distinct_plans", "plan_shape", "trial_choice", "window_objective"]
@@ -344,6 +350,13 @@ class TeamLearner(TeamPolicy):
         self.trials = PlanTrials(objective, lambda: self.priority, laps=trial_laps)
         self.model_error: float | None = None
         """Measured ÷ closed-form value of the plan chosen by the last trials (None before any)."""
+        self._targets_move: Callable[[], bool] | None = None
+        """The bound space's ``moving``: while targets move, every candidate gives each UAV its own tour."""
+
+    def bind(self, space: Space, settings: EngineSettings) -> None:
+        """Before a run: note whether the space's targets move. On ``moving_targets`` (seed 2) a shared tour measured
+        259.0 s in its trial, was kept, and then bunched up as the targets drifted (496.7 s)."""
+        self._targets_move = space.moving
 
     @property
     def candidates(self) -> list[TeamPlan]:
@@ -358,7 +371,9 @@ class TeamLearner(TeamPolicy):
         return self.trials.trial
 
     def _plan(self, ctx: PatrolContext, *, keep: bool) -> None:
-        plans = distinct_plans(self._candidates(ctx, keep=keep, refined=self.count))[:self.count]
+        own = self._targets_move is not None and self._targets_move()
+        counts = [max(1, min(len(ctx.uav_ids), len(ctx.target_ids)))] if own else None
+        plans = distinct_plans(self._candidates(ctx, keep=keep, refined=self.count, group_counts=counts))[:self.count]
         if keep and self.model_error is not None and abs(self.model_error - 1.0) <= TRUST:
             # what it learned: the closed form was right here, so after a change fly its best without trials
             plans = plans[:1]

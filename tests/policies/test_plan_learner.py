@@ -140,6 +140,23 @@ def test_with_moving_targets_the_plan_gives_each_uav_its_own_tour() -> None:
     assert [len(g.uavs) for g in team.plan.groups] == [2]  # type: ignore[attr-defined]
 
 
+def test_with_moving_targets_the_teams_learned_baseline_tries_only_plans_of_one_tour_per_uav() -> None:
+    # the baseline runs trials too: on moving_targets (seed 2) its trial kept the shared tour (259.0 s measured),
+    # which then bunched up as the targets drifted (496.7 s; 394.1 s over seeds 0-2). Now, as the planned learner's
+    # plan, every candidate it tries gives each UAV its own tour (268.9 s over seeds 0-2); static, it keeps a shared one
+    from colmas_app.policies.team_learner import TeamLearner
+    from colmas_app.world.load import open_scenario
+
+    _, space = open_scenario(MOVING)
+    baseline = make_policy("teams_learned")
+    assert isinstance(baseline, TeamLearner)
+    Engine(space, baseline, seed=2)
+    assert baseline.candidates and all(sorted(len(g.uavs) for g in c.groups) == [1, 1] for c in baseline.candidates)
+    static = TeamLearner()
+    static.reset(Engine(space, make_policy("teams")).ctx, np.random.SeedSequence(2))  # never bound: as if static
+    assert any(len(g.uavs) == 2 for c in static.candidates for g in c.groups)
+
+
 def test_on_a_stale_shared_tour_the_learned_part_beats_the_plan_it_starts_from() -> None:
     # moving_targets flown on one shared tour of 6 targets, 2 of which move (the plan source given): the tour
     # goes stale, the team flies unpaced and bunches up (a member heads to the stop the other is flying to).
