@@ -32,6 +32,9 @@ the search with a previous plan's groups (re-planning after a change starts from
 
 from __future__ import annotations
 
+import hashlib
+import threading
+from collections import OrderedDict
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
@@ -332,16 +335,13 @@ def plan_teams(cost_m: np.ndarray, nodes: Sequence[int], uavs: Sequence[str], sp
                            seed=seed, start=start, group_counts=group_counts)[0]
 
 
-def candidate_plans(cost_m: np.ndarray, nodes: Sequence[int], uavs: Sequence[str], speed_mps: Mapping[str, float],
-                    *, weights: np.ndarray | None = None, objective: str = "average",
-                    banned: Mapping[str, set[int]] | None = None, seed: int = 0,
-                    start: Sequence[tuple[Sequence[int], Sequence[str]]] | None = None,
-                    group_counts: Sequence[int] | None = None, refined: int = _REFINED,
-                    polish: bool = True) -> list[TeamPlan]:
-    """The plans of the ``refined`` best group counts (and of ``start``), best first by the closed form.
-
-    ``polish=False`` skips the local search (the plans as cut and dealt).
-    """
+def _search(cost_m: np.ndarray, nodes: Sequence[int], uavs: Sequence[str], speed_mps: Mapping[str, float],
+            *, weights: np.ndarray | None = None, objective: str = "average",
+            banned: Mapping[str, set[int]] | None = None, seed: int = 0,
+            start: Sequence[tuple[Sequence[int], Sequence[str]]] | None = None,
+            group_counts: Sequence[int] | None = None, refined: int = _REFINED,
+            polish: bool = True) -> list[TeamPlan]:
+    """:func:`candidate_plans` without its memo."""
     cost = np.asarray(cost_m, dtype=float)
     finite = np.isfinite(cost)
     top = float(cost[finite].max()) if finite.any() else 1.0
@@ -401,7 +401,59 @@ def candidate_plans(cost_m: np.ndarray, nodes: Sequence[int], uavs: Sequence[str
         rng = np.random.default_rng(seed)
         kicked = [prob.kicked(p, rng) for p in plans]
         ranked = _ranked([*(k for k, p in zip(kicked, plans, strict=True) if k is not p), *ranked], w, objective)
+    if group_counts is None and len(counts) > 1:
+        # both extreme shapes searched alone too (one shared tour, a tour each: what cyclic_paced and partition_time
+        # fly), so that the best plan is never worse than either: the search over every count refines only the best
+        # few after cutting, and kicks them from one random stream; on the mixed-speed layout (seed 4, worst) it
+        # returned 581.5 s where a tour each searched alone gives 524.8 s
+        alone = [candidate_plans(cost_m, nodes, uavs, speed_mps, weights=weights, objective=objective, banned=banned,
+                                 seed=seed, group_counts=[k], refined=refined, polish=polish)[0]
+                 for k in (counts[0], counts[-1])]
+        ranked = _ranked([*ranked, *(a for a in alone if a not in ranked)], w, objective)
     return ranked
+
+
+_ALONE_LOCK = threading.Lock()
+_ALONE: OrderedDict[bytes, list[TeamPlan]] = OrderedDict()
+"""The plans of one group count searched alone, by their exact input (the latest :data:`_ALONE_SIZE`): the search over
+every count asks for both extreme shapes, and the planned learner then asks for them again as candidates of its own."""
+_ALONE_SIZE = 64
+
+
+def candidate_plans(cost_m: np.ndarray, nodes: Sequence[int], uavs: Sequence[str], speed_mps: Mapping[str, float],
+                    *, weights: np.ndarray | None = None, objective: str = "average",
+                    banned: Mapping[str, set[int]] | None = None, seed: int = 0,
+                    start: Sequence[tuple[Sequence[int], Sequence[str]]] | None = None,
+                    group_counts: Sequence[int] | None = None, refined: int = _REFINED,
+                    polish: bool = True) -> list[TeamPlan]:
+    """The plans of the ``refined`` best group counts (and of ``start``), best first by the closed form; with every
+    group count (``group_counts`` None) both extreme shapes searched alone are among them.
+
+    ``polish=False`` skips the local search (the plans as cut and dealt). The plans of one group count without
+    ``start`` are remembered by their exact input (:data:`_ALONE`).
+    """
+    if start is not None or group_counts is None or len(group_counts) != 1:
+        return _search(cost_m, nodes, uavs, speed_mps, weights=weights, objective=objective, banned=banned, seed=seed,
+                       start=start, group_counts=group_counts, refined=refined, polish=polish)
+    h = hashlib.sha1(np.ascontiguousarray(cost_m, dtype=float).tobytes())
+    h.update(repr((list(map(int, nodes)), list(uavs), sorted((u, float(v)) for u, v in speed_mps.items()), objective,
+                   sorted((u, sorted(b)) for u, b in (banned or {}).items()), seed, int(group_counts[0]), refined,
+                   polish, _ROUNDS, _REPEATS, _KICKS)).encode())  # the search's parameters too (tests change them)
+    if weights is not None:
+        h.update(np.ascontiguousarray(weights, dtype=float).tobytes())
+    key = h.digest()
+    with _ALONE_LOCK:
+        known = _ALONE.get(key)
+        if known is not None:
+            _ALONE.move_to_end(key)
+            return list(known)
+    plans = _search(cost_m, nodes, uavs, speed_mps, weights=weights, objective=objective, banned=banned, seed=seed,
+                    group_counts=group_counts, refined=refined, polish=polish)
+    with _ALONE_LOCK:
+        _ALONE[key] = list(plans)
+        while len(_ALONE) > _ALONE_SIZE:
+            _ALONE.popitem(last=False)
+    return plans
 
 
 def _ranked(plans: list[TeamPlan], weights: np.ndarray, objective: str) -> list[TeamPlan]:

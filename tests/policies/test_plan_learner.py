@@ -263,22 +263,23 @@ def fly_graph(graph: PatrolGraph, uavs: int, *, learn: bool) -> tuple[PlanLearne
 
 
 def test_where_fly_overs_count_the_trials_pick_the_plan_that_flies_best() -> None:
-    # DIAG_labs, 4 agents: the closed form (which ignores fly-over visits) ranks a plan with a shared tour best
-    # (two UAVs on one tour, two alone), and that plan flies at 13.3 s; one tour per UAV, ranked lower, flies at
-    # 12.8 s because its legs pass over more nodes (before the planner's kicks its best flew 15.5 s, and this one
-    # 13.3 s). The learner flies each candidate (the planner's best three, both extreme shapes, the worst gap's
-    # best, fly-over-polished), measures each on what was flown (fly-overs included), keeps the best; the prior
-    # alone (learn=False) never learns it
+    # DIAG_labs, 4 agents: the closed form ignores fly-over visits, and the plans it offers fly from 12.8 s to 16.3 s.
+    # Before the planner searched both extreme shapes alone it ranked a plan with a shared tour best (two UAVs on one
+    # tour, two alone, flying 13.3 s), and only the trials found one tour per UAV at 12.8 s; now the planner's best is
+    # a tour each (12.78 s). The learner flies each candidate (the planner's best plans, both extreme shapes as planned
+    # and polished, the worst gap's best), measures each on what was flown (fly-overs included), keeps the best; the
+    # prior alone (learn=False) runs no trials
     from colmas_app.graphs.maps import load_map
 
     graph = load_map("DIAG_labs")
     prior, prior_avg = fly_graph(graph, 4, learn=False)
     learned, learned_avg = fly_graph(graph, 4, learn=True)
-    assert prior.trials.candidates == [] and len(prior.plan.groups) < 4
+    assert prior.trials.candidates == [] and len(prior.plan.groups) == 4
     trials = learned.trials
     assert not trials.running and len(trials.measured) == len(trials.candidates) >= 3
+    assert max(trials.measured) > 1.2 * min(trials.measured)  # the closed form's candidates fly far apart
     assert trials.best == int(np.argmin(trials.measured)) and learned.plan is trials.candidates[trials.best]
-    assert len(learned.plan.groups) == 4 and learned_avg < 0.97 * prior_avg
+    assert len(learned.plan.groups) == 4 and learned_avg <= 1.001 * prior_avg
     # what the trial measured is what is flown from then on (counting only arrivals it measured 15.4 s)
     assert min(trials.measured) == pytest.approx(learned_avg, rel=0.01)
 

@@ -268,3 +268,32 @@ def test_kicks_never_leave_a_plan_worse_and_keep_every_target_once() -> None:
         kicked = prob.kicked(plan, np.random.default_rng(3))
         assert plan_value(kicked, np.ones(40), "average") <= plan_value(plan, np.ones(40), "average")
         assert sorted(t for g in kicked.groups for t in g.order) == list(range(40))
+
+
+def test_the_best_plan_is_never_worse_than_either_extreme_shape_planned_alone(monkeypatch: pytest.MonkeyPatch) -> None:
+    # the benchmarks' mixed-speed layout, seed 4, objective worst: the search over every group count refined only
+    # the best three counts after cutting and kicked them from one random stream, and returned a plan of 4 groups
+    # with a worst gap of 581.5 s, where one tour per UAV searched alone (partition_time) gives 524.8 s. Both extreme
+    # shapes are now searched alone too (and remembered: asked again, the same plan comes back without a search)
+    from colmas_app.policies import team_plans
+    from tests.benchmark_modules import benchmark_module
+
+    layouts = benchmark_module("layouts")
+    world = build_world(layouts.layout("mixed", 4, objective="worst"), check=False)
+    cost = world.cost_matrix()
+    speeds = {u: s.speed_mps for u, s in world.uavs.items()}
+    ones = np.ones(len(world.target_ids))
+    uavs = list(world.uavs)
+    seed = 3166742020  # the teams policy's seed in that run
+
+    def value(**options: object) -> float:
+        plans = candidate_plans(cost, range(len(ones)), uavs, speeds, objective="worst", seed=seed, **options)
+        return plan_value(plans[0], ones, "worst")[0]
+
+    best, shared, own = value(), value(group_counts=[1]), value(group_counts=[len(uavs)])
+    assert own == pytest.approx(524.8, abs=0.1) and best == pytest.approx(own)
+    assert best <= shared
+    calls: list[object] = []
+    real = team_plans._search
+    monkeypatch.setattr(team_plans, "_search", lambda *a, **k: calls.append(k.get("group_counts")) or real(*a, **k))
+    assert value(group_counts=[len(uavs)]) == own and calls == []
