@@ -96,7 +96,14 @@ from colmas_app.policies.exploration import Explorer
 from colmas_app.policies.flyover import FlyoverModel, polish_plan, stop_gaps
 from colmas_app.policies.qlearning import BUSY_PENALTY, COLMAS_TEMPERATURE_UNIT, shared_tour
 from colmas_app.policies.scales import TERRITORY_WEIGHT, TRAVEL_WEIGHT, reward_scales
-from colmas_app.policies.team_learner import MEASURED_TIE, SETTLED, TRIAL_LAPS, WORST_SLACK, PlanTrials
+from colmas_app.policies.team_learner import (
+    MEASURED_TIE,
+    SETTLED,
+    TRIAL_LAPS,
+    WORST_SLACK,
+    PlanTrials,
+    distinct_plans,
+)
 from colmas_app.policies.team_plans import TeamPlan
 from colmas_app.policies.team_policy import Priority, TeamPolicy
 from colmas_app.scenario.model import LearningSettings
@@ -114,6 +121,12 @@ PRIOR_WEIGHT = 10.0
 """B, in units of one typical reward (rewards are divided by their size under a random walk,
 :func:`colmas_app.policies.scales.reward_scales`): at 1 the start temperature's exploration and the
 rewards' spread pulled UAVs off valid plans (25 targets / 5 UAVs: 1.33 × the plan with B = 3)."""
+
+MOVING_PLANS = 3
+"""While targets move, the planner's best this many plans of one tour per UAV are tried against the open policy (the
+``teams_learned`` baseline's count): the closed form is taken where the targets were, and which plan drifts best is
+measured. The moving layout under ``worst``, seeds 3-5: the planner's best alone flew 634.7 s, the best measured of
+three (``teams_learned``) 602.7 s."""
 
 OPEN_WEIGHT = 3.0
 """B over the open set, in the same units; h and Q̃ there are the ``colmas`` learner's values (rewards
@@ -228,13 +241,15 @@ class PlanLearner(TeamPolicy):
         else:
             n = max(1, min(len(ctx.uav_ids), len(ctx.target_ids)))
             if self._targets_move is not None and self._targets_move():  # a shared tour goes stale as targets drift and its members bunch up: one tour per UAV
-                plan = self._candidates(ctx, keep=keep, group_counts=[n])[0]
+                plans = self._candidates(ctx, keep=keep, group_counts=[n])
+                plan = plans[0]
                 if self.learn and not keep:
                     # the tours go stale as the targets drift: the open policy (h + Q̃ over the k nearest, no plan)
-                    # is flown first (its Q̃ learns from the start) and measured against the plan, flown last so
-                    # that where it wins the team goes on without boarding again
+                    # is flown first (its Q̃ learns from the start) and measured against the planner's best
+                    # MOVING_PLANS plans, the best flown last so that where it wins the team goes on without boarding
                     self._open_tour(ctx)
-                    self.plan = self.trials.begin([plan, TeamPlan(())], ctx, best_last=True)
+                    self.plan = self.trials.begin([*distinct_plans(plans)[:MOVING_PLANS], TeamPlan(())], ctx,
+                                                  best_last=True)
                 else:
                     self.plan = plan
             elif self._flyovers and self.learn and not keep:

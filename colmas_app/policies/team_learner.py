@@ -128,7 +128,7 @@ def trial_choice(measured: Sequence[float], tie_break: Sequence[float], planned:
                  open_margin: float, allowed: Sequence[bool] = ()) -> int:
     """The trial kept: :func:`best_measured`, where a trial without a plan (``planned`` False: the open policy) must
     beat the plans by more than ``open_margin`` (a fraction) on the measured figure and measure no more than that
-    fraction above the best plan on the tie-break figure; else the best plan is kept. With ``allowed`` (one flag per
+    fraction above the plans' best on the tie-break figure; else the best plan is kept. With ``allowed`` (one flag per
     trial, at least one set) only the allowed trials are kept.
 
     >>> trial_choice([258.1, 265.3], [623.0, 614.0], [False, True], 1e-3, 0.02)   # moving_targets, seed 1: open
@@ -137,6 +137,8 @@ def trial_choice(measured: Sequence[float], tie_break: Sequence[float], planned:
     1
     >>> trial_choice([240.9, 264.9], [857.0, 813.0], [False, True], 1e-3, 0.02)   # seed 5: its worst gap 5 % longer
     1
+    >>> trial_choice([240.9, 291.2, 260.2], [857.0, 821.0, 871.0], [False, True, True], 1e-3, 0.02)  # three plans
+    2
     >>> trial_choice([871.5, 880.6, 827.5], [1965.0, 2206.0, 2215.0], [True] * 3, 1e-3, 0.0, [True, False, False])
     0
     """
@@ -150,7 +152,10 @@ def trial_choice(measured: Sequence[float], tie_break: Sequence[float], planned:
     if planned[best] or not plans:
         return best
     plan = plans[best_measured([measured[k] for k in plans], [tie_break[k] for k in plans], tie)]
-    return plan if tie_break[best] > (1.0 + open_margin) * tie_break[plan] else best
+    # its tie-break against the plans' best on it: with several plans the one best on the measured figure may have the
+    # longest worst gap (the moving layout, seed 5, three plans: 857 s against 871 s passed, and the open policy then
+    # flew a worst gap of 1 304 s, never converging; the plans' shortest was 821 s)
+    return plan if tie_break[best] > (1.0 + open_margin) * min(tie_break[k] for k in plans) else best
 
 
 def plan_shape(plan: TeamPlan, *, orders: bool = False) -> tuple[tuple[tuple[int, ...], tuple[str, ...]], ...]:
