@@ -3,8 +3,9 @@
 The team planner asks LKH again for tours it has solved before (the same group of targets in another candidate,
 objective or kick); :mod:`colmas_app.policies.tsp` remembers LKH's tours by their exact input. For each case this
 script builds the engine (the learner's reset: the planner's candidate plans, and on a graph their fly-over
-reordering) twice in this process, first with the memo off (``_LKH_MEMO_SIZE = 0``), then on (cleared first), and
-prints the wall and CPU seconds of each, LKH's calls and the ratio. The plans are the same either way (LKH's seed
+reordering) twice in this process, first with the memo off (``_LKH_MEMO_SIZE = 0``), then on (cleared first; the
+planner's memo of one-count searches, ``team_plans._ALONE``, is cleared before each), and prints the wall and CPU
+seconds of each, LKH's calls and the ratio. The plans are the same either way (LKH's seed
 is fixed): the script checks it.
 
     python benchmarks/bench_plan_start.py [--maps broughtonx8,DIAG_floor1x8] [--layouts uniform_200x20,mixed]
@@ -24,7 +25,7 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 
 from colmas_app.engine.engine import Engine  # noqa: E402
 from colmas_app.engine.space import EngineSettings, Space  # noqa: E402
-from colmas_app.policies import tsp  # noqa: E402
+from colmas_app.policies import team_plans, tsp  # noqa: E402
 from colmas_app.policies.plan_learner import PlanLearner  # noqa: E402
 from colmas_app.policies.registry import make_policy  # noqa: E402
 from colmas_app.policies.team_learner import plan_shape  # noqa: E402
@@ -88,9 +89,11 @@ def main(argv: list[str] | None = None) -> int:
     for name, space, settings in cases(args.maps, args.layouts):
         tsp._LKH_MEMO_SIZE = 0
         tsp._LKH_MEMO.clear()
+        team_plans._ALONE.clear()  # the planner's own memo of one-count searches starts empty in both runs
         off = start(space, settings)
         tsp._LKH_MEMO_SIZE = size
         tsp._LKH_MEMO.clear()
+        team_plans._ALONE.clear()
         on = start(space, settings)
         print(f"| {name} | {off[0]:.2f} / {off[1]:.2f}, {off[2]} | {on[0]:.2f} / {on[1]:.2f}, {on[2]} | "
               f"{off[0] / on[0]:.2f} | {'yes' if off[3] == on[3] else 'NO'} |", flush=True)
