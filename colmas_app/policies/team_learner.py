@@ -325,7 +325,6 @@ class PlanTrials:
         self.trial = -1
         return self.candidates[self.best] if self.best != last_flown else None
 
-
     @property
     def reference(self) -> int:
         """The best measured reference (by :func:`best_measured`), once every trial is measured; -1: none."""
