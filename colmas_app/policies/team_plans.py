@@ -33,13 +33,12 @@ the search with a previous plan's groups (re-planning after a change starts from
 from __future__ import annotations
 
 import hashlib
-import threading
-from collections import OrderedDict
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
+from colmas_app.policies.memo import LruMemo
 from colmas_app.policies.tsp import solve_tour
 
 __all__ = ["Group", "TeamPlan", "candidate_plans", "group_length_m", "plan_teams", "plan_value"]
@@ -413,8 +412,7 @@ def _search(cost_m: np.ndarray, nodes: Sequence[int], uavs: Sequence[str], speed
     return ranked
 
 
-_ALONE_LOCK = threading.Lock()
-_ALONE: OrderedDict[bytes, list[TeamPlan]] = OrderedDict()
+_ALONE: LruMemo[tuple[TeamPlan, ...]] = LruMemo()
 """The plans of one group count searched alone, by their exact input (the latest :data:`_ALONE_SIZE`): the search over
 every count asks for both extreme shapes, and the planned learner then asks for them again as candidates of its own."""
 _ALONE_SIZE = 64
@@ -442,17 +440,12 @@ def candidate_plans(cost_m: np.ndarray, nodes: Sequence[int], uavs: Sequence[str
     if weights is not None:
         h.update(np.ascontiguousarray(weights, dtype=float).tobytes())
     key = h.digest()
-    with _ALONE_LOCK:
-        known = _ALONE.get(key)
-        if known is not None:
-            _ALONE.move_to_end(key)
-            return list(known)
+    known = _ALONE.get(key)
+    if known is not None:
+        return list(known)
     plans = _search(cost_m, nodes, uavs, speed_mps, weights=weights, objective=objective, banned=banned, seed=seed,
                     group_counts=group_counts, refined=refined, polish=polish)
-    with _ALONE_LOCK:
-        _ALONE[key] = list(plans)
-        while len(_ALONE) > _ALONE_SIZE:
-            _ALONE.popitem(last=False)
+    _ALONE.put(key, tuple(plans), _ALONE_SIZE)
     return plans
 
 

@@ -32,13 +32,14 @@ import hashlib
 import importlib
 import itertools
 import threading
-from collections import OrderedDict
 from collections.abc import Sequence
 from types import ModuleType
 from typing import Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+
+from colmas_app.policies.memo import LruMemo
 
 
 def _load(name: str) -> ModuleType | None:
@@ -52,7 +53,7 @@ _FAST_TSP = _load("fast_tsp")
 _ELKAI = _load("elkai._elkai")
 _LKH_LOCK = threading.Lock()
 """LKH keeps its state in C globals: one solve at a time per process."""
-_LKH_MEMO: OrderedDict[tuple[int, bytes], tuple[int, ...]] = OrderedDict()
+_LKH_MEMO: LruMemo[tuple[int, ...]] = LruMemo()
 """LKH's tours by its exact input (the scaled costs; its seed is fixed, so a tour depends on nothing else), the
 latest :data:`_LKH_MEMO_SIZE` kept: the team planner asks again for the tours of groups it has solved before
 (broughton, 8 agents: 279 calls at the start, 180 distinct)."""
@@ -190,11 +191,9 @@ def _lkh(c: NDArray[np.float64]) -> list[int]:
         return list(range(n))
     scaled = np.rint(c * (_LKH_MAX / top)).astype(np.int64)
     key = (n, hashlib.sha1(scaled.tobytes()).digest())
-    with _LKH_LOCK:
-        known = _LKH_MEMO.get(key)
-        if known is not None:
-            _LKH_MEMO.move_to_end(key)
-            return list(known)
+    known = _LKH_MEMO.get(key)
+    if known is not None:
+        return list(known)
     # half LKH's default ascent period above 200 nodes: 500 points in 0.3 s of CPU, tours as short
     params = (f"RUNS = 1\nMAX_TRIALS = {min(n, _LKH_TRIALS)}\nINITIAL_PERIOD = {max(n // 4, 100)}\n"
               "SEED = 1\nTRACE_LEVEL = 0\nPROBLEM_FILE = :stdin:\n")
@@ -206,10 +205,7 @@ def _lkh(c: NDArray[np.float64]) -> list[int]:
         tour = [int(i) - 1 for i in _ELKAI.solve_problem(params, problem)]  # LKH numbers nodes from 1
     if sorted(tour) != list(range(n)):
         raise RuntimeError(f"LKH returned a tour that is not a permutation of the {n} nodes: {tour[:20]}")
-    with _LKH_LOCK:
-        _LKH_MEMO[key] = tuple(tour)
-        if len(_LKH_MEMO) > _LKH_MEMO_SIZE:
-            _LKH_MEMO.popitem(last=False)
+    _LKH_MEMO.put(key, tuple(tour), _LKH_MEMO_SIZE)
     return tour
 
 
