@@ -61,6 +61,9 @@ moving layout the plan is kept in 9 of 9; with Q̃ frozen the same trial is won 
 a worst gap 1.6 × longer: there the learned part is what makes the open policy fly well. After a change the plan
 is flown, re-planned: the open policy tried again after a target was added at 30 000 s (seed 2) won its trial at
 260.6 s and then flew 309 s with a worst gap of 1 727 s, where the plan flies 275 s and 750 s.
+Under ``worst`` the open policy is not tried (it measured at best 1.17 × the plans' shortest worst gap on the moving
+layout, seeds 0-30); ``partition``'s plan is tried in its place where it groups the targets otherwise
+(:data:`MOVING_PLANS`).
 
 After a change (a UAV lost or added, targets added or removed, a zone appearing) the plan source
 re-plans from the plan being flown, Q̃ keeps every value whose targets still exist, and exploration is
@@ -126,7 +129,10 @@ MOVING_PLANS = 3
 """While targets move, the planner's best this many plans of one tour per UAV are tried against the open policy (the
 ``teams_learned`` baseline's count): the closed form is taken where the targets were, and which plan drifts best is
 measured. The moving layout under ``worst``, seeds 3-5: the planner's best alone flew 634.7 s, the best measured of
-three (``teams_learned``) 602.7 s."""
+three (``teams_learned``) 602.7 s. Under ``worst`` the open policy is not tried (on the moving layout, seeds 0-30, it
+measured at best 1.17 × the plans' shortest worst gap) and ``partition``'s plan is, where it groups the targets otherwise
+than these plans (:func:`~colmas_app.policies.tour_baselines.partition_plan`): seeds 0-30, 604.3 → 599.4 s against
+``teams_learned``'s 605.2 s, ``partition_time``'s 606.2 s and ``partition``'s 615.2 s."""
 
 OPEN_WEIGHT = 3.0
 """B over the open set, in the same units; h and Q̃ there are the ``colmas`` learner's values (rewards
@@ -244,12 +250,25 @@ class PlanLearner(TeamPolicy):
                 plans = self._candidates(ctx, keep=keep, group_counts=[n])
                 plan = plans[0]
                 if self.learn and not keep:
-                    # the tours go stale as the targets drift: the open policy (h + Q̃ over the k nearest, no plan)
-                    # is flown first (its Q̃ learns from the start) and measured against the planner's best
-                    # MOVING_PLANS plans, the best flown last so that where it wins the team goes on without boarding
-                    self._open_tour(ctx)
-                    self.plan = self.trials.begin([*distinct_plans(plans)[:MOVING_PLANS], TeamPlan(())], ctx,
-                                                  best_last=True)
+                    # the tours go stale as the targets drift: the planner's best MOVING_PLANS plans are measured
+                    # against each other, the best flown last so that where it wins the team goes on without boarding;
+                    # under ``average`` or ``weighted`` against the open policy too (h + Q̃ over the k nearest, no plan),
+                    # flown first so that its Q̃ learns from the start; under ``worst``, where the open policy never
+                    # measured close, against ``partition``'s plan instead (MOVING_PLANS)
+                    first, *others = distinct_plans(plans)[:MOVING_PLANS]
+                    if self.objective == "worst":
+                        # partition's plan only where it groups the targets otherwise (the same groups flown by other
+                        # UAVs is a trial lost to boarding: moving_targets, seed 3, then never converged)
+                        # imported here: it needs scipy, which a lean start does without
+                        from colmas_app.policies.tour_baselines import partition_plan
+
+                        part = partition_plan(ctx, self.seed)
+                        new_groups = all(_pieces(part) != _pieces(p) for p in (first, *others))
+                        tried = [first, *([part] if new_groups and part.groups else []), *others]
+                    else:
+                        self._open_tour(ctx)
+                        tried = [first, *others, TeamPlan(())]
+                    self.plan = self.trials.begin(tried, ctx, best_last=True)
                 else:
                     self.plan = plan
             elif self._flyovers and self.learn and not keep:
@@ -425,6 +444,11 @@ class PlanLearner(TeamPolicy):
             raise RuntimeError(f"{uav} has no target it may fly to")
         near = pool[np.argsort(costs[pool], kind="stable")[: max(1, self.settings.actions)]]
         return int(near[int(np.argmin(ctx.last_visit_s[near]))])
+
+
+def _pieces(plan: TeamPlan) -> list[tuple[int, ...]]:
+    """How a plan groups the targets (each group's targets, sorted), whichever UAVs fly them in whichever order."""
+    return sorted(tuple(sorted(g.order)) for g in plan.groups)
 
 
 def _constrained(ctx: PatrolContext, uav: str) -> bool:

@@ -28,9 +28,10 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from colmas_app.policies.base import PatrolContext
+from colmas_app.policies.team_plans import Group, TeamPlan, group_length_m
 from colmas_app.policies.tours import Tour, TourFollower, build_tour, patrol_set, split_tour
 
-__all__ = ["CyclicPolicy", "PartitionPolicy", "uav_costs"]
+__all__ = ["CyclicPolicy", "PartitionPolicy", "partition_plan", "partition_tours", "uav_costs"]
 
 def uav_costs(ctx: PatrolContext, uav: str) -> np.ndarray:
     """(M,) distances [m] from where ``uav`` is best known: its position, else the target it heads to."""
@@ -163,16 +164,8 @@ class PartitionPolicy:
         self._plan(ctx)
 
     def _plan(self, ctx: PatrolContext) -> None:
-        uavs = list(ctx.uav_ids)
-        nodes = np.flatnonzero(patrol_set(ctx, uavs))
-        if not uavs:
-            self.pieces, self.followers = {}, {}
-            return
-        cost = np.asarray(ctx.cost_m, dtype=float)
-        pieces = split_tour(build_tour(ctx, nodes.tolist(), uavs, seed=self.seed), cost, len(uavs))
-        self.pieces = _assign(ctx, uavs, pieces)
-        self.followers = {u: TourFollower(build_tour(ctx, piece, [u], seed=self.seed))
-                          for u, piece in self.pieces.items()}
+        self.pieces, tours = partition_tours(ctx, self.seed)
+        self.followers = {u: TourFollower(tour) for u, tour in tours.items()}
 
     def choose(self, uav: str, at: str | None, ctx: PatrolContext) -> str:
         follower = self.followers.get(uav)
@@ -180,6 +173,29 @@ class PartitionPolicy:
             follower = self.followers[uav] = TourFollower(Tour.of([], ctx.cost_m))
         follower.arrived(ctx.index.get(at) if at is not None else None, board=True)
         return ctx.target_ids[follower.next_stop(ctx, uav, at)]
+
+
+def partition_tours(ctx: PatrolContext, seed: int) -> tuple[dict[str, list[int]], dict[str, Tour]]:
+    """``partition``'s plan: per UAV its piece of the targets (indices) and that piece's tour (the module docstring)."""
+    uavs = list(ctx.uav_ids)
+    if not uavs:
+        return {}, {}
+    nodes = np.flatnonzero(patrol_set(ctx, uavs))
+    cost = np.asarray(ctx.cost_m, dtype=float)
+    pieces = _assign(ctx, uavs, split_tour(build_tour(ctx, nodes.tolist(), uavs, seed=seed), cost, len(uavs)))
+    return pieces, {u: build_tour(ctx, piece, [u], seed=seed) for u, piece in pieces.items()}
+
+
+def partition_plan(ctx: PatrolContext, seed: int) -> TeamPlan:
+    """``partition``'s plan as a :class:`~colmas_app.policies.team_plans.TeamPlan`: a group of one per UAV, its piece's
+    tour flown at the UAV's speed (a UAV with an empty piece gets no group)."""
+    cost = np.asarray(ctx.cost_m, dtype=float)
+    groups = []
+    for u, tour in partition_tours(ctx, seed)[1].items():
+        if tour.order:
+            v = float(ctx.speed_mps[u])
+            groups.append(Group(tuple(tour.order), (u,), group_length_m(cost, tour.order), v, v))
+    return TeamPlan(tuple(groups))
 
 
 def _assign(ctx: PatrolContext, uavs: list[str], pieces: list[list[int]]) -> dict[str, list[int]]:

@@ -245,6 +245,25 @@ def test_partition_assigns_each_uav_its_nearest_piece() -> None:
     assert sorted(policy.pieces["b"]) == [0, 1, 2, 3]
 
 
+def test_partition_plan_is_the_plan_the_partition_baseline_flies() -> None:
+    # the planned learner tries it under ``worst`` while targets move: each UAV its piece's tour, 400 m round a 100 m
+    # square, at its own speed
+    from colmas_app.policies.tour_baselines import partition_plan
+
+    pts = np.array(CLUSTERS)
+    cost = np.hypot(*(pts[:, None, :] - pts[None, :, :]).transpose(2, 0, 1))
+    ids = [f"t{i}" for i in range(8)]
+    ctx = PatrolContext(0.0, ids, cost, np.zeros(8), ["a", "b"], {"a": 20.0, "b": 30.0}, {"a": None, "b": None}, {})
+    ctx.start_cost_m.update({"a": cost[5].copy(), "b": cost[2].copy()})
+    policy = PartitionPolicy()
+    policy.reset(ctx, np.random.SeedSequence(0))
+    plan = partition_plan(ctx, policy.seed)
+    assert {g.uavs: sorted(g.order) for g in plan.groups} == {("a",): [4, 5, 6, 7], ("b",): [0, 1, 2, 3]}
+    for g in plan.groups:
+        assert g.order == policy.followers[g.uavs[0]].tour.order
+        assert g.length_m == pytest.approx(400.0) and g.pace_mps == g.top_mps == ctx.speed_mps[g.uavs[0]]
+
+
 def test_nearest_from_start_and_ties() -> None:
     ids = ["a", "b", "c"]
     cost = np.array([[0, 1, 1], [1, 0, 2], [1, 2, 0]], dtype=float)

@@ -157,6 +157,36 @@ def test_with_moving_targets_the_teams_learned_baseline_tries_only_plans_of_one_
     assert any(len(g.uavs) == 2 for c in static.candidates for g in c.groups)
 
 
+def test_under_worst_while_targets_move_partitions_plan_is_tried_in_place_of_the_open_policy() -> None:
+    # the moving layout (benchmarks/layouts.py: 12 targets, 4 of them moving, 3 UAVs) under ``worst``, seeds 0-30: the
+    # open policy measured at best 1.17 x the plans' shortest worst gap, and partition's plan (pieces of one tour) drifts
+    # best in some seeds. It is tried instead, where it groups the targets otherwise than the planner's plans (seed 0);
+    # the same groups flown by other UAVs (seed 7) would be a trial lost to boarding. Under ``average`` the open policy
+    # is still tried against the planner's plans, and partition's is not
+    from benchmarks.layouts import layout
+    from colmas_app.policies.tour_baselines import partition_plan
+    from colmas_app.terrain import default_terrain
+    from colmas_app.world.load import build_world
+
+    def pieces(plan: TeamPlan) -> list[tuple[int, ...]]:
+        return sorted(tuple(sorted(g.order)) for g in plan.groups)
+
+    def trials(objective: str, seed: int) -> tuple[list[TeamPlan], TeamPlan]:
+        scenario = layout("moving", seed, objective=objective, horizon_s=100_000.0)
+        settings = EngineSettings.from_scenario(scenario)
+        learner = PlanLearner(settings.learning)
+        engine = Engine(build_world(scenario, default_terrain()), learner, settings=settings, seed=seed)
+        return learner.trials.candidates, partition_plan(engine.ctx, learner.seed)
+
+    tried, part = trials("worst", 0)
+    assert tried[0] == part and len(tried) == 2 and pieces(tried[1]) != pieces(part)
+    assert all(sorted(len(g.uavs) for g in c.groups) == [1, 1, 1] for c in tried)
+    tried, part = trials("worst", 7)
+    assert len(tried) == 1 and tried[0] != part and pieces(tried[0]) == pieces(part)
+    tried, part = trials("average", 0)
+    assert tried[0].groups == () and part not in tried and all(c.groups for c in tried[1:])
+
+
 def test_on_a_stale_shared_tour_the_learned_part_beats_the_plan_it_starts_from() -> None:
     # moving_targets flown on one shared tour of 6 targets, 2 of which move (the plan source given): the tour
     # goes stale, the team flies unpaced and bunches up (a member heads to the stop the other is flying to).
