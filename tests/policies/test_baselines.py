@@ -233,14 +233,20 @@ def test_world_change_rederives_the_tour() -> None:
     assert policy.choose("u", "b", changed) in ids
 
 
-def test_partition_assigns_each_uav_its_nearest_piece() -> None:
+def _two_clusters_partitioned(speeds: dict[str, float]) -> tuple[PatrolContext, PartitionPolicy]:
+    """The two far squares, UAV a starting in the second (at t5) and b in the first (at t2), ``partition`` reset."""
     pts = np.array(CLUSTERS)
     cost = np.hypot(*(pts[:, None, :] - pts[None, :, :]).transpose(2, 0, 1))
     ids = [f"t{i}" for i in range(8)]
-    ctx = PatrolContext(0.0, ids, cost, np.zeros(8), ["a", "b"], {"a": 1.0, "b": 1.0}, {"a": None, "b": None}, {})
+    ctx = PatrolContext(0.0, ids, cost, np.zeros(8), ["a", "b"], speeds, {"a": None, "b": None}, {})
     ctx.start_cost_m.update({"a": cost[5].copy(), "b": cost[2].copy()})
     policy = PartitionPolicy()
     policy.reset(ctx, np.random.SeedSequence(0))
+    return ctx, policy
+
+
+def test_partition_assigns_each_uav_its_nearest_piece() -> None:
+    _, policy = _two_clusters_partitioned({"a": 1.0, "b": 1.0})
     assert sorted(policy.pieces["a"]) == [4, 5, 6, 7]
     assert sorted(policy.pieces["b"]) == [0, 1, 2, 3]
 
@@ -250,13 +256,7 @@ def test_partition_plan_is_the_plan_the_partition_baseline_flies() -> None:
     # square, at its own speed
     from colmas_app.policies.tour_baselines import partition_plan
 
-    pts = np.array(CLUSTERS)
-    cost = np.hypot(*(pts[:, None, :] - pts[None, :, :]).transpose(2, 0, 1))
-    ids = [f"t{i}" for i in range(8)]
-    ctx = PatrolContext(0.0, ids, cost, np.zeros(8), ["a", "b"], {"a": 20.0, "b": 30.0}, {"a": None, "b": None}, {})
-    ctx.start_cost_m.update({"a": cost[5].copy(), "b": cost[2].copy()})
-    policy = PartitionPolicy()
-    policy.reset(ctx, np.random.SeedSequence(0))
+    ctx, policy = _two_clusters_partitioned({"a": 20.0, "b": 30.0})
     plan = partition_plan(ctx, policy.seed)
     assert {g.uavs: sorted(g.order) for g in plan.groups} == {("a",): [4, 5, 6, 7], ("b",): [0, 1, 2, 3]}
     for g in plan.groups:
