@@ -39,7 +39,7 @@ from colmas_app.policies.team_policy import Priority, TeamPolicy
 if TYPE_CHECKING:  # types only: the engine imports the policies package, never the other way
     from colmas_app.engine.space import EngineSettings, Space
 
-__all__ = ["MEASURED_TIE", "SETTLED", "TRIAL_LAPS", "TRIAL_SHARE", "TRUST", "WORST_SLACK", "PlanTrials", "TeamLearner",
+__all__ = ["MEASURED_TIE", "REFERENCE_TIE", "SETTLED", "TRIAL_LAPS", "TRIAL_SHARE", "TRUST", "WORST_SLACK", "PlanTrials", "TeamLearner",
            "best_measured", "distinct_plans", "plan_shape", "trial_choice", "window_objective"]
 
 TRUST = 0.02
@@ -68,6 +68,14 @@ fly). The trials may beat the planned plans on the objective, but not by letting
 than 10 % over the best of them (issue 10's bound). On a random map never seen before (``random_maps.py --seed 2027``,
 rand_geo40 ×2) a fly-over-polished tour was kept at 0.948 × the planned best's average with a worst gap 1.127 × its
 (2 215 against 1 965)."""
+
+REFERENCE_TIE = 0.005
+"""References measured within this fraction of the best reference on the objective are tied for :data:`WORST_SLACK`:
+the shortest worst gap among them is the one that bounds. A trial measures a plan to about 0.3 %, so which of two such
+references flies better is not known, and the baseline best on average may be either. On example ×4 from seeds 3-5 the
+tour each measured 31.11 s against the shared tour's 31.19 s and so bounded alone. The trials then kept a plan flying
+30.80 s / 90.9 s, while ``cyclic`` flies 31.2 s / 70.2 s (1.295 ×). A loss below this fraction on the objective reads
+1.00 at the issue's precision."""
 
 TRIAL_SHARE = 0.25
 """All trials together take at most this fraction of the run's horizon (``PatrolContext.horizon_s``), but each
@@ -334,13 +342,16 @@ class PlanTrials:
         return refs[best_measured([self.measured[k] for k in refs], [self.tie_break[k] for k in refs], self.tie)]
 
     def _allowed(self) -> list[bool]:
-        """Per trial, whether its measured worst gap is within ``worst_slack`` of the best measured reference's (under
-        ``average`` or ``weighted``; empty: no bound)."""
+        """Per trial, whether its measured worst gap is within ``worst_slack`` of the shortest among the references
+        tied with the best measured one (within :data:`REFERENCE_TIE` of it on the objective; under ``average`` or
+        ``weighted``; empty: no bound). That shortest one is always allowed."""
         ref = self.reference
         if self.worst_slack is None or ref < 0 or self.objective == "worst":
             return []
-        bound = (1.0 + self.worst_slack) * self.tie_break[ref]
-        return [k == ref or w <= bound for k, w in enumerate(self.tie_break)]
+        tied = [k for k in self.references if self.measured[k] <= (1.0 + REFERENCE_TIE) * self.measured[ref]]
+        base = min(tied, key=lambda k: self.tie_break[k])
+        bound = (1.0 + self.worst_slack) * self.tie_break[base]
+        return [k == base or w <= bound for k, w in enumerate(self.tie_break)]
 
 
 class TeamLearner(TeamPolicy):

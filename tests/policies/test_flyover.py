@@ -211,9 +211,49 @@ def test_the_worst_gap_slack_bounds_average_and_weighted_trials_only() -> None:
         trials.measured, trials.tie_break = [104.0, 100.0, 95.0], [150.0, 200.0, 221.0]
         assert trials.reference == 1
         assert trials._allowed() == expected
+    # the first reference within REFERENCE_TIE (0.5 %) of the second on average: tied, and its shorter worst gap bounds
+    # (1.1 × 150 s = 165 s), so the second reference itself is no longer kept (example ×4, seeds 3-5)
+    tied = PlanTrials("average", dict, worst_slack=0.10)
+    tied.candidates, tied.references = plans, [0, 1]
+    tied.measured, tied.tie_break = [100.3, 100.0, 95.0], [150.0, 200.0, 160.0]
+    assert tied.reference == 1 and tied._allowed() == [True, False, True]
     unbounded = PlanTrials("average", dict)
     unbounded.candidates, unbounded.references = plans[:2], [0]
     unbounded.measured, unbounded.tie_break = [100.0, 90.0], [100.0, 300.0]
     assert unbounded._allowed() == []
     unbounded.measured = [100.0]  # a trial still to measure: no reference yet
     assert unbounded.reference == -1
+
+
+def test_references_tied_on_the_objective_bound_the_worst_gap_by_the_shorter_of_theirs() -> None:
+    # example (patrolling_sim), 4 agents, seed 3: the tour each measured 31.11 s in its trial against the shared tour's
+    # 31.19 s (they fly 31.20 and 31.19 s), so it bounded alone, at 1.1 × its 90.9 s. The trials kept a plan flying
+    # 30.80 s / 90.9 s, 1.295 × the worst gap of `cyclic_paced` (31.19 s / 70.2 s), the best baseline on average. Tied
+    # within REFERENCE_TIE, the shared tour's 70.2 s bounds, and the learner flies it
+    from colmas_app.experiments.headless import run_headless
+    from colmas_app.graphs import load_graph
+    from colmas_app.graphs.space import graph_settings, graph_space
+    from colmas_app.policies.plan_learner import PlanLearner
+    from colmas_app.policies.team_learner import REFERENCE_TIE, WORST_SLACK
+    from colmas_app.policies.team_policy import TeamPolicy
+
+    graph = load_graph(Path(__file__).resolve().parents[2] / "colmas_app" / "data" / "maps" / "patrolling_sim"
+                       / "example.graph")
+    settings = graph_settings(graph)
+
+    def steady(policy: object, strategy: str) -> tuple[float, float]:
+        run = run_headless(graph_space(graph, 4, seed=0), policy, strategy=strategy, settings=settings, seed=3,
+                           evaluate_plan=False)
+        s = run.engine.ledger.summary(run.engine.time_s, steady_from_s=0.5 * run.engine.time_s).steady
+        return s.average_idleness_s, s.worst_idleness_s
+
+    learner = PlanLearner(settings.learning)
+    avg, worst = steady(learner, "qlearning")
+    shared_avg, shared_worst = steady(TeamPolicy(settings.learning.objective, shape="shared"), "cyclic_paced")
+    trials = learner.trials
+    ref = trials.reference
+    tied = [k for k in trials.references if k != ref
+            and trials.measured[k] <= (1.0 + REFERENCE_TIE) * trials.measured[ref]]
+    assert tied and min(trials.tie_break[k] for k in tied) < trials.tie_break[ref] / (1.0 + WORST_SLACK)
+    assert worst <= (1.0 + WORST_SLACK) * shared_worst
+    assert avg <= (1.0 + REFERENCE_TIE) * shared_avg
