@@ -166,28 +166,33 @@ def _random_map(tmp_path: Path, kind: str, seed: int) -> tuple[PatrolGraph, Engi
     return graph, graph_settings(graph)
 
 
+def _steady(graph: PatrolGraph, n: int, settings: EngineSettings, policy: object, strategy: str,
+            seed: int) -> tuple[float, float]:
+    """A whole run of ``n`` agents on ``graph`` (start nodes drawn at seed 0, as bench_report's): steady average and
+    worst idleness."""
+    from colmas_app.experiments.headless import run_headless
+    from colmas_app.graphs.space import graph_space
+
+    run = run_headless(graph_space(graph, n, seed=0), policy, strategy=strategy, settings=settings, seed=seed,
+                       evaluate_plan=False)
+    s = run.engine.ledger.summary(run.engine.time_s, steady_from_s=0.5 * run.engine.time_s).steady
+    assert s is not None
+    return s.average_idleness_s, s.worst_idleness_s
+
+
 def test_the_trials_keep_no_plan_whose_worst_gap_grows_past_the_slack_over_the_planned_plans(tmp_path: Path) -> None:
     # random_maps' geometric graph of 40 nodes at seed 2027 (a map the project had not seen), two UAVs: a
     # fly-over-polished tour measured 827.5 s on average in its trial against the planner's best's 871.5 s (as planned),
     # with a worst gap of 2 215 s against 1 965 s (1.127 ×), and was kept. Now a trial is kept only within WORST_SLACK (10 %) of the
     # worst gap of the best measured planned plan: the learner flies that plan's average and worst gap, as `teams` does
-    from colmas_app.experiments.headless import run_headless
-    from colmas_app.graphs.space import graph_space
     from colmas_app.policies.plan_learner import PlanLearner
     from colmas_app.policies.team_learner import WORST_SLACK
     from colmas_app.policies.team_policy import TeamPolicy
 
     graph, settings = _random_map(tmp_path, "rand_geo40", 2027)
-
-    def steady(policy: object, strategy: str) -> tuple[float, float]:
-        run = run_headless(graph_space(graph, 2, seed=0), policy, strategy=strategy, settings=settings, seed=0,
-                           evaluate_plan=False)
-        s = run.engine.ledger.summary(run.engine.time_s, steady_from_s=0.5 * run.engine.time_s).steady
-        return s.average_idleness_s, s.worst_idleness_s
-
     learner = PlanLearner(settings.learning)
-    avg, worst = steady(learner, "qlearning")
-    teams_avg, teams_worst = steady(TeamPolicy(settings.learning.objective), "teams")
+    avg, worst = _steady(graph, 2, settings, learner, "qlearning", 0)
+    teams_avg, teams_worst = _steady(graph, 2, settings, TeamPolicy(settings.learning.objective), "teams", 0)
     trials = learner.trials
     ref = trials.reference
     assert ref >= 0 and not trials.running
@@ -230,9 +235,8 @@ def test_references_tied_on_the_objective_bound_the_worst_gap_by_the_shorter_of_
     # 31.19 s (they fly 31.20 and 31.19 s), so it bounded alone, at 1.1 × its 90.9 s. The trials kept a plan flying
     # 30.80 s / 90.9 s, 1.295 × the worst gap of `cyclic_paced` (31.19 s / 70.2 s), the best baseline on average. Tied
     # within REFERENCE_TIE, the shared tour's 70.2 s bounds, and the learner flies it
-    from colmas_app.experiments.headless import run_headless
     from colmas_app.graphs import load_graph
-    from colmas_app.graphs.space import graph_settings, graph_space
+    from colmas_app.graphs.space import graph_settings
     from colmas_app.policies.plan_learner import PlanLearner
     from colmas_app.policies.team_learner import REFERENCE_TIE, WORST_SLACK
     from colmas_app.policies.team_policy import TeamPolicy
@@ -240,16 +244,10 @@ def test_references_tied_on_the_objective_bound_the_worst_gap_by_the_shorter_of_
     graph = load_graph(Path(__file__).resolve().parents[2] / "colmas_app" / "data" / "maps" / "patrolling_sim"
                        / "example.graph")
     settings = graph_settings(graph)
-
-    def steady(policy: object, strategy: str) -> tuple[float, float]:
-        run = run_headless(graph_space(graph, 4, seed=0), policy, strategy=strategy, settings=settings, seed=3,
-                           evaluate_plan=False)
-        s = run.engine.ledger.summary(run.engine.time_s, steady_from_s=0.5 * run.engine.time_s).steady
-        return s.average_idleness_s, s.worst_idleness_s
-
     learner = PlanLearner(settings.learning)
-    avg, worst = steady(learner, "qlearning")
-    shared_avg, shared_worst = steady(TeamPolicy(settings.learning.objective, shape="shared"), "cyclic_paced")
+    avg, worst = _steady(graph, 4, settings, learner, "qlearning", 3)
+    shared = TeamPolicy(settings.learning.objective, shape="shared")
+    shared_avg, shared_worst = _steady(graph, 4, settings, shared, "cyclic_paced", 3)
     trials = learner.trials
     ref = trials.reference
     tied = [k for k in trials.references if k != ref
