@@ -16,6 +16,7 @@ idleness. A strategy written ``qlearning:DESIGN`` is the learner with ``learning
     python benchmarks/bench_report.py [OUT.md] [--seeds 1] [--strategies teams,qlearning,cyclic,...]
         [--uavs 1,2,4,8] [--horizon-scale 1.0] [--only map_a] [--objective average|worst|weighted]
         [--no-layouts] [--no-files] [--learner planned|colmas|paper] [--seed-base 0]
+        [--files-objective worst]
 
 Scenario files run to their own ``horizon_s``; benchmark graphs to the graph space's default horizon
 (:data:`colmas_app.graphs.space.LAPS_PER_HORIZON` lower-bound tours); ``--horizon-scale`` multiplies
@@ -70,7 +71,9 @@ class Case:
     """``learning.objective`` for a space without a scenario (a classic map); None: the settings' own."""
 
 
-def scenario_cases(scale: float, only: str | None) -> list[Case]:
+def scenario_cases(scale: float, only: str | None, objective: str | None = None) -> list[Case]:
+    """The shipped scenarios, each at its own horizon × ``scale``; ``objective``: their ``learning.objective``
+    (None: each file's own)."""
     files = sorted((ROOT / "scenarios").glob("*.geojson"))
     if not files:
         print("no scenarios/*.geojson: skipping the scenario files", file=sys.stderr)
@@ -89,7 +92,8 @@ def scenario_cases(scale: float, only: str | None) -> list[Case]:
             return build_world(scenario, terrain, check=False)
 
         sim = scenario.settings.simulation
-        out.append(Case(path.stem, factory, sim.horizon_s * scale, sim.warmup_fraction))
+        name = path.stem if objective is None else f"{path.stem} ({objective})"
+        out.append(Case(name, factory, sim.horizon_s * scale, sim.warmup_fraction, objective=objective))
     return out
 
 
@@ -288,6 +292,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--no-layouts", action="store_true", help="skip the generated layouts")
     p.add_argument("--no-files", action="store_true", help="skip the shipped scenarios and the classic maps")
     p.add_argument("--no-scenarios", action="store_true", help="skip the shipped scenarios")
+    p.add_argument("--files-objective", choices=("average", "worst", "weighted"),
+                   help="learning.objective of the shipped scenarios (default: each file's own)")
     p.add_argument("--maps", default=str(BENCHMARKS), help=f"folder of the classic maps (default {BENCHMARKS})")
     args = p.parse_args(argv)
     try:
@@ -301,7 +307,7 @@ def main(argv: list[str] | None = None) -> int:
     cases = [] if args.no_layouts else layout_cases(seeds, args.objective, args.horizon_scale, args.only)
     if not args.no_files:
         if not args.no_scenarios:
-            cases += scenario_cases(args.horizon_scale, args.only)
+            cases += scenario_cases(args.horizon_scale, args.only, args.files_objective)
         cases += graph_cases(team, args.horizon_scale, args.only, Path(args.maps), args.objective)
     t0 = time.perf_counter()
     for case in cases:
