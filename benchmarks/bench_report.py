@@ -68,7 +68,8 @@ class Case:
     probe: Callable[[], Space] | None = None
     """A space to read the settings from without taking one from ``factory`` (None: ``factory``)."""
     objective: str | None = None
-    """``learning.objective`` for a space without a scenario (a classic map); None: the settings' own."""
+    """``learning.objective`` of the case: a classic map's (it has no scenario), or a shipped file's under
+    ``--files-objective``; None: the settings' own."""
 
 
 def scenario_cases(scale: float, only: str | None, objective: str | None = None) -> list[Case]:
